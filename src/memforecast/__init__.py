@@ -1,0 +1,16 @@
+"""memforecast: forecasts of LISA detections of gravitational-wave displacement memory.
+
+The pipeline runs one way (see the README):
+
+``waveforms -> memory -> strain -> response -> snr`` (direct, per binary), with
+``noise`` feeding ``snr``.  Importing :mod:`memforecast` needs no waveform or
+LISA-simulation package; those are imported only by the backends that use them.
+"""
+
+import logging
+
+__version__ = "0.1.0"
+
+logging.getLogger(__name__).addHandler(logging.NullHandler())
+
+__all__ = ["__version__"]

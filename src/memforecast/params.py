@@ -1,0 +1,122 @@
+"""The binary parameter record (the paper's Table I), validation and cosmology.
+
+Conventions (LISA Rosetta Stone; DESIGN.md §2): detector-frame total mass
+``mass_msun``, mass ratio ``q = m1/m2 >= 1``, aligned spins ``chi1z, chi2z``,
+luminosity distance ``distance_mpc``, inclination ``iota``, reference phase
+``phi_ref`` (observer at azimuth ``pi/2 - phi_ref``), polarization ``psi``,
+sky position in ecliptic ``(lambda, beta)`` or equatorial ``(ra, dec)``
+coordinates [rad], merger time ``t_c`` [s].  Redshifts come from ``d_L`` with
+astropy's Planck15 cosmology.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Binary:
+    """One aligned-spin massive-black-hole binary, detector frame.
+
+    Attributes
+    ----------
+    mass_msun : float
+        Detector-frame total mass [Msun].
+    q : float
+        Mass ratio ``m1/m2 >= 1``.
+    chi1z, chi2z : float
+        Aligned dimensionless spins of the heavier and lighter hole.
+    distance_mpc : float
+        Luminosity distance [Mpc].
+    inclination, phase, psi : float
+        ``iota``, ``phi_ref``, polarization angle [rad].
+    ecliptic_longitude, ecliptic_latitude : float
+        Sky position [rad] (barycentric mean ecliptic).
+    t_c : float
+        Merger time [s] (sets the constellation's orientation).
+    """
+
+    mass_msun: float
+    q: float
+    chi1z: float
+    chi2z: float
+    distance_mpc: float
+    inclination: float = math.pi / 3.0
+    phase: float = 0.0
+    psi: float = 0.0
+    ecliptic_longitude: float = 0.0
+    ecliptic_latitude: float = 0.0
+    t_c: float = 0.0
+
+    def __post_init__(self):
+        validate_binary(self)
+
+    @classmethod
+    def from_equatorial(cls, ra, dec, **kwargs):
+        """Build from ICRS ``ra, dec`` [rad] (converted with astropy)."""
+        from .response import equatorial_to_ecliptic
+
+        lam, beta = equatorial_to_ecliptic(ra, dec)
+        return cls(ecliptic_longitude=float(lam), ecliptic_latitude=float(beta), **kwargs)
+
+    def with_(self, **changes):
+        """A copy with some parameters changed."""
+        return replace(self, **changes)
+
+
+def validate_binary(b):
+    """Check every parameter of a :class:`Binary`; raise with the value and the fix."""
+    checks = [
+        ("mass_msun", b.mass_msun > 0, "must be > 0 (detector-frame total mass in Msun)"),
+        ("q", b.q >= 1.0, "must be >= 1 (q = m1/m2, m1 the heavier; swap the masses)"),
+        ("chi1z", abs(b.chi1z) <= 1.0, "must lie in [-1, 1]"),
+        ("chi2z", abs(b.chi2z) <= 1.0, "must lie in [-1, 1]"),
+        ("distance_mpc", b.distance_mpc > 0, "must be > 0 Mpc"),
+        ("inclination", 0.0 <= b.inclination <= math.pi, "must lie in [0, pi] rad"),
+        ("ecliptic_latitude", abs(b.ecliptic_latitude) <= math.pi / 2, "must lie in [-pi/2, pi/2] rad"),
+    ]
+    for name in ("mass_msun", "q", "chi1z", "chi2z", "distance_mpc", "inclination", "phase", "psi",
+                 "ecliptic_longitude", "ecliptic_latitude", "t_c"):
+        value = getattr(b, name)
+        if not np.isfinite(value):
+            raise ValueError(f"{name}={value!r} is not a finite number")
+    for name, ok, fix in checks:
+        if not ok:
+            raise ValueError(f"{name}={getattr(b, name)!r} {fix}")
+
+
+@functools.lru_cache(maxsize=1)
+def _cosmology():
+    from astropy.cosmology import Planck15
+
+    return Planck15
+
+
+def redshift_from_distance(distance_mpc):
+    """Redshift of a luminosity distance [Mpc] in astropy's Planck15 cosmology."""
+    import astropy.units as u
+    from astropy.cosmology import z_at_value
+
+    d = np.asarray(distance_mpc, dtype=float)
+    if np.any(~np.isfinite(d)) or np.any(d <= 0):
+        raise ValueError(f"distance_mpc must be finite and > 0, got {distance_mpc!r}")
+    cosmology = _cosmology()
+    if d.ndim == 0:
+        return float(z_at_value(cosmology.luminosity_distance, float(d) * u.Mpc, zmax=1200).value)
+    # Arrays: invert a dense monotone table (faster than one root-find per value).
+    z_table = np.geomspace(1e-6, 1200.0, 4000)
+    d_table = cosmology.luminosity_distance(z_table).to_value(u.Mpc)
+    if d.max() > d_table[-1] or d.min() < d_table[0]:
+        raise ValueError(f"distance_mpc outside [{d_table[0]:.3g}, {d_table[-1]:.3g}] Mpc")
+    return np.exp(np.interp(np.log(d), np.log(d_table), np.log(z_table)))
+
+
+def distance_from_redshift(z):
+    """Luminosity distance [Mpc] of redshift ``z`` (astropy Planck15)."""
+    import astropy.units as u
+
+    return _cosmology().luminosity_distance(np.asarray(z, dtype=float)).to_value(u.Mpc)

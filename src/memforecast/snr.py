@@ -1,0 +1,449 @@
+"""Direct SNR of one binary: inner products, SNR_tot, SNR_mem, Bayes factor.
+
+The noise-weighted inner product over the TDI channels (DESIGN.md §2)::
+
+    <a|b> = 4 Re sum_{alpha in A,E,T} int_{f_min}^{f_max} a_alpha*(f) b_alpha(f) / S_alpha(f) df
+
+with ``f`` in [1e-4, 1e-1] Hz.  ``SNR_tot`` is the SNR of the oscillatory
+signal plus its memory, ``SNR_mem`` that of the memory alone.  The mean
+log10 Bayes factor for memory in the peaked-likelihood approximation (paper
+Sec. III C) is ``SNR_mem^2 / (2 ln 10)`` (the paper's fitted 0.2172 SNR_mem^2).
+
+Fourier transforms.  Modes are sampled in units of ``M``; for a detector
+frame mass ``M`` the strain is ``h(t) = (G M / c^2 d_L) H(t / M)``, so
+``h~(f) = (G M / c^2 d_L) (G M / c^3) H~(M f)``.  The spectrum is evaluated
+with a zero-padded FFT (padding x4, which samples ``|h~|^2`` above its
+Nyquist rate) and, below ten FFT bins, by a direct Fourier sum on log-spaced
+frequencies, where only the smooth memory and the taper's leakage live.  The
+memory is a step: its transform is ``FT(dh20/dt) / (2 pi i f)``, with
+``dh20/dt`` the windowed balance-law rate (:mod:`memforecast.memory`).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from . import noise, response, strain
+from .constants import F_MAX_HZ, F_MIN_HZ, LN10, MPC_M, MSUN_M, MSUN_S
+from .memory import memory_rate, memory_terms_used
+from .params import Binary, redshift_from_distance
+from .waveforms import DEFAULT_DT, DEFAULT_MODEL, generate_modes, model_modes, model_version
+from .waveforms.segment import PAPER_N_CYCLES, planck_taper
+
+#: Zero-padding factor of the FFT (>= 2 samples |h~|^2 at or above its Nyquist rate).
+PAD_FACTOR = 4
+#: Below this many FFT bins the spectrum is evaluated by a direct Fourier sum.
+LOW_FREQUENCY_BINS = 10
+#: Log-spaced frequencies per decade for the direct Fourier sum.
+LOW_FREQUENCY_PER_DECADE = 60
+
+
+@dataclass(frozen=True)
+class GeometricSignal:
+    """Oscillatory modes and memory rate of one binary in units of ``M``.
+
+    Attributes
+    ----------
+    times : ndarray
+        Uniform sample times [M], ``t = 0`` at the peak of ``|h22|``.
+    modes : dict
+        Tapered modes ``{(l, m): complex ndarray}`` (``r h / M``).
+    memory_rate : ndarray
+        Tapered ``d h20_mem / dt`` [1/M].
+    model, mode_set, memory_terms : str
+    terms_used : tuple of str
+        Balance-law terms that entered the memory.
+    """
+
+    times: np.ndarray
+    modes: dict
+    memory_rate: np.ndarray
+    model: str
+    mode_set: str
+    memory_terms: str
+    terms_used: tuple
+
+    @property
+    def dt(self):
+        """Sampling step [M]."""
+        return float(self.times[1] - self.times[0])
+
+
+@functools.lru_cache(maxsize=64)
+def prepare_signal(
+    model=DEFAULT_MODEL,
+    q=1.0,
+    chi1z=0.0,
+    chi2z=0.0,
+    modes="all",
+    memory_terms="all",
+    n_cycles=PAPER_N_CYCLES,
+    f_start_hz=None,
+    mass_msun=None,
+    dt=DEFAULT_DT,
+):
+    """Generate the modes and the memory rate of one binary (cached).
+
+    The memory rate is computed from the untapered modes and then multiplied
+    by the same Planck window as the modes (DESIGN.md §2).  Returned arrays
+    are shared by the cache: do not modify them.
+
+    Returns
+    -------
+    GeometricSignal
+    """
+    times, raw, (t_taper, taper_length) = generate_modes(
+        model, q, chi1z, chi2z, modes=modes, n_cycles=n_cycles, f_start_hz=f_start_hz,
+        mass_msun=mass_msun, dt=dt, taper=False, return_taper=True,
+    )
+    window = planck_taper(times, t_taper, taper_length)
+    rate = memory_rate(times, raw, memory_terms) * window
+    tapered = {lm: h * window for lm, h in raw.items()}
+    return GeometricSignal(
+        times, tapered, rate, model, modes, memory_terms, tuple(memory_terms_used(raw, memory_terms))
+    )
+
+
+@dataclass(frozen=True)
+class FrequencyGrid:
+    """Physical frequencies of one evaluation and their trapezoid weights.
+
+    Attributes
+    ----------
+    f_hz : ndarray
+        Sorted frequencies in the band [Hz].
+    weights_hz : ndarray
+        Trapezoid weights (sum = band width) [Hz].
+    low_mf : ndarray
+        Geometric frequencies ``M f`` evaluated by direct Fourier sum.
+    fft_bins : ndarray of int
+        rfft bins used above them.
+    n_fft : int
+        FFT length.
+    """
+
+    f_hz: np.ndarray
+    weights_hz: np.ndarray
+    low_mf: np.ndarray
+    fft_bins: np.ndarray
+    n_fft: int
+
+
+def trapezoid_weights(x):
+    """Weights ``w`` with ``sum(w * y) = trapz(y, x)`` for sorted ``x``."""
+    x = np.asarray(x, dtype=float)
+    w = np.empty_like(x)
+    if x.size == 1:
+        w[0] = 0.0
+        return w
+    dx = np.diff(x)
+    w[0] = 0.5 * dx[0]
+    w[-1] = 0.5 * dx[-1]
+    w[1:-1] = 0.5 * (dx[1:] + dx[:-1])
+    return w
+
+
+def frequency_grid(n_samples, dt, mass_msun, f_min_hz=F_MIN_HZ, f_max_hz=F_MAX_HZ):
+    """Choose where to evaluate the spectrum for one mass.
+
+    Parameters
+    ----------
+    n_samples : int
+        Length of the time series.
+    dt : float
+        Sampling step [M].
+    mass_msun : float
+        Detector-frame total mass [Msun].
+    f_min_hz, f_max_hz : float
+        Band [Hz].
+
+    Returns
+    -------
+    FrequencyGrid
+    """
+    if not 0 < f_min_hz < f_max_hz:
+        raise ValueError(f"band must satisfy 0 < f_min_hz < f_max_hz, got {f_min_hz!r}, {f_max_hz!r}")
+    m_s = mass_msun * MSUN_S
+    n_fft = 1 << int(math.ceil(math.log2(PAD_FACTOR * n_samples)))
+    d_mf = 1.0 / (n_fft * dt)
+    nyquist = 0.5 / dt
+    mf_lo = f_min_hz * m_s
+    mf_hi = min(f_max_hz * m_s, 0.9 * nyquist)
+    if mf_hi <= mf_lo:
+        raise ValueError(
+            f"for M={mass_msun:g} Msun the band [{f_min_hz:g}, {f_max_hz:g}] Hz lies above the waveform's "
+            f"Nyquist frequency; reduce dt (now {dt:g} M)"
+        )
+    mf_switch = max(LOW_FREQUENCY_BINS * d_mf, mf_lo)
+    k_first = int(math.ceil(mf_switch / d_mf))
+    k_last = int(math.floor(mf_hi / d_mf))
+    bins = np.arange(k_first, k_last + 1)
+    low_top = bins[0] * d_mf if bins.size else mf_hi
+    n_low = max(2, int(math.ceil(LOW_FREQUENCY_PER_DECADE * math.log10(low_top / mf_lo))) + 1) if low_top > mf_lo else 1
+    low = np.geomspace(mf_lo, low_top, n_low)[:-1] if bins.size else np.geomspace(mf_lo, mf_hi, n_low)
+    if bins.size and bins[-1] * d_mf < mf_hi:
+        # close the band with one direct-sum point at its top edge
+        low = np.append(low, mf_hi)
+    mf = np.concatenate([low, bins * d_mf])
+    f_hz = np.sort(mf) / m_s
+    return FrequencyGrid(f_hz, trapezoid_weights(f_hz), low, bins, n_fft)
+
+
+def fourier_transform(series, times, grid):
+    """Geometric Fourier transform ``X(Mf) = int x(t) exp(-2 pi i Mf t) dt`` on a grid.
+
+    Parameters
+    ----------
+    series : ndarray, shape (..., N)
+        Real or complex samples on ``times`` [M].
+    times : ndarray, shape (N,)
+    grid : FrequencyGrid
+
+    Returns
+    -------
+    complex ndarray, shape (..., F)
+        On the sorted frequencies of ``grid``.
+    """
+    dt = times[1] - times[0]
+    t0 = times[0]
+    series = np.asarray(series)
+    parts = []
+    mf_all = []
+    if grid.low_mf.size:
+        kernel = np.exp(-2j * math.pi * np.outer(times, grid.low_mf))
+        parts.append((series @ kernel) * dt)
+        mf_all.append(grid.low_mf)
+    if grid.fft_bins.size:
+        transform = np.fft.rfft(series, n=grid.n_fft) if np.isrealobj(series) else np.fft.fft(series, n=grid.n_fft)
+        mf = grid.fft_bins / (grid.n_fft * dt)
+        parts.append(transform[..., grid.fft_bins] * dt * np.exp(-2j * math.pi * mf * t0))
+        mf_all.append(mf)
+    values = np.concatenate(parts, axis=-1)
+    order = np.argsort(np.concatenate(mf_all), kind="stable")
+    return values[..., order]
+
+
+def noise_psd_reduced(f_hz, galactic=False, observation_years=4.0, arm_length_m=None):
+    """Reduced PSDs of A, E, T, shape (3, F) (see :func:`memforecast.noise.reduced_psd`)."""
+    arm = arm_length_m or noise.LISA_ARM_LENGTH_M
+    out = np.empty((3, len(f_hz)))
+    for i, channel in enumerate(response.CHANNELS):
+        out[i] = noise.reduced_psd(f_hz, channel, arm)
+        if galactic:
+            out[i] += noise.galactic_psd(f_hz, channel, observation_years, arm, reduced=True)
+    return out
+
+
+def inner_product(a, b, psd, weights_hz):
+    """``<a|b> = 4 Re sum_alpha sum_f w a* b / S`` for channel spectra of shape (3, F)."""
+    return 4.0 * float(np.sum(np.real(np.conj(a) * b) / psd * weights_hz))
+
+
+def channel_spectra(transfer, h_plus, h_cross):
+    """TDI channel spectra ``T[:, 0] H+ + T[:, 1] Hx``, shape (3, F)."""
+    return transfer[:, 0] * h_plus + transfer[:, 1] * h_cross
+
+
+@dataclass(frozen=True)
+class SNRResult:
+    """SNRs of one binary.
+
+    Attributes
+    ----------
+    snr_tot, snr_mem, snr_osc : float
+        SNR of oscillatory + memory, memory only, oscillatory only.
+    log10_bayes_factor : float
+        Mean ``log10 B = SNR_mem^2 / (2 ln 10)`` (paper Sec. III C).
+    mass_msun : float
+        Detector-frame total mass used [Msun].
+    redshift : float
+        From ``d_L`` (Planck15).
+    model, modes, memory_terms, tdi : str
+    terms_used : tuple of str
+    """
+
+    snr_tot: float
+    snr_mem: float
+    snr_osc: float
+    log10_bayes_factor: float
+    mass_msun: float
+    redshift: float
+    model: str
+    model_version: str
+    modes: str
+    memory_terms: str
+    terms_used: tuple
+    tdi: str
+    galactic: bool
+
+    def to_dict(self):
+        """Plain-JSON dictionary."""
+        out = asdict(self)
+        out["terms_used"] = list(self.terms_used)
+        return out
+
+
+def log10_bayes_factor(snr_mem):
+    """Mean log10 Bayes factor for memory, ``SNR_mem^2 / (2 ln 10)`` (paper Sec. III C)."""
+    return np.asarray(snr_mem) ** 2 / (2.0 * LN10)
+
+
+def polarization_spectra(signal, binary, grid):
+    """Oscillatory h+, hx and the memory's h+ in the frequency domain [1/Hz].
+
+    Returns
+    -------
+    h_plus, h_cross, memory_plus, memory_cross : complex ndarray, shape (F,)
+        Strain Fourier transforms at ``grid.f_hz``, after the polarization
+        rotation; the memory's pair is separate so that SNR_mem and SNR_tot
+        come from one evaluation.
+    """
+    scale = binary.mass_msun * MSUN_M / (binary.distance_mpc * MPC_M) * binary.mass_msun * MSUN_S
+    h_plus_t, h_cross_t = strain.polarizations(signal.modes, binary.inclination, binary.phase, psi=0.0)
+    transforms = fourier_transform(np.stack([h_plus_t, h_cross_t, signal.memory_rate]), signal.times, grid)
+    h_plus, h_cross = strain.rotate_polarization(transforms[0] * scale, transforms[1] * scale, binary.psi)
+    mf = grid.f_hz * binary.mass_msun * MSUN_S
+    memory = transforms[2] / (2j * math.pi * mf) * scale * strain.memory_coefficient(binary.inclination)
+    memory_plus, memory_cross = strain.rotate_polarization(memory, np.zeros_like(memory), binary.psi)
+    return h_plus, h_cross, memory_plus, memory_cross
+
+
+def snr_of_signal(signal, binary, tdi="2.0", galactic=False, observation_years=4.0,
+                  constellation=None, orbits=None, f_min_hz=F_MIN_HZ, f_max_hz=F_MAX_HZ):
+    """SNR_tot, SNR_mem and SNR_osc of a prepared signal for one binary.
+
+    ``tdi`` only labels the result: TDI 1.5 and 2.0 give identical SNRs for
+    a static equal-arm constellation, the common factor being cancelled
+    analytically (:func:`memforecast.noise.reduced_psd`).
+
+    Returns
+    -------
+    tuple of float
+        ``(snr_tot, snr_mem, snr_osc)``.
+    """
+    noise._check_tdi(tdi)
+    grid = frequency_grid(signal.times.size, signal.dt, binary.mass_msun, f_min_hz, f_max_hz)
+    if constellation is None:
+        constellation = response.constellation_at(binary.t_c, orbits)
+    k, u, v = response.sky_basis(binary.ecliptic_longitude, binary.ecliptic_latitude)
+    transfer = response.tdi_transfer(grid.f_hz, k, u, v, constellation)
+    psd = noise_psd_reduced(grid.f_hz, galactic, observation_years, constellation.arm_length_m)
+    h_plus, h_cross, m_plus, m_cross = polarization_spectra(signal, binary, grid)
+    osc = channel_spectra(transfer, h_plus, h_cross)
+    mem = channel_spectra(transfer, m_plus, m_cross)
+    snr_mem = math.sqrt(inner_product(mem, mem, psd, grid.weights_hz))
+    snr_osc = math.sqrt(inner_product(osc, osc, psd, grid.weights_hz))
+    tot = osc + mem
+    snr_tot = math.sqrt(inner_product(tot, tot, psd, grid.weights_hz))
+    return snr_tot, snr_mem, snr_osc
+
+
+def compute_snr(
+    mass_msun,
+    q,
+    chi1z,
+    chi2z,
+    distance_mpc,
+    inclination,
+    phase,
+    psi,
+    ra=None,
+    dec=None,
+    ecliptic_longitude=None,
+    ecliptic_latitude=None,
+    t_c=0.0,
+    model=DEFAULT_MODEL,
+    modes="all",
+    memory_terms="all",
+    tdi="2.0",
+    galactic=False,
+    observation_years=4.0,
+    mass_frame="detector",
+    n_cycles=PAPER_N_CYCLES,
+    f_start_hz=None,
+    dt=DEFAULT_DT,
+    f_min_hz=F_MIN_HZ,
+    f_max_hz=F_MAX_HZ,
+    orbits=None,
+    constellation=None,
+):
+    """SNR_tot, SNR_mem and the mean log10 Bayes factor of one binary.
+
+    Parameters
+    ----------
+    mass_msun : float
+        Total mass [Msun], detector frame unless ``mass_frame="source"``.
+    q, chi1z, chi2z : float
+        Mass ratio ``>= 1`` and aligned spins.
+    distance_mpc : float
+        Luminosity distance [Mpc].
+    inclination, phase, psi : float
+        ``iota``, ``phi_ref`` (LAL meaning), polarization [rad].
+    ra, dec : float, optional
+        ICRS sky position [rad] (converted with astropy).
+    ecliptic_longitude, ecliptic_latitude : float, optional
+        Sky position [rad]; give either these or ``ra, dec``.
+    t_c : float
+        Merger time [s]: the constellation is frozen there (lisaorbits).
+    model : str
+        Waveform model (:func:`memforecast.waveforms.available_models`).
+    modes : {"all", "22"}
+    memory_terms : {"all", "22"}
+        Five-term balance law or its first term.
+    tdi : {"2.0", "1.5"}
+    galactic : bool
+        Add the Galactic confusion noise for ``observation_years``.
+    mass_frame : {"detector", "source"}
+        With ``"source"`` the mass is redshifted by ``1 + z(d_L)`` (Planck15).
+    n_cycles, f_start_hz, dt
+        Segment and sampling (:func:`memforecast.waveforms.generate_modes`).
+    f_min_hz, f_max_hz : float
+        Band of the inner product [Hz].
+    orbits : lisaorbits.Orbits, optional
+        Default ``lisaorbits.EqualArmlengthOrbits()``.
+    constellation : memforecast.response.Constellation, optional
+        Overrides ``orbits`` and ``t_c``.
+
+    Returns
+    -------
+    SNRResult
+    """
+    if (ra is None) != (dec is None) or (ecliptic_longitude is None) != (ecliptic_latitude is None):
+        raise ValueError("give the sky position as both ra and dec, or both ecliptic_longitude and ecliptic_latitude")
+    if ra is not None and ecliptic_longitude is not None:
+        raise ValueError("give the sky position either as (ra, dec) or as (ecliptic_longitude, ecliptic_latitude), not both")
+    if ra is None and ecliptic_longitude is None:
+        raise ValueError("a sky position is needed: ra and dec, or ecliptic_longitude and ecliptic_latitude")
+    if mass_frame not in ("detector", "source"):
+        raise ValueError(f"mass_frame={mass_frame!r} must be 'detector' or 'source'")
+    if not (np.isfinite(distance_mpc) and distance_mpc > 0):
+        raise ValueError(f"distance_mpc={distance_mpc!r} must be > 0 Mpc")
+    if not (np.isfinite(mass_msun) and mass_msun > 0):
+        raise ValueError(f"mass_msun={mass_msun!r} must be > 0 Msun")
+    redshift = redshift_from_distance(distance_mpc)
+    detector_mass = mass_msun * (1.0 + redshift) if mass_frame == "source" else float(mass_msun)
+    common = dict(mass_msun=detector_mass, q=float(q), chi1z=float(chi1z), chi2z=float(chi2z),
+                  distance_mpc=float(distance_mpc), inclination=float(inclination), phase=float(phase),
+                  psi=float(psi), t_c=float(t_c))
+    if ra is not None:
+        binary = Binary.from_equatorial(ra, dec, **common)
+    else:
+        binary = Binary(ecliptic_longitude=float(ecliptic_longitude), ecliptic_latitude=float(ecliptic_latitude), **common)
+    model_modes(model, modes)  # validates model and mode selection before any waveform work
+    signal = prepare_signal(
+        model, binary.q, binary.chi1z, binary.chi2z, modes, memory_terms, n_cycles,
+        f_start_hz, detector_mass if f_start_hz is not None else None, dt,
+    )
+    snr_tot, snr_mem, snr_osc = snr_of_signal(
+        signal, binary, tdi, galactic, observation_years, constellation, orbits, f_min_hz, f_max_hz
+    )
+    return SNRResult(
+        snr_tot=snr_tot, snr_mem=snr_mem, snr_osc=snr_osc,
+        log10_bayes_factor=float(log10_bayes_factor(snr_mem)),
+        mass_msun=detector_mass, redshift=redshift, model=model, model_version=model_version(model),
+        modes=modes, memory_terms=memory_terms, terms_used=signal.terms_used, tdi=str(tdi), galactic=bool(galactic),
+    )

@@ -1,0 +1,166 @@
+"""Shared waveform conditioning: peak alignment, the 10-cycle segment, Planck taper.
+
+Every backend returns modes sampled uniformly in time [M] with ``t = 0`` at
+the peak of ``|h22|``, cut to the paper's segment (DESIGN.md §2): from
+``n_cycles`` cycles of the (2,2) mode before its peak to the end of the
+ringdown, Planck-tapered over one (2,2) cycle at the start.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..constants import MSUN_S
+
+#: Longest time a signal may spend in band for the static-constellation response [s].
+#: The constellation turns by 2 pi per year, i.e. by about 1 degree per day.
+MAX_STATIC_DURATION_S = 3.0 * 86400.0
+
+#: Cycles of the (2,2) mode kept before its peak in the paper's segment.
+PAPER_N_CYCLES = 10
+
+
+def peak_time(times, h22):
+    """Time of the maximum of ``|h22|``, refined by a parabola through 3 samples.
+
+    Parameters
+    ----------
+    times : ndarray
+        Uniform sample times.
+    h22 : complex ndarray
+        The (2,2) mode.
+
+    Returns
+    -------
+    float
+    """
+    amplitude = np.abs(h22)
+    i = int(np.argmax(amplitude))
+    if i == 0 or i == len(amplitude) - 1:
+        return float(times[i])
+    a_m, a_0, a_p = amplitude[i - 1], amplitude[i], amplitude[i + 1]
+    denominator = a_m - 2.0 * a_0 + a_p
+    shift = 0.0 if denominator == 0 else 0.5 * (a_m - a_p) / denominator
+    return float(times[i] + shift * (times[i + 1] - times[i]))
+
+
+def cycles_before_peak(times, h22):
+    """Number of (2,2) cycles between ``times[0]`` and the peak (t = 0)."""
+    phase = np.unwrap(np.angle(h22))
+    i_peak = int(np.searchsorted(times, 0.0))
+    return abs(phase[i_peak] - phase[0]) / (2.0 * math.pi)
+
+
+def segment_start(times, h22, n_cycles):
+    """Time ``n_cycles`` cycles of the (2,2) mode before its peak (t = 0).
+
+    Raises
+    ------
+    ValueError
+        If the waveform holds fewer cycles than asked for.
+    """
+    phase = np.unwrap(np.angle(h22))
+    i_peak = int(np.searchsorted(times, 0.0))
+    before = np.abs(phase[: i_peak + 1] - phase[i_peak])
+    target = 2.0 * math.pi * n_cycles
+    if before[0] < target:
+        raise ValueError(
+            f"the waveform holds only {before[0] / (2 * math.pi):.2f} cycles of (2,2) before its peak, "
+            f"fewer than n_cycles={n_cycles}; start it at a lower frequency"
+        )
+    # |phase difference| decreases monotonically towards the peak.
+    j = int(np.nonzero(before >= target)[0][-1])
+    frac = (before[j] - target) / (before[j] - before[j + 1])
+    return float(times[j] + frac * (times[j + 1] - times[j]))
+
+
+def planck_taper(times, t_start, t_rise):
+    """Planck-taper window rising from 0 at ``t_start`` to 1 at ``t_start + t_rise``.
+
+    McKechan, Robinson & Sathyaprakash (2010), CQG 27, 084020, Eq. (7)::
+
+        w = 1 / (exp(z) + 1),   z = t_rise / (t - t1) + t_rise / (t - t2)
+
+    Parameters
+    ----------
+    times : ndarray
+    t_start, t_rise : float
+        Start and length of the rise (same unit as ``times``).
+
+    Returns
+    -------
+    ndarray
+        Window in [0, 1].
+    """
+    t = np.asarray(times, dtype=float)
+    window = np.ones_like(t)
+    t1, t2 = t_start, t_start + t_rise
+    window[t <= t1] = 0.0
+    inside = (t > t1) & (t < t2)
+    ti = t[inside]
+    with np.errstate(over="ignore"):
+        z = t_rise / (ti - t1) + t_rise / (ti - t2)
+        window[inside] = 1.0 / (np.exp(z) + 1.0)
+    return window
+
+
+def align_and_cut(times, modes, n_cycles=PAPER_N_CYCLES):
+    """Put t = 0 at the peak of ``|h22|`` and keep the last ``n_cycles`` before it.
+
+    Parameters
+    ----------
+    times : ndarray
+        Uniform sample times [M].
+    modes : dict
+        ``{(l, m): complex ndarray}``.
+    n_cycles : float or None
+        Cycles of (2,2) kept before the peak; None keeps the whole inspiral.
+
+    Returns
+    -------
+    times, modes, taper_start, taper_length
+        The cut samples, and the window of the first (2,2) cycle, so that the
+        same window can be applied to the memory rate (DESIGN.md §2).
+    """
+    times = np.asarray(times, dtype=float) - peak_time(times, modes[(2, 2)])
+    h22 = modes[(2, 2)]
+    t_start = times[0] if n_cycles is None else segment_start(times, h22, n_cycles)
+    keep = times >= t_start - (times[1] - times[0])
+    times = times[keep]
+    modes = {lm: np.asarray(h)[keep] for lm, h in modes.items()}
+    h22 = modes[(2, 2)]
+    phase = np.unwrap(np.angle(h22))
+    omega_start = abs(phase[1] - phase[0]) / (times[1] - times[0])
+    taper_length = 2.0 * math.pi / omega_start
+    return times, modes, float(max(t_start, times[0])), float(taper_length)
+
+
+def chirp_time_s(mass_msun, q, f22_hz):
+    """Leading-order (Newtonian) time from a (2,2) frequency to merger [s].
+
+    ``tau = 5/256 M eta^(-1) (pi M f)^(-8/3)`` (Peters 1964; e.g. Maggiore
+    2008, Eq. 4.21) with ``M`` in seconds.
+    """
+    eta = q / (1.0 + q) ** 2
+    m_s = mass_msun * MSUN_S
+    return 5.0 / 256.0 * m_s / eta * (math.pi * m_s * f22_hz) ** (-8.0 / 3.0)
+
+
+def check_static_duration(mass_msun, q, f_start_hz, limit_s=MAX_STATIC_DURATION_S):
+    """Refuse a long inspiral that the static-constellation response cannot treat.
+
+    Raises
+    ------
+    ValueError
+        If the signal would stay in band for longer than ``limit_s``.
+    """
+    duration = chirp_time_s(mass_msun, q, f_start_hz)
+    if duration > limit_s:
+        raise ValueError(
+            f"a signal starting at f_start_hz={f_start_hz:g} for M={mass_msun:g} Msun, q={q:g} lasts "
+            f"{duration / 86400:.1f} days before merger, longer than the {limit_s / 86400:.1f} days the "
+            "static-constellation response allows; raise f_start_hz or use the paper's 10-cycle segment"
+        )
+    return duration

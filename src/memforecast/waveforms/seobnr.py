@@ -1,0 +1,56 @@
+"""SEOBNRv5HM through pyseobnr (Pompili et al. 2023, arXiv:2303.18039).
+
+pyseobnr returns modes as ``r h / M`` against time in ``M`` in the LAL
+convention, with the m > 0 modes only; we keep its six modes
+22, 21, 33, 32, 44, 43 (the paper's set; its (5,5) is not calibrated).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+NAME = "SEOBNRv5HM"
+MODES = ((2, 2), (2, 1), (3, 3), (3, 2), (4, 4), (4, 3))
+
+
+def package_version():
+    """Version string of pyseobnr."""
+    import pyseobnr
+
+    return str(pyseobnr.__version__)
+
+
+def raw_modes(q, chi1z, chi2z, omega_start, dt, modes=MODES):
+    """Modes from pyseobnr starting at orbital frequency ``omega_start`` [1/M].
+
+    Parameters
+    ----------
+    q, chi1z, chi2z : float
+        Mass ratio ``m1/m2 >= 1`` and aligned spins.
+    omega_start : float
+        Initial orbital angular frequency ``M omega``.
+    dt : float
+        Sampling step [M].
+    modes : tuple of (l, m)
+
+    Returns
+    -------
+    times : ndarray
+        Uniform times [M] (pyseobnr's own origin).
+    modes : dict
+        ``{(l, m): complex ndarray}``.
+    """
+    try:
+        from pyseobnr.generate_waveform import generate_modes_opt
+    except ImportError as error:  # pragma: no cover - depends on the install
+        raise ImportError(
+            "SEOBNRv5HM needs pyseobnr; install it with `bash scripts/install_pyseobnr.sh` "
+            "(it builds pygsl_lite, which PyPI ships only as a broken sdist)"
+        ) from error
+    # pyseobnr takes dt in seconds together with a total mass M in Msun; any M
+    # gives the same geometric waveform, so use M = 1 and dt [s] = dt [M] * M_sun [s].
+    import lal
+
+    settings = {"M": 1.0, "dt": float(dt) * lal.MTSUN_SI, "return_modes": list(modes)}
+    times, raw = generate_modes_opt(float(q), float(chi1z), float(chi2z), float(omega_start), settings=settings)
+    return np.asarray(times, dtype=float), {lm: np.asarray(raw[f"{lm[0]},{lm[1]}"]) for lm in modes}
