@@ -1,0 +1,133 @@
+"""Command-line interface: ``memforecast <command> ...``.
+
+The only module that parses arguments or prints.  ``main(argv)`` returns the
+exit status, so it can be tested directly (gwpy's ``create_parser`` + ``main``
+pattern).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import sys
+
+from . import __version__
+
+#: The paper's reference binary (paper Table I and Sec. IV).
+REFERENCE_POINT = dict(mass=1e6, q=1.5, chi1=0.4, chi2=0.4, distance=1e4, inclination=math.pi / 3,
+                       phase=1.0, psi=0.0, ra=0.74, dec=0.29)
+
+
+class CliError(Exception):
+    """A user error: printed as one line, exit status 2."""
+
+
+def _add_snr_parser(subparsers):
+    p = subparsers.add_parser(
+        "snr", help="SNR_tot, SNR_mem and log10 Bayes factor of one binary",
+        description="Direct SNR of one binary (oscillatory + memory, memory alone) in LISA TDI A, E, T. "
+                    "Defaults are the paper's reference point.",
+    )
+    ref = REFERENCE_POINT
+    p.add_argument("--mass", type=float, default=ref["mass"], help="total mass [Msun], detector frame (default 1e6)")
+    p.add_argument("--source-frame", action="store_true", help="--mass is source-frame: redshift it with z(d_L), Planck15")
+    p.add_argument("--q", type=float, default=ref["q"], help="mass ratio m1/m2 >= 1 (default 1.5)")
+    p.add_argument("--chi1", type=float, default=ref["chi1"], help="aligned spin of the heavier hole (default 0.4)")
+    p.add_argument("--chi2", type=float, default=ref["chi2"], help="aligned spin of the lighter hole (default 0.4)")
+    p.add_argument("--distance", type=float, default=ref["distance"], help="luminosity distance [Mpc] (default 1e4)")
+    p.add_argument("--inclination", type=float, default=ref["inclination"], help="inclination [rad] (default pi/3)")
+    p.add_argument("--phase", type=float, default=ref["phase"], help="reference phase phi_ref [rad], LAL meaning (default 1)")
+    p.add_argument("--psi", type=float, default=ref["psi"], help="polarization angle [rad] (default 0)")
+    p.add_argument("--ra", type=float, default=None, help="right ascension, ICRS [rad] (default 0.74)")
+    p.add_argument("--dec", type=float, default=None, help="declination, ICRS [rad] (default 0.29)")
+    p.add_argument("--lambda", dest="ecl_lon", type=float, default=None, help="ecliptic longitude [rad] (instead of --ra/--dec)")
+    p.add_argument("--beta", dest="ecl_lat", type=float, default=None, help="ecliptic latitude [rad] (instead of --ra/--dec)")
+    p.add_argument("--tc", type=float, default=0.0, help="merger time [s] since the orbits' start (default 0)")
+    p.add_argument("--waveform", default="SEOBNRv5HM", help="SEOBNRv5HM (default), IMRPhenomTHM or NRHybSur3dq8_CCE")
+    p.add_argument("--modes", default="all", help="'all' modes of the model (default) or '22'")
+    p.add_argument("--memory-terms", default="all", help="'all' five balance-law terms (default) or '22' (first term)")
+    p.add_argument("--tdi", default="2.0", help="TDI generation, 2.0 (default) or 1.5")
+    p.add_argument("--galactic", action="store_true", help="add the Galactic confusion noise")
+    p.add_argument("--years", type=float, default=4.0, help="observation time for the confusion noise [yr] (default 4)")
+    p.add_argument("--n-cycles", type=float, default=10.0, help="(2,2) cycles before the peak in the segment (default 10)")
+    p.add_argument("--f-start", type=float, default=None, help="start a longer inspiral at this (2,2) frequency [Hz]")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_run_snr)
+
+
+def _run_snr(args):
+    from .snr import compute_snr
+
+    if args.mass is None or not args.mass > 0:
+        raise CliError(f"--mass {args.mass} must be > 0 (total mass in Msun)")
+    if not args.q >= 1:
+        raise CliError(f"--q {args.q} must be >= 1 (q = m1/m2 with m1 the heavier)")
+    for flag, value in (("--chi1", args.chi1), ("--chi2", args.chi2)):
+        if not abs(value) <= 1:
+            raise CliError(f"{flag} {value} must lie in [-1, 1]")
+    if not args.distance > 0:
+        raise CliError(f"--distance {args.distance} must be > 0 Mpc")
+    sky = {}
+    if args.ecl_lon is not None or args.ecl_lat is not None:
+        if args.ra is not None or args.dec is not None:
+            raise CliError("give either --ra/--dec or --lambda/--beta, not both")
+        if args.ecl_lon is None or args.ecl_lat is None:
+            raise CliError("--lambda and --beta go together")
+        sky = dict(ecliptic_longitude=args.ecl_lon, ecliptic_latitude=args.ecl_lat)
+    else:
+        sky = dict(ra=REFERENCE_POINT["ra"] if args.ra is None else args.ra,
+                   dec=REFERENCE_POINT["dec"] if args.dec is None else args.dec)
+    try:
+        result = compute_snr(
+            args.mass, args.q, args.chi1, args.chi2, args.distance, args.inclination, args.phase, args.psi,
+            t_c=args.tc, model=args.waveform, modes=args.modes, memory_terms=args.memory_terms, tdi=args.tdi,
+            galactic=args.galactic, observation_years=args.years,
+            mass_frame="source" if args.source_frame else "detector",
+            n_cycles=args.n_cycles, f_start_hz=args.f_start, **sky,
+        )
+    except (ValueError, ImportError, FileNotFoundError) as error:
+        raise CliError(str(error)) from error
+    if args.json:
+        print(json.dumps(result.to_dict(), sort_keys=True))
+    else:
+        print(f"waveform          {result.model} {result.model_version} (modes {result.modes}, memory terms {','.join(result.terms_used)})")
+        print(f"detector mass     {result.mass_msun:.6g} Msun   (z = {result.redshift:.4g})")
+        print(f"SNR_tot           {result.snr_tot:.6g}")
+        print(f"SNR_mem           {result.snr_mem:.6g}")
+        print(f"SNR_osc           {result.snr_osc:.6g}")
+        print(f"log10 B (mean)    {result.log10_bayes_factor:.6g}")
+    return 0
+
+
+def create_parser():
+    """The argument parser of ``memforecast``."""
+    parser = argparse.ArgumentParser(
+        prog="memforecast",
+        description="Forecasts of LISA detections of gravitational-wave displacement memory from MBHB mergers.",
+    )
+    parser.add_argument("--version", action="version", version=f"memforecast {__version__}")
+    parser.add_argument("-v", "--verbose", action="count", default=0, help="more log output")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    _add_snr_parser(subparsers)
+    return parser
+
+
+def main(argv=None):
+    """Run ``memforecast``; return the exit status."""
+    parser = create_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.WARNING - 10 * min(args.verbose, 2), format="%(levelname)s %(name)s: %(message)s")
+    if args.command is None:
+        parser.print_help()
+        return 0
+    try:
+        return args.func(args)
+    except CliError as error:
+        print(f"memforecast {args.command}: error: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
