@@ -1,7 +1,10 @@
 """SEOBNRv5HM through pyseobnr (Pompili et al. 2023, arXiv:2303.18039).
 
-pyseobnr returns modes as ``r h / M`` against time in ``M`` in the LAL
-convention, with the m > 0 modes only; we keep its six modes
+``pyseobnr.generate_waveform.generate_modes_opt`` returns the m > 0 modes as
+``r h / M`` against time in ``M`` in pyseobnr's internal convention, which
+differs from LAL's by an overall sign: ``GenerateWaveform.generate_td_modes``
+multiplies them by ``-M/d_L`` "to satisfy LAL convention".  We apply the same
+sign, so that the modes here are LAL's.  We keep the six modes
 22, 21, 33, 32, 44, 43 (the paper's set; its (5,5) is not calibrated).
 """
 
@@ -53,4 +56,5 @@ def raw_modes(q, chi1z, chi2z, omega_start, dt, modes=MODES):
 
     settings = {"M": 1.0, "dt": float(dt) * lal.MTSUN_SI, "return_modes": list(modes)}
     times, raw = generate_modes_opt(float(q), float(chi1z), float(chi2z), float(omega_start), settings=settings)
-    return np.asarray(times, dtype=float), {lm: np.asarray(raw[f"{lm[0]},{lm[1]}"]) for lm in modes}
+    # the minus sign of GenerateWaveform.generate_td_modes (LAL convention)
+    return np.asarray(times, dtype=float), {lm: -np.asarray(raw[f"{lm[0]},{lm[1]}"]) for lm in modes}

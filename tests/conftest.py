@@ -1,0 +1,45 @@
+"""Shared fixtures and options for the memforecast tests."""
+
+import math
+
+import numpy as np
+import pytest
+
+#: The paper's reference binary (paper-notes: Table I and Sec. IV).
+REFERENCE = dict(mass_msun=1e6, q=1.5, chi1z=0.4, chi2z=0.4, distance_mpc=1e4, inclination=math.pi / 3,
+                 phase=1.0, psi=0.0, ra=0.74, dec=0.29)
+
+
+def pytest_addoption(parser):
+    parser.addoption("--runslow", action="store_true", default=False, help="also run tests marked slow")
+
+
+def pytest_collection_modifyitems(config, items):
+    if config.getoption("--runslow") or "slow" in (config.getoption("-m") or ""):
+        return
+    skip = pytest.mark.skip(reason="slow check: run with --runslow or -m slow")
+    for item in items:
+        if "slow" in item.keywords:
+            item.add_marker(skip)
+
+
+@pytest.fixture
+def reference():
+    return dict(REFERENCE)
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(20261212)
+
+
+def time_shift_overlap(a, b, max_lag):
+    """Normalised overlap of two real series, maximised over integer lags |lag| <= max_lag only.
+
+    A small lag window absorbs different t = 0 conventions but cannot absorb
+    a sign or phase-convention error of a chirp.
+    """
+    n = 1 << int(math.ceil(math.log2(2 * max(a.size, b.size))))
+    corr = np.fft.irfft(np.fft.rfft(a, n) * np.conj(np.fft.rfft(b, n)), n)
+    lags = np.r_[corr[: max_lag + 1], corr[-max_lag:]]
+    return float(lags.max() / math.sqrt(np.dot(a, a) * np.dot(b, b)))

@@ -1,0 +1,128 @@
+"""Waveform backends: one interface, one convention, the paper's segment."""
+
+import math
+
+import numpy as np
+import pytest
+
+from memforecast import waveforms
+from memforecast.waveforms import generate_modes, segment, surrogate
+
+pytest.importorskip("pyseobnr")
+pytest.importorskip("lalsimulation")
+
+
+@pytest.mark.parametrize("model", ["SEOBNRv5HM", "IMRPhenomTHM"])
+def test_segment_convention(model):
+    times, modes, (t_taper, taper_length) = generate_modes(model, 2.0, 0.3, -0.2, return_taper=True)
+    assert set(modes) == set(waveforms.backend(model).MODES)
+    assert np.allclose(np.diff(times), waveforms.DEFAULT_DT)
+    # t = 0 at the peak of |h22| (to within the parabolic refinement)
+    assert abs(times[np.argmax(np.abs(modes[(2, 2)]))]) <= waveforms.DEFAULT_DT
+    # ten (2,2) cycles before the peak
+    untapered = generate_modes(model, 2.0, 0.3, -0.2, taper=False)
+    assert segment.cycles_before_peak(untapered[0], untapered[1][(2, 2)]) == pytest.approx(10.0, abs=0.05)
+    # tapered from zero over one (2,2) cycle, untouched afterwards
+    assert abs(modes[(2, 2)][0]) < 1e-12
+    period = 2 * math.pi / np.abs(np.gradient(np.unwrap(np.angle(untapered[1][(2, 2)])), untapered[0]))[0]
+    assert taper_length == pytest.approx(period, rel=0.02)
+    after = times > t_taper + taper_length
+    assert np.allclose(modes[(2, 2)][after], untapered[1][(2, 2)][after])
+    # only m > 0
+    assert all(m > 0 for _, m in modes)
+
+
+def test_22_selection_and_n_cycles():
+    times, modes = generate_modes("SEOBNRv5HM", 1.5, 0.4, 0.4, modes="22", n_cycles=20, taper=False)
+    assert list(modes) == [(2, 2)]
+    assert segment.cycles_before_peak(times, modes[(2, 2)]) == pytest.approx(20.0, abs=0.05)
+
+
+def test_backends_agree_on_the_22_mode():
+    """SEOBNRv5HM and IMRPhenomTHM are both calibrated to NR: their (2,2) peaks agree to a few %."""
+    _, eob = generate_modes("SEOBNRv5HM", 2.0, 0.2, 0.2, taper=False)
+    _, phenom = generate_modes("IMRPhenomTHM", 2.0, 0.2, 0.2, taper=False)
+    assert np.abs(eob[(2, 2)]).max() == pytest.approx(np.abs(phenom[(2, 2)]).max(), rel=0.03)
+
+
+def test_seobnr_modes_are_lal_modes():
+    """Our SEOBNRv5HM modes equal GenerateWaveform.generate_td_modes (LAL convention) up to M/d_L."""
+    import lal
+    from pyseobnr.generate_waveform import GenerateWaveform
+
+    mass, distance = 1e6, 1e3
+    omega = 0.022
+    m_s = mass * lal.MTSUN_SI
+    params = dict(mass1=mass * 0.6, mass2=mass * 0.4, spin1z=0.4, spin2z=0.4, distance=distance, inclination=0.0,
+                  phi_ref=0.0, f22_start=omega / (math.pi * m_s), f_ref=omega / (math.pi * m_s), deltaT=0.5 * m_s,
+                  approximant="SEOBNRv5HM", ModeArray=[(2, 2), (2, 1), (3, 3), (3, 2), (4, 4), (4, 3)])
+    _, lal_modes = GenerateWaveform(params).generate_td_modes()
+    from memforecast.waveforms import seobnr
+
+    _, ours = seobnr.raw_modes(1.5, 0.4, 0.4, omega, 0.5)
+    scale = mass * lal.MRSUN_SI / (distance * 1e6 * lal.PC_SI)
+    early = slice(0, 1000)  # the first 500 M, same start frequency and phase; later the two
+    # runs dephase by ~0.1 rad because pyseobnr's integration depends weakly on its mass setting
+    for lm, h in ours.items():
+        theirs = lal_modes[lm]
+        assert np.abs(h[early] * scale - theirs[early]).max() < 0.03 * np.abs(theirs[early]).max(), lm
+        assert np.abs(h).max() * scale == pytest.approx(np.abs(theirs).max(), rel=1e-3), lm
+
+
+def test_long_inspiral_option_and_its_limit():
+    times, modes = generate_modes("SEOBNRv5HM", 1.5, 0.0, 0.0, f_start_hz=5e-4, mass_msun=1e6)
+    assert segment.cycles_before_peak(times, modes[(2, 2)] + 1e-30) > 20
+    with pytest.raises(ValueError, match="static-constellation response"):
+        generate_modes("SEOBNRv5HM", 1.5, 0.0, 0.0, f_start_hz=1e-4, mass_msun=1e5)
+    with pytest.raises(ValueError, match="mass_msun"):
+        generate_modes("SEOBNRv5HM", 1.5, 0.0, 0.0, f_start_hz=1e-3)
+
+
+def test_chirp_time_scaling():
+    # Newtonian chirp time scales as M^(-5/3) at fixed frequency and as f^(-8/3)
+    t1 = segment.chirp_time_s(1e6, 1.0, 1e-3)
+    assert segment.chirp_time_s(2e6, 1.0, 1e-3) == pytest.approx(t1 * 2 ** (-5 / 3))
+    assert segment.chirp_time_s(1e6, 1.0, 2e-3) == pytest.approx(t1 * 2 ** (-8 / 3))
+
+
+def test_bad_intrinsic_values():
+    with pytest.raises(ValueError, match="q=0.5"):
+        generate_modes("SEOBNRv5HM", 0.5, 0.0, 0.0)
+    with pytest.raises(ValueError, match="chi2z=1.2"):
+        generate_modes("SEOBNRv5HM", 1.0, 0.0, 1.2)
+    with pytest.raises(ValueError, match="unknown waveform model 'EOB'"):
+        generate_modes("EOB", 1.0, 0.0, 0.0)
+    with pytest.raises(ValueError, match="mode selection"):
+        generate_modes("SEOBNRv5HM", 1.0, 0.0, 0.0, modes="33")
+
+
+def test_planck_taper_shape():
+    t = np.linspace(0, 10, 1001)
+    w = segment.planck_taper(t, 2.0, 4.0)
+    assert np.all(w[t <= 2.0] == 0) and np.all(w[t >= 6.0] == 1)
+    assert np.all(np.diff(w) >= 0)
+    assert w[np.searchsorted(t, 4.0)] == pytest.approx(0.5, abs=1e-9)
+
+
+surrogate_present = any(__import__("os").path.isfile(p) for p in surrogate.candidate_paths())
+
+
+@pytest.mark.skipif(surrogate_present, reason="the NRHybSur3dq8_CCE data file is present")
+def test_surrogate_missing_data_says_where_and_how():
+    pytest.importorskip("gwsurrogate")
+    with pytest.raises(surrogate.SurrogateDataMissing) as info:
+        generate_modes("NRHybSur3dq8_CCE", 2.0, 0.0, 0.0)
+    message = str(info.value)
+    assert "NRHybSur3dq8_CCE.h5" in message
+    assert "surrogate_downloads" in message  # gwsurrogate's download directory
+    assert "MEMFORECAST_SURROGATE_DIR" in message and "zenodo" in message
+
+
+@pytest.mark.needs_surrogate_data
+@pytest.mark.skipif(not surrogate_present, reason="needs the NRHybSur3dq8_CCE data file (cannot be downloaded here)")
+def test_surrogate_modes_follow_the_convention():
+    times, modes = generate_modes("NRHybSur3dq8_CCE", 2.0, 0.3, 0.3)
+    assert (2, 0) not in modes and all(m > 0 for _, m in modes)
+    assert abs(times[np.argmax(np.abs(modes[(2, 2)]))]) <= waveforms.DEFAULT_DT
+    _, eob = generate_modes("SEOBNRv5HM", 2.0, 0.3, 0.3)
+    assert np.abs(modes[(2, 2)]).max() == pytest.approx(np.abs(eob[(2, 2)]).max(), rel=0.03)
