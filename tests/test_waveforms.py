@@ -126,3 +126,24 @@ def test_surrogate_modes_follow_the_convention():
     assert abs(times[np.argmax(np.abs(modes[(2, 2)]))]) <= waveforms.DEFAULT_DT
     _, eob = generate_modes("SEOBNRv5HM", 2.0, 0.3, 0.3)
     assert np.abs(modes[(2, 2)]).max() == pytest.approx(np.abs(eob[(2, 2)]).max(), rel=0.03)
+
+
+@pytest.mark.parametrize("model", ["SEOBNRv5HM", "IMRPhenomTHM"])
+def test_orbital_phase_is_zero_at_the_peak(model):
+    """phi_ref is measured from the orbital phase at t = 0: h22(0) ~ -|h22| (LAL sign), h33 on a fixed branch."""
+    for q, chi in ((1.5, 0.0), (3.0, 0.6), (8.0, -0.6)):
+        times, modes = generate_modes(model, q, chi, chi)
+        i = np.searchsorted(times, 0.0)
+        assert abs(np.angle(-modes[(2, 2)][i])) < 0.3
+        assert abs(np.angle(modes[(3, 3)][i]) + 0.5) < 0.8  # near -0.5 rad at the peak
+
+
+def test_backends_share_the_phase_convention():
+    """At the peak, the relative phase of (3,3) and (2,2) agrees between SEOBNRv5HM and IMRPhenomTHM."""
+    for q, chi in ((2.0, 0.2), (5.0, -0.3)):
+        rel = []
+        for model in ("SEOBNRv5HM", "IMRPhenomTHM"):
+            times, modes = generate_modes(model, q, chi, chi)
+            i = np.searchsorted(times, 0.0)
+            rel.append(np.angle(modes[(3, 3)][i] / modes[(2, 2)][i] ** 1.5))
+        assert abs(np.angle(np.exp(1j * (rel[0] - rel[1])))) < 0.3

@@ -106,8 +106,45 @@ def planck_taper(times, t_start, t_rise):
     return window
 
 
+def orbital_phase(times, h22):
+    """Orbital phase ``Phi(t)`` with ``Phi(0) = 0``, continuous in time, from the (2,2) mode.
+
+    With ``h22 ~ -|h22| exp(-2 i Phi)`` (LAL's leading-order sign) the orbital
+    phase is ``Phi = -arg(-h22) / 2`` up to a multiple of pi, unwrapped in time.
+    """
+    phi = -0.5 * np.unwrap(np.angle(-np.asarray(h22)))
+    return phi - float(np.interp(0.0, times, phi))
+
+
+def _orbital_branch_flip(times, modes, phi):
+    """Whether the odd-m modes sit on the other branch of ``Phi`` (mod pi).
+
+    In the early inspiral the leading-order odd modes of LAL's convention,
+    ``h33 ~ +|h33| exp(-3 i Phi)`` and ``h21 ~ +|h21| exp(-i Phi)`` (as
+    SEOBNRv5HM gives them), are real and positive once ``exp(i m Phi)`` is
+    divided out; a model whose orbit starts half a turn away shows them
+    negative.  The stronger of the two decides.
+    """
+    early = slice(0, max(2, len(times) // 20))
+    best = None
+    for (l, m) in ((3, 3), (2, 1)):
+        if (l, m) not in modes:
+            continue
+        c = np.mean(np.asarray(modes[(l, m)])[early] * np.exp(1j * m * phi[early]))
+        if best is None or abs(c) > abs(best):
+            best = c
+    return best is not None and best.real < 0
+
+
 def align_and_cut(times, modes, n_cycles=PAPER_N_CYCLES):
-    """Put t = 0 at the peak of ``|h22|`` and keep the last ``n_cycles`` before it.
+    """Put t = 0 at the peak of ``|h22|``, orbital phase 0 there, keep ``n_cycles`` before it.
+
+    The source frame is rotated about the orbital axis, ``h_lm -> h_lm
+    exp(i m alpha)`` with ``alpha`` the orbital phase at the peak
+    (:func:`orbital_phase`, with the odd-m modes deciding its branch mod pi,
+    :func:`_orbital_branch_flip`), so that ``phi_ref`` is the same angle for
+    every backend and every parameter: the observer's azimuth ``pi/2 - phi_ref``
+    is measured from the binary's orbital phase at the peak.
 
     Parameters
     ----------
@@ -125,6 +162,13 @@ def align_and_cut(times, modes, n_cycles=PAPER_N_CYCLES):
         same window can be applied to the memory rate (DESIGN.md §2).
     """
     times = np.asarray(times, dtype=float) - peak_time(times, modes[(2, 2)])
+    phi = orbital_phase(times, modes[(2, 2)])
+    phi_raw = -0.5 * np.unwrap(np.angle(-np.asarray(modes[(2, 2)])))
+    alpha = float(phi_raw[0] - phi[0])  # the raw phase at the peak
+    # rotate so that Phi(0) = 0: h_lm exp(i m alpha); then fix the branch mod pi
+    modes = {(l, m): np.asarray(h) * np.exp(1j * m * alpha) for (l, m), h in modes.items()}
+    if _orbital_branch_flip(times, modes, phi):
+        modes = {(l, m): h * (-1.0) ** m for (l, m), h in modes.items()}
     h22 = modes[(2, 2)]
     t_start = times[0] if n_cycles is None else segment_start(times, h22, n_cycles)
     keep = times >= t_start - (times[1] - times[0])
