@@ -1,0 +1,358 @@
+"""Offline grid builder: configuration, chunks, executors, resume, merge.
+
+The grid covers ``(q, chi1z, chi2z)`` nodes, one waveform each, and for each
+node every mass of the mass axis (modes in geometric units serve all
+masses).  Work is split into chunks of nodes; each chunk is written as its
+own Parquet part in ``<out>.parts/`` as soon as it is done, so a killed build
+resumes (``resume=True``) without recomputing finished chunks.  Chunks run on
+a local process pool or, given a scheduler address, on a Dask cluster; the
+merged file depends on the content only (same data checksum either way).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import logging
+import math
+import os
+import subprocess
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import __version__
+from . import schema
+from .layout import make_layout, pack_hermitian
+from .sky import GROUPS
+
+logger = logging.getLogger(__name__)
+
+
+def _axis(spec):
+    """Axis values from ``{"start", "stop", "num", "spacing": "linear"|"log"}`` or a list."""
+    if isinstance(spec, (list, tuple)):
+        return np.asarray(spec, dtype=float)
+    start, stop, num = float(spec["start"]), float(spec["stop"]), int(spec["num"])
+    if spec.get("spacing", "linear") == "log":
+        return np.geomspace(start, stop, num)
+    return np.linspace(start, stop, num)
+
+
+@dataclass
+class GridConfig:
+    """Everything that determines a grid's content.
+
+    Attributes
+    ----------
+    waveform, modes, memory_terms : str
+        Model, ``"all"`` or ``"22"``, ``"all"`` or ``"22"``.
+    dt : float
+        Waveform sampling [M].
+    n_cycles : float
+        Segment: (2,2) cycles before the peak (the paper's convention).
+    galactic : bool
+        Include the Galactic confusion noise (for ``observation_years``).
+    observation_years : float
+    tdi : str
+        "2.0" or "1.5" (label only: identical SNRs for a static equal-arm constellation).
+    f_min_hz, f_max_hz : float
+        Band.
+    log10_mass, q, chi1z, chi2z : dict or list
+        Axes (see :func:`_axis`).
+    ranks : dict
+        Sky-basis ranks ``{"AE": {"22", "memory", "higher"}, "T": {...}}``.
+    sky : dict
+        Factorisation sampling: ``n_sky``, ``n_f``, ``n_lon``, ``n_lat``, ``n_rotation``.
+    nodes_per_chunk : int
+    """
+
+    waveform: str = "SEOBNRv5HM"
+    modes: str = "all"
+    memory_terms: str = "all"
+    dt: float = 0.5
+    n_cycles: float = 10.0
+    galactic: bool = False
+    observation_years: float = 4.0
+    tdi: str = "2.0"
+    f_min_hz: float = 1e-4
+    f_max_hz: float = 1e-1
+    log10_mass: dict = field(default_factory=lambda: {"start": 4.0, "stop": 8.0, "num": 25})
+    q: dict = field(default_factory=lambda: {"start": 1.0, "stop": 10.0, "num": 9, "spacing": "log"})
+    chi1z: dict = field(default_factory=lambda: {"start": -0.99, "stop": 0.99, "num": 7})
+    chi2z: dict = field(default_factory=lambda: {"start": -0.99, "stop": 0.99, "num": 7})
+    ranks: dict = field(default_factory=lambda: {"AE": {"22": 6, "memory": 5, "higher": 3},
+                                                 "T": {"22": 4, "memory": 3, "higher": 2}})
+    sky: dict = field(default_factory=lambda: {"n_sky": 3000, "n_f": 1000, "n_lon": 96, "n_lat": 49,
+                                               "n_rotation": 4096})
+    nodes_per_chunk: int = 7
+
+    @classmethod
+    def from_toml(cls, path):
+        """Read a configuration from a TOML file (keys as the attributes)."""
+        import tomllib
+
+        with open(path, "rb") as handle:
+            data = tomllib.load(handle)
+        return cls.from_dict(data)
+
+    @classmethod
+    def from_dict(cls, data):
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"unknown grid configuration key(s) {unknown}; known keys: {sorted(known)}")
+        return cls(**data)
+
+    def to_dict(self):
+        return dataclasses.asdict(self)
+
+    def digest(self):
+        """Short hash of the configuration (parts of another configuration are never reused)."""
+        return hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()[:16]
+
+    def axes(self):
+        """The four axes as arrays: log10 mass, q, chi1z, chi2z."""
+        axes = [_axis(self.log10_mass), _axis(self.q), _axis(self.chi1z), _axis(self.chi2z)]
+        for name, values in zip(("log10_mass", "q", "chi1z", "chi2z"), axes):
+            if values.size < 2 or np.any(np.diff(values) <= 0):
+                raise ValueError(f"grid axis {name} must have at least 2 increasing values, got {values}")
+        if axes[1][0] < 1.0:
+            raise ValueError(f"grid axis q must start at >= 1, got {axes[1][0]}")
+        if np.any(np.abs(axes[2]) > 1) or np.any(np.abs(axes[3]) > 1):
+            raise ValueError("grid spin axes must lie in [-1, 1]")
+        return axes
+
+    def layouts(self):
+        from ..waveforms import model_modes
+
+        modes = model_modes(self.waveform, self.modes)
+        return {g: make_layout(modes, int(r["22"]), int(r["memory"]), int(r["higher"])) for g, r in self.ranks.items()}
+
+    def nodes(self):
+        """All (iq, i1, i2) node indices, in storage order."""
+        _, q, c1, c2 = self.axes()
+        return [(a, b, c) for a in range(q.size) for b in range(c1.size) for c in range(c2.size)]
+
+    def chunks(self):
+        """Lists of node indices, ``nodes_per_chunk`` each."""
+        nodes = self.nodes()
+        size = max(1, int(self.nodes_per_chunk))
+        return [nodes[i:i + size] for i in range(0, len(nodes), size)]
+
+
+def _basis_payload(factorization):
+    return {"f_hz": factorization.f_hz, "rms": factorization.rms, "right": factorization.right}
+
+
+def compute_node(config, factorization, iq, i1, i2):
+    """Data rows of one (q, chi1z, chi2z) node: every mass of the axis."""
+    from ..snr import prepare_signal
+    from .tables import gram_tables
+
+    log_mass, q_axis, c1_axis, c2_axis = config.axes()
+    q, chi1, chi2 = float(q_axis[iq]), float(c1_axis[i1]), float(c2_axis[i2])
+    signal = prepare_signal(config.waveform, q, chi1, chi2, config.modes, config.memory_terms, config.n_cycles,
+                            None, None, config.dt)
+    layouts = config.layouts()
+    masses = 10.0 ** log_mass
+    grams = gram_tables(signal, masses, factorization, layouts, config.galactic, config.observation_years,
+                        config.f_min_hz, config.f_max_hz)
+    ae = grams["AE"]
+    # normalisation: the first-rank diagonal of every mode (incl. memory) in A/E
+    first = [i for i, r in enumerate(layouts["AE"].slot_rank) if r == 0]
+    norm = np.real(ae[:, first, first]).sum(axis=1)
+    rows = {
+        "q": np.full(masses.size, q), "chi1z": np.full(masses.size, chi1), "chi2z": np.full(masses.size, chi2),
+        "log10_mass": log_mass.copy(), "log_norm": np.log(norm),
+        "gram_ae": pack_hermitian(ae / norm[:, None, None]).astype(np.float32),
+        "gram_t": pack_hermitian(grams["T"] / norm[:, None, None]).astype(np.float32),
+    }
+    return rows, signal.terms_used
+
+
+def _part_path(parts_dir, index):
+    return os.path.join(parts_dir, f"part-{index:05d}.parquet")
+
+
+def build_chunk(config_dict, basis, index, nodes, parts_dir):
+    """Compute one chunk and write it as a Parquet part (atomically). Runs in a worker."""
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    from .sky import SkyFactorization
+
+    config = GridConfig.from_dict(config_dict)
+    factorization = SkyFactorization(basis["f_hz"], basis["rms"], basis["right"], {})
+    parts = [compute_node(config, factorization, *node) for node in nodes]
+    columns = {name: np.concatenate([p[0][name] for p in parts]) for name in schema.DATA_COLUMNS}
+    import pyarrow.parquet as pq
+
+    table = schema.to_arrow(columns).replace_schema_metadata({
+        b"memforecast.part": json.dumps({"index": index, "config": config.digest(),
+                                         "terms_used": list(parts[0][1])}).encode()})
+    path = _part_path(parts_dir, index)
+    tmp = f"{path}.tmp-{os.getpid()}"
+    pq.write_table(table, tmp)
+    os.replace(tmp, path)
+    return index
+
+
+def _valid_part(path, index, digest):
+    import pyarrow.parquet as pq
+
+    try:
+        meta = json.loads(pq.read_schema(path).metadata[b"memforecast.part"])
+    except Exception:
+        return False
+    return meta.get("index") == index and meta.get("config") == digest
+
+
+def _git_commit():
+    try:
+        here = os.path.dirname(os.path.abspath(__file__))
+        out = subprocess.run(["git", "-C", here, "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10)
+        return out.stdout.strip() or "unknown"
+    except Exception:
+        return "unknown"
+
+
+def build_grid(config, out, workers=None, scheduler=None, resume=False, progress=None):
+    """Build a grid file.
+
+    Parameters
+    ----------
+    config : GridConfig
+    out : str
+        Output Parquet path; parts go to ``out + ".parts"``.
+    workers : int, optional
+        Local processes (default: all cores); ignored with ``scheduler``.
+    scheduler : str, optional
+        Address of a dask.distributed scheduler.
+    resume : bool
+        Keep finished parts of an interrupted build of the same configuration.
+    progress : callable, optional
+        ``progress(done, total)`` after each chunk (the CLI draws a bar).
+
+    Returns
+    -------
+    dict
+        The grid's metadata (with its data checksum).
+    """
+    from .sky import build_factorization
+
+    start = time.time()
+    config.axes()
+    layouts = config.layouts()
+    parts_dir = f"{out}.parts"
+    if os.path.isdir(parts_dir) and not resume:
+        stale = [f for f in os.listdir(parts_dir) if f.endswith(".parquet")]
+        if stale:
+            raise FileExistsError(
+                f"{parts_dir} holds {len(stale)} parts of an earlier build: pass --resume to continue it, "
+                "or delete the directory to start afresh"
+            )
+    os.makedirs(parts_dir, exist_ok=True)
+    ranks = {g: max(layouts[g].ranks) for g in GROUPS}
+    logger.info("computing the sky factorisation (ranks %s)", ranks)
+    factorization = build_factorization(ranks, n_sky=config.sky["n_sky"], n_f=config.sky["n_f"],
+                                        n_lon=config.sky["n_lon"], n_lat=config.sky["n_lat"],
+                                        n_rotation=config.sky["n_rotation"], f_min_hz=config.f_min_hz,
+                                        f_max_hz=config.f_max_hz)
+    basis = _basis_payload(factorization)
+    chunks = config.chunks()
+    digest = config.digest()
+    todo = [i for i in range(len(chunks)) if not (resume and _valid_part(_part_path(parts_dir, i), i, digest))]
+    done = len(chunks) - len(todo)
+    if progress:
+        progress(done, len(chunks))
+    config_dict = config.to_dict()
+    if scheduler:
+        from dask.distributed import Client, as_completed
+
+        with Client(scheduler) as client:
+            futures = [client.submit(build_chunk, config_dict, basis, i, chunks[i], parts_dir, pure=False)
+                       for i in todo]
+            for future in as_completed(futures):
+                future.result()
+                done += 1
+                if progress:
+                    progress(done, len(chunks))
+    elif todo:
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        workers = workers or os.cpu_count() or 1
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            futures = [pool.submit(build_chunk, config_dict, basis, i, chunks[i], parts_dir) for i in todo]
+            for future in as_completed(futures):
+                future.result()
+                done += 1
+                if progress:
+                    progress(done, len(chunks))
+    meta = merge_parts(config, out, parts_dir, len(chunks), factorization, layouts)
+    logger.info("grid %s built in %.0f s", out, time.time() - start)
+    return meta
+
+
+def merge_parts(config, out, parts_dir, n_chunks, factorization, layouts):
+    """Merge finished parts into the grid file (sorted by node, then mass)."""
+    import pyarrow.parquet as pq
+
+    from ..waveforms import model_version
+
+    tables = []
+    terms_used = None
+    for i in range(n_chunks):
+        path = _part_path(parts_dir, i)
+        table = pq.read_table(path)
+        terms_used = json.loads(table.schema.metadata[b"memforecast.part"])["terms_used"]
+        tables.append(schema.from_arrow(table))
+    columns = {name: np.concatenate([t[name] for t in tables]) for name in schema.DATA_COLUMNS}
+    order = np.lexsort((columns["log10_mass"], columns["chi2z"], columns["chi1z"], columns["q"]))
+    columns = {name: values[order] for name, values in columns.items()}
+    aux = {
+        "sky_lon": factorization.lon, "sky_lat": factorization.lat,
+        "rotation_times_s": factorization.rotation_times_s, "rotations": factorization.rotations,
+        "period_s": np.array([factorization.period_s]),
+        "reference_positions_m": factorization.reference_positions_m,
+    }
+    for group in GROUPS:
+        rank = max(layouts[group].ranks)
+        table = factorization.table[group][..., :rank]
+        aux[f"sky_{group}_re"] = table.real.astype(np.float32)
+        aux[f"sky_{group}_im"] = table.imag.astype(np.float32)
+    log_mass, q_axis, c1_axis, c2_axis = config.axes()
+    import lisaorbits
+
+    meta = {
+        "package_version": __version__,
+        "git_commit": _git_commit(),
+        "waveform": {"model": config.waveform, "version": model_version(config.waveform), "modes": config.modes,
+                     "mode_list": [list(m) for m in layouts["AE"].modes[:-1]], "memory_terms": config.memory_terms,
+                     "memory_terms_used": terms_used, "dt_M": config.dt},
+        "segment": f"{config.n_cycles:g} (2,2) cycles before peak to end of ringdown, Planck taper over one cycle",
+        "noise": {"model": "SciRD analytic (OMS 15 pm/rtHz, acceleration 3 fm/s^2/rtHz)", "tdi": config.tdi,
+                  "galactic": config.galactic, "observation_years": config.observation_years},
+        "band_hz": [config.f_min_hz, config.f_max_hz],
+        "axes": {
+            "log10_mass": {"values": log_mass.tolist(), "unit": "log10(M / Msun), detector-frame total mass",
+                           "interpolation": "linear"},
+            "q": {"values": q_axis.tolist(), "unit": "m1/m2 >= 1", "interpolation": "linear in ln q"},
+            "chi1z": {"values": c1_axis.tolist(), "unit": "dimensionless", "interpolation": "linear"},
+            "chi2z": {"values": c2_axis.tolist(), "unit": "dimensionless", "interpolation": "linear"},
+        },
+        "layout": {g: {"modes": [list(m) for m in layouts[g].modes], "ranks": list(layouts[g].ranks)}
+                   for g in GROUPS},
+        "representation": ("SNR^2 = sum_alpha gamma^H Q gamma / d_L^2; Q = exp(log_norm) * unpack(gram) at 1 Mpc; "
+                           "gamma from the sky tables (rank-R factorisation of T(f, k)), -2Y_lm harmonics and psi; "
+                           "positive-frequency mode spectra"),
+        "reference_distance_mpc": 1.0,
+        "orbits": {"generator": "lisaorbits.EqualArmlengthOrbits() (defaults)", "version": lisaorbits.__version__,
+                   "reference_time_s": 0.0, "period_s": factorization.period_s},
+        "sky": dict(config.sky),
+        # the configuration fixes the content; no timestamps, so rebuilt files compare equal
+        "build": {"config": config.to_dict()},
+    }
+    checksum = schema.write_grid(out, columns, aux, meta)
+    meta["data_checksum"] = checksum
+    return meta

@@ -1,0 +1,251 @@
+"""Grid lookups: load a grid, interpolate the intrinsic part, contract the angles.
+
+``load_grid(path=None)`` returns a :class:`SNRGrid`.  ``SNRGrid.snr(...)``
+takes arrays of binaries and returns ``(snr_tot, snr_mem)``.  Forecasts use
+the two-stage path: :meth:`SNRGrid.prepare` interpolates each catalogue
+event's Gram matrices once (multilinear in log10 M, ln q, chi1z, chi2z),
+:meth:`SNRGrid.evaluate` then contracts them with any number of extrinsic
+draws (distance exactly, angles exactly, sky through the tabulated
+factorisation).  Nothing here needs a waveform package or lisaorbits.
+
+Points outside the grid give NaN; they are counted per axis and a warning
+says how many.  Nothing is extrapolated.
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import math
+import os
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import strain
+from . import kernels
+from .layout import GroupLayout
+from .schema import read_grid
+
+logger = logging.getLogger(__name__)
+
+#: The shipped default grid (see grids/README.md).
+DEFAULT_GRID = os.path.join(os.path.dirname(__file__), "..", "..", "..", "grids", "default.parquet")
+AXES = ("mass", "q", "chi1z", "chi2z")
+
+
+class GridRangeWarning(UserWarning):
+    """Some points lie outside the grid and got NaN."""
+
+
+def default_grid_path():
+    """Path of the shipped default grid (``$MEMFORECAST_GRID`` overrides it)."""
+    path = os.environ.get("MEMFORECAST_GRID") or os.path.normpath(DEFAULT_GRID)
+    return path
+
+
+@dataclass
+class PreparedEvents:
+    """Intrinsic part of a set of events, ready for :meth:`SNRGrid.evaluate`.
+
+    Attributes
+    ----------
+    gram_ae, gram_t : ndarray
+        Packed Gram matrices at 1 Mpc, one row per event (NaN outside the grid).
+    status : ndarray of int8
+        0 inside; 1 + index into :data:`AXES` of the first axis out of range.
+    """
+
+    gram_ae: np.ndarray
+    gram_t: np.ndarray
+    status: np.ndarray
+
+    @property
+    def n_outside(self):
+        return int(np.count_nonzero(self.status))
+
+    def outside_by_axis(self):
+        """``{axis: count}`` of events outside the grid."""
+        return {AXES[i]: int(np.count_nonzero(self.status == i + 1)) for i in range(4)
+                if np.any(self.status == i + 1)}
+
+
+def _harmonic_tables(modes, n_iota=2049):
+    """``P_j(iota)`` and ``X_j(iota)`` of :mod:`memforecast.grid.tables` on a fine iota grid."""
+    iota = np.linspace(0.0, math.pi, n_iota)
+    p = np.empty((len(modes), n_iota))
+    x = np.empty((len(modes), n_iota))
+    for j, (l, m) in enumerate(modes):
+        if m == 0:
+            p[j] = 0.25 * math.sqrt(15.0 / (2.0 * math.pi)) * np.sin(iota) ** 2
+            x[j] = 0.0
+            continue
+        a_pos = np.real(strain.spin_weighted_harmonic(-2, l, m, iota, 0.0))
+        a_neg = np.real(strain.spin_weighted_harmonic(-2, l, -m, iota, 0.0))
+        p[j] = 0.5 * ((-1) ** l * a_neg + a_pos)
+        x[j] = 0.5 * ((-1) ** l * a_neg - a_pos)
+    return iota, p, x
+
+
+class SNRGrid:
+    """A loaded SNR grid.
+
+    Parameters
+    ----------
+    columns, aux, meta
+        As returned by :func:`memforecast.grid.schema.read_grid`.
+    path : str, optional
+    """
+
+    def __init__(self, columns, aux, meta, path=None):
+        self.meta = meta
+        self.path = path
+        self.checksum = meta["data_checksum"]
+        axes = meta["axes"]
+        self.log10_mass = np.asarray(axes["log10_mass"]["values"], dtype=float)
+        self.q = np.asarray(axes["q"]["values"], dtype=float)
+        self.chi1z = np.asarray(axes["chi1z"]["values"], dtype=float)
+        self.chi2z = np.asarray(axes["chi2z"]["values"], dtype=float)
+        shape = (self.q.size, self.chi1z.size, self.chi2z.size, self.log10_mass.size)
+        n = int(np.prod(shape))
+        if columns["log_norm"].size != n:
+            raise ValueError(f"grid {path!r} has {columns['log_norm'].size} rows, its axes need {n}")
+        self.log_norm = columns["log_norm"].reshape(shape)
+        self.gram_ae = columns["gram_ae"].reshape(shape + (-1,))
+        self.gram_t = columns["gram_t"].reshape(shape + (-1,))
+        self.layouts = {g: GroupLayout(tuple(tuple(m) for m in v["modes"]), tuple(v["ranks"]))
+                        for g, v in meta["layout"].items()}
+        modes = self.layouts["AE"].modes
+        self.mode_m = np.array([m for _, m in modes], dtype=np.float64)
+        self.iota_axis, self.harm_p, self.harm_x = _harmonic_tables(modes)
+        self.sky = {g: (np.ascontiguousarray(aux[f"sky_{g}_re"], dtype=np.float64),
+                        np.ascontiguousarray(aux[f"sky_{g}_im"], dtype=np.float64)) for g in ("AE", "T")}
+        lon, lat = aux["sky_lon"], aux["sky_lat"]
+        self.dlon = float(lon[1] - lon[0])
+        self.lat0 = float(lat[0])
+        self.dlat = float(lat[1] - lat[0])
+        self.rotation_times = np.ascontiguousarray(aux["rotation_times_s"], dtype=np.float64)
+        self.rotations = np.ascontiguousarray(aux["rotations"], dtype=np.float64)
+        self.period = float(aux["period_s"][0])
+        self._slots = {g: (self.layouts[g].slot_mode.astype(np.int64), self.layouts[g].slot_rank.astype(np.int64))
+                       for g in ("AE", "T")}
+
+    # -- ranges ------------------------------------------------------------
+    @property
+    def mass_range_msun(self):
+        return float(10 ** self.log10_mass[0]), float(10 ** self.log10_mass[-1])
+
+    def describe(self):
+        """One line: model, modes, noise and ranges."""
+        w, n = self.meta["waveform"], self.meta["noise"]
+        lo, hi = self.mass_range_msun
+        return (f"{w['model']} {w['version']} modes={w['modes']} memory={w['memory_terms']} TDI {n['tdi']} "
+                f"galactic={n['galactic']} M=[{lo:.3g}, {hi:.3g}] Msun q=[{self.q[0]:g}, {self.q[-1]:g}] "
+                f"chi=[{self.chi1z[0]:g}, {self.chi1z[-1]:g}] checksum {self.checksum[:12]}")
+
+    # -- stage 1 -----------------------------------------------------------
+    def prepare(self, mass_msun, q, chi1z, chi2z, warn=True):
+        """Interpolate the intrinsic part of each event once.
+
+        Parameters
+        ----------
+        mass_msun, q, chi1z, chi2z : array_like
+            Detector-frame total mass [Msun], mass ratio >= 1, aligned spins.
+        warn : bool
+            Warn (:class:`GridRangeWarning`) when events are outside the grid.
+
+        Returns
+        -------
+        PreparedEvents
+        """
+        mass, q, chi1z, chi2z = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (mass_msun, q, chi1z, chi2z)))
+        n = mass.size
+        with np.errstate(divide="ignore", invalid="ignore"):
+            log_mass = np.log10(mass.ravel())
+            log_q = np.log(q.ravel())
+        out_ae = np.empty((n, self.gram_ae.shape[-1]))
+        out_t = np.empty((n, self.gram_t.shape[-1]))
+        status = np.empty(n, dtype=np.int8)
+        kernels.prepare_events(log_mass, log_q, np.ascontiguousarray(chi1z.ravel()), np.ascontiguousarray(chi2z.ravel()),
+                               self.log10_mass, np.log(self.q), self.chi1z, self.chi2z, self.gram_ae, self.gram_t,
+                               self.log_norm, out_ae, out_t, status)
+        prepared = PreparedEvents(out_ae, out_t, status)
+        if warn and prepared.n_outside:
+            counts = ", ".join(f"{k}: {v}" for k, v in prepared.outside_by_axis().items())
+            warnings.warn(f"{prepared.n_outside} of {n} points lie outside the grid and got NaN ({counts}); "
+                          f"grid covers M=[{self.mass_range_msun[0]:.3g}, {self.mass_range_msun[1]:.3g}] Msun, "
+                          f"q=[{self.q[0]:g}, {self.q[-1]:g}], chi1z, chi2z=[{self.chi1z[0]:g}, {self.chi1z[-1]:g}]",
+                          GridRangeWarning, stacklevel=2)
+        return prepared
+
+    # -- stage 2 -----------------------------------------------------------
+    def evaluate(self, prepared, event, distance_mpc, inclination, phase, psi, ecliptic_longitude,
+                 ecliptic_latitude, t_c=0.0):
+        """SNR_tot and SNR_mem of extrinsic draws of prepared events.
+
+        Parameters
+        ----------
+        prepared : PreparedEvents
+        event : array_like of int
+            Index of each draw's event in ``prepared``.
+        distance_mpc, inclination, phase, psi, ecliptic_longitude, ecliptic_latitude, t_c : array_like
+            Per draw [Mpc, rad, rad, rad, rad, rad, s].
+
+        Returns
+        -------
+        snr_tot, snr_mem : ndarray
+        """
+        arrays = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in
+                                       (distance_mpc, inclination, phase, psi, ecliptic_longitude,
+                                        ecliptic_latitude, t_c)))
+        event = np.broadcast_to(np.asarray(event, dtype=np.int64), arrays[0].shape).ravel()
+        d, iota, phi, psi_, lon, lat, tc = (np.ascontiguousarray(a.ravel()) for a in arrays)
+        if np.any(d <= 0) or np.any(~np.isfinite(d)):
+            raise ValueError("distance_mpc must be finite and > 0 for every draw")
+        if np.any((iota < 0) | (iota > math.pi)):
+            raise ValueError("inclination must lie in [0, pi] rad for every draw")
+        if event.size and (event.min() < 0 or event.max() >= prepared.status.size):
+            raise ValueError(f"event indices must lie in [0, {prepared.status.size}), got {event.min()}..{event.max()}")
+        out_tot = np.empty(d.size)
+        out_mem = np.empty(d.size)
+        kernels.evaluate_draws(event, d, iota, phi, psi_, lon, lat, tc, prepared.gram_ae, prepared.gram_t,
+                               *self._slots["AE"], *self._slots["T"], self.mode_m, self.iota_axis, self.harm_p,
+                               self.harm_x, *self.sky["AE"], *self.sky["T"], self.dlon, self.lat0, self.dlat,
+                               self.rotation_times, self.rotations, self.period, out_tot, out_mem)
+        shape = arrays[0].shape
+        return out_tot.reshape(shape), out_mem.reshape(shape)
+
+    # -- one shot ----------------------------------------------------------
+    def snr(self, mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi, ra, dec, t_c=0.0):
+        """SNR_tot and SNR_mem of binaries (arrays broadcast together; ICRS ra, dec [rad])."""
+        from ..response import equatorial_to_ecliptic
+
+        arrays = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in
+                                       (mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi, ra, dec, t_c)))
+        shape = arrays[0].shape
+        flat = [a.ravel() for a in arrays]
+        lon, lat = equatorial_to_ecliptic(flat[8], flat[9])
+        prepared = self.prepare(*flat[:4])
+        tot, mem = self.evaluate(prepared, np.arange(flat[0].size), flat[4], flat[5], flat[6], flat[7],
+                                 np.atleast_1d(lon), np.atleast_1d(lat), flat[10])
+        return tot.reshape(shape), mem.reshape(shape)
+
+
+@functools.lru_cache(maxsize=4)
+def _load_cached(path, mtime):
+    columns, aux, meta = read_grid(path)
+    return SNRGrid(columns, aux, meta, path)
+
+
+def load_grid(path=None):
+    """Load (and verify) a grid; ``None`` or ``"default"`` is the shipped default grid."""
+    if path in (None, "default"):
+        path = default_grid_path()
+        if not os.path.isfile(path):
+            raise FileNotFoundError(
+                f"the shipped default grid is missing at {path}; it comes with the repository "
+                "(grids/default.parquet, see grids/README.md for the command that rebuilds it)"
+            )
+    path = os.path.abspath(path)
+    return _load_cached(path, os.path.getmtime(path))

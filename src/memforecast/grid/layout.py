@@ -1,0 +1,84 @@
+"""The slot layout of a grid's Gram tables: which mode and basis rank each row is.
+
+A channel group's Gram matrix runs over *slots* ``(mode, n)``: mode ``j`` of
+the grid (the oscillatory m > 0 modes, then the memory) times the sky basis
+function ``n < rank(j)``.  The dominant (2,2) mode and the memory get the
+group's full rank, the higher modes a lower one (their share of the SNR is
+small; DESIGN.md §3).  Matrices are Hermitian and stored as the upper
+triangle, row by row, real parts then imaginary parts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+MEMORY = (2, 0)
+
+
+@dataclass(frozen=True)
+class GroupLayout:
+    """Slots of one channel group.
+
+    Attributes
+    ----------
+    modes : tuple of (l, m)
+        Grid modes, memory last as (2, 0).
+    ranks : tuple of int
+        Sky-basis rank of each mode.
+    """
+
+    modes: tuple
+    ranks: tuple
+
+    @property
+    def slot_mode(self):
+        """Index into ``modes`` of every slot."""
+        return np.repeat(np.arange(len(self.modes)), self.ranks)
+
+    @property
+    def slot_rank(self):
+        """Basis index ``n`` of every slot."""
+        return np.concatenate([np.arange(r) for r in self.ranks])
+
+    @property
+    def size(self):
+        """Number of slots ``D``."""
+        return int(sum(self.ranks))
+
+    @property
+    def packed_size(self):
+        """Floats per packed Hermitian matrix: ``D (D + 1)`` (real + imaginary upper triangle)."""
+        d = self.size
+        return d * (d + 1)
+
+    @property
+    def memory_slots(self):
+        """Slice of the memory's slots (they are the last ones)."""
+        return slice(self.size - self.ranks[-1], self.size)
+
+
+def make_layout(modes, ranks_22, ranks_memory, ranks_higher):
+    """Group layout with rank ``ranks_22`` for (2,2), ``ranks_memory`` for memory, ``ranks_higher`` otherwise."""
+    osc = tuple(tuple(lm) for lm in modes)
+    ranks = tuple(ranks_22 if lm == (2, 2) else ranks_higher for lm in osc) + (ranks_memory,)
+    return GroupLayout(osc + (MEMORY,), ranks)
+
+
+def pack_hermitian(matrix):
+    """Upper triangle of a Hermitian matrix: real parts then imaginary parts."""
+    rows, cols = np.triu_indices(matrix.shape[-1])
+    upper = matrix[..., rows, cols]
+    return np.concatenate([upper.real, upper.imag], axis=-1)
+
+
+def unpack_hermitian(packed, size):
+    """Inverse of :func:`pack_hermitian`."""
+    rows, cols = np.triu_indices(size)
+    n = rows.size
+    upper = packed[..., :n] + 1j * packed[..., n:]
+    out = np.zeros(packed.shape[:-1] + (size, size), dtype=complex)
+    out[..., rows, cols] = upper
+    out[..., cols, rows] = np.conj(upper)
+    return out

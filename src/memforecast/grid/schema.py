@@ -1,0 +1,178 @@
+"""Parquet layout of an SNR grid, its metadata, and the checks made on loading.
+
+A grid file is one Parquet table, one row per (q, chi1z, chi2z, mass) node:
+
+============  ===========================  =========================================
+column        type                         content
+============  ===========================  =========================================
+q             float64                      mass ratio m1/m2
+chi1z, chi2z  float64                      aligned spins
+log10_mass    float64                      log10 of the detector-frame total mass [Msun]
+log_norm      float64                      ln N, the Gram normalisation at d_L = 1 Mpc
+gram_ae       fixed_size_list<float32>     packed Hermitian Gram matrix of A/E over N
+gram_t        fixed_size_list<float32>     same for T
+============  ===========================  =========================================
+
+The schema metadata holds ``memforecast.meta`` (JSON: format and version,
+package version and git commit, waveform model and version, modes, memory
+terms, noise model, band, segment, axes and units, build arguments, layout,
+the data checksum) and ``memforecast.aux`` (the sky and rotation tables,
+serialised deterministically).  The checksum is the SHA-256 of the data
+columns and the auxiliary tables in a fixed order: it depends on the
+content only, so grids built by different executors compare equal.
+"""
+
+from __future__ import annotations
+
+import base64
+import hashlib
+import json
+import os
+
+import numpy as np
+
+FORMAT = "memforecast-snr-grid"
+FORMAT_VERSION = 1
+META_KEY = b"memforecast.meta"
+AUX_KEY = b"memforecast.aux"
+DATA_COLUMNS = ("q", "chi1z", "chi2z", "log10_mass", "log_norm", "gram_ae", "gram_t")
+
+
+class GridFileError(ValueError):
+    """A grid file that cannot be trusted or read."""
+
+
+def encode_arrays(arrays):
+    """Deterministic text encoding of named arrays (JSON header + base64 bytes)."""
+    header = []
+    chunks = []
+    for name in sorted(arrays):
+        a = np.ascontiguousarray(arrays[name])
+        header.append({"name": name, "dtype": a.dtype.str, "shape": list(a.shape)})
+        chunks.append(a.tobytes())
+    payload = {"arrays": header, "data": base64.b64encode(b"".join(chunks)).decode("ascii")}
+    return json.dumps(payload, sort_keys=True).encode()
+
+
+def decode_arrays(blob):
+    """Inverse of :func:`encode_arrays`."""
+    payload = json.loads(blob)
+    data = base64.b64decode(payload["data"])
+    out = {}
+    offset = 0
+    for item in payload["arrays"]:
+        dtype = np.dtype(item["dtype"])
+        count = int(np.prod(item["shape"])) if item["shape"] else 1
+        size = count * dtype.itemsize
+        out[item["name"]] = np.frombuffer(data, dtype=dtype, count=count, offset=offset).reshape(item["shape"])
+        offset += size
+    return out
+
+
+def data_checksum(columns, aux_blob):
+    """SHA-256 of the data columns (fixed order, fixed dtypes) and the auxiliary tables."""
+    digest = hashlib.sha256()
+    for name in DATA_COLUMNS:
+        digest.update(name.encode())
+        digest.update(np.ascontiguousarray(columns[name]).tobytes())
+    digest.update(aux_blob)
+    return digest.hexdigest()
+
+
+def to_arrow(columns):
+    """Arrow table of the data columns."""
+    import pyarrow as pa
+
+    fields = []
+    for name in ("q", "chi1z", "chi2z", "log10_mass", "log_norm"):
+        fields.append(pa.array(np.asarray(columns[name], dtype=np.float64)))
+    for name in ("gram_ae", "gram_t"):
+        values = np.ascontiguousarray(columns[name], dtype=np.float32)
+        fields.append(pa.FixedSizeListArray.from_arrays(pa.array(values.ravel()), values.shape[1]))
+    return pa.Table.from_arrays(fields, names=list(DATA_COLUMNS))
+
+
+def from_arrow(table):
+    """Data columns as numpy arrays from an Arrow table."""
+    out = {}
+    for name in ("q", "chi1z", "chi2z", "log10_mass", "log_norm"):
+        out[name] = table.column(name).to_numpy().astype(np.float64)
+    for name in ("gram_ae", "gram_t"):
+        column = table.column(name).combine_chunks()
+        width = column.type.list_size
+        out[name] = column.flatten().to_numpy().astype(np.float32).reshape(-1, width)
+    return out
+
+
+def write_grid(path, columns, aux, meta):
+    """Write a grid file atomically (temporary file, then rename).
+
+    Returns
+    -------
+    str
+        The data checksum stored in the metadata.
+    """
+    import pyarrow.parquet as pq
+
+    aux_blob = encode_arrays(aux)
+    meta = dict(meta)
+    meta["format"] = FORMAT
+    meta["format_version"] = FORMAT_VERSION
+    meta["data_checksum"] = data_checksum(columns, aux_blob)
+    table = to_arrow(columns)
+    table = table.replace_schema_metadata({META_KEY: json.dumps(meta, sort_keys=True).encode(), AUX_KEY: aux_blob})
+    tmp = f"{path}.tmp-{os.getpid()}"
+    pq.write_table(table, tmp, compression="zstd", row_group_size=4096)
+    os.replace(tmp, path)
+    return meta["data_checksum"]
+
+
+def read_grid(path):
+    """Read and verify a grid file.
+
+    Returns
+    -------
+    columns, aux, meta
+
+    Raises
+    ------
+    GridFileError
+        If the file is not a readable Parquet file, is not a memforecast grid,
+        has a format version this package cannot read, or fails its checksum.
+    """
+    import pyarrow.parquet as pq
+
+    if not os.path.isfile(path):
+        raise GridFileError(f"no grid file at {path!r}")
+    try:
+        table = pq.read_table(path)
+    except Exception as error:  # pyarrow raises several types for broken files
+        raise GridFileError(
+            f"{path!r} is not a readable Parquet file ({error}); it may be truncated or corrupt: rebuild it with "
+            "`memforecast build-grid` or restore it from the repository"
+        ) from error
+    metadata = table.schema.metadata or {}
+    if META_KEY not in metadata or AUX_KEY not in metadata:
+        raise GridFileError(f"{path!r} is a Parquet file but not a memforecast SNR grid (no memforecast metadata)")
+    meta = json.loads(metadata[META_KEY])
+    if meta.get("format") != FORMAT:
+        raise GridFileError(f"{path!r} has format {meta.get('format')!r}, not {FORMAT!r}")
+    version = meta.get("format_version")
+    if version != FORMAT_VERSION:
+        raise GridFileError(
+            f"{path!r} has grid format version {version!r}; this memforecast reads version {FORMAT_VERSION}: "
+            "rebuild the grid with this version or install the memforecast that wrote it"
+        )
+    aux_blob = metadata[AUX_KEY]
+    try:
+        columns = from_arrow(table)
+        aux = decode_arrays(aux_blob)
+    except Exception as error:
+        raise GridFileError(f"{path!r}: grid columns or tables cannot be decoded ({error})") from error
+    checksum = data_checksum(columns, aux_blob)
+    if checksum != meta.get("data_checksum"):
+        raise GridFileError(
+            f"{path!r} fails its data checksum (stored {meta.get('data_checksum')}, computed {checksum}): the file "
+            "was modified or damaged; rebuild it or restore it from the repository"
+        )
+    return columns, aux, meta

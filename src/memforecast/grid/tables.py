@@ -1,0 +1,91 @@
+"""Gram tables of one binary over the mass axis (the grid's content).
+
+For the modes' positive-frequency spectra ``F_j(f) = FT(conj h_lm)(f)``
+(for f > 0 a m > 0 mode in LAL's convention, ``h_lm ~ exp(-i m Phi)``,
+contributes through its conjugate only, to 0.5 % in SNR above 5e4 Msun and
+far less where the SNR is large; memforecast's measurement, see
+grids/README.md) and the memory ``F_mem = FT(h20)``, the polarizations are
+(DESIGN.md §2-3)::
+
+    H+ = sum_j P_j(iota) e^{-i m_j phi'} F_j,   Hx = i sum_j X_j(iota) e^{-i m_j phi'} F_j
+    P_j = ((-1)^l a_{l,-m} + a_lm) / 2,        X_j = ((-1)^l a_{l,-m} - a_lm) / 2
+
+with ``-2Y_lm(iota, phi') = a_lm(iota) e^{i m phi'}``, ``phi' = pi/2 - phi_ref``
+(memory: ``P = a_20``, ``X = 0``).  With ``T ~ sum_n U_n(k) V_n(f)`` each
+channel is ``A = sum_{j,n} gamma_{jn} V_n F_j`` with
+``gamma_{jn} = e^{-i m_j phi'} (U~+_n P_j + i U~x_n X_j)`` and ``U~`` the sky
+coefficients rotated by the polarization angle, so::
+
+    SNR^2 = sum_alpha gamma_alpha^H Q_group(alpha) gamma_alpha,
+    Q_{(jn),(j'n')} = 4 sum_f w(f) conj(V_n F_j) V_n' F_j' / S(f)
+
+Only this ``Q`` depends on the binary and its mass; it is computed here at
+``d_L = 1 Mpc`` (SNR scales exactly as 1/d_L).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..constants import MPC_M, MSUN_M, MSUN_S
+from ..snr import fourier_transform, frequency_grid, noise_psd_reduced
+from .sky import GROUPS
+
+REFERENCE_DISTANCE_MPC = 1.0
+
+
+def mode_spectra(signal, grid, mass_msun):
+    """Strain spectra ``F_j`` [1/Hz] at ``d_L = 1 Mpc`` of the modes (conjugated) and the memory.
+
+    Returns
+    -------
+    complex ndarray, shape (n_modes + 1, F)
+        Oscillatory modes in ``signal.modes`` order, memory last.
+    """
+    m_s = mass_msun * MSUN_S
+    scale = mass_msun * MSUN_M / (REFERENCE_DISTANCE_MPC * MPC_M) * m_s
+    series = np.stack([np.conj(h) for h in signal.modes.values()])
+    osc = fourier_transform(series, signal.times, grid) * scale
+    memory = fourier_transform(signal.memory_rate, signal.times, grid) / (2j * math.pi * grid.f_hz * m_s) * scale
+    return np.concatenate([osc, memory[None, :]], axis=0)
+
+
+def gram_tables(signal, masses_msun, factorization, layouts, galactic=False, observation_years=4.0,
+                f_min_hz=None, f_max_hz=None):
+    """Gram matrices of one binary at each mass, per channel group.
+
+    Parameters
+    ----------
+    signal : memforecast.snr.GeometricSignal
+    masses_msun : array_like
+        Detector-frame total masses [Msun].
+    factorization : memforecast.grid.sky.SkyFactorization
+    layouts : dict
+        ``{"AE": GroupLayout, "T": GroupLayout}``.
+
+    Returns
+    -------
+    dict
+        ``{group: complex ndarray (n_mass, D, D)}`` Hermitian matrices.
+    """
+    kwargs = {}
+    if f_min_hz is not None:
+        kwargs["f_min_hz"] = f_min_hz
+    if f_max_hz is not None:
+        kwargs["f_max_hz"] = f_max_hz
+    out = {group: [] for group in GROUPS}
+    for mass in np.atleast_1d(masses_msun):
+        grid = frequency_grid(signal.times.size, signal.dt, float(mass), **kwargs)
+        spectra = mode_spectra(signal, grid, float(mass))
+        psd = noise_psd_reduced(grid.f_hz, galactic, observation_years)
+        for group, channels in GROUPS.items():
+            layout = layouts[group]
+            basis = factorization.basis_at(group, grid.f_hz, max(layout.ranks))
+            phi = basis[layout.slot_rank] * spectra[layout.slot_mode]  # (D, F)
+            weight = 4.0 * grid.weights_hz / psd[channels[0]]
+            # explicit contraction (no BLAS): bit-for-bit the same on any machine and thread count
+            gram = np.einsum("af,bf->ab", np.conj(phi) * weight, phi, optimize=False)
+            out[group].append(0.5 * (gram + np.conj(gram.T)))
+    return {group: np.stack(values) for group, values in out.items()}
