@@ -49,3 +49,26 @@ def test_bad_values_exit_nonzero_with_one_line(capsys, flag, value, needle):
 def test_no_command_prints_help(capsys):
     assert main([]) == 0
     assert "snr" in capsys.readouterr().out
+
+
+SHIPPED = __import__("os").path.join(__import__("os").path.dirname(__file__), "..", "grids", "default.parquet")
+
+
+@pytest.mark.skipif(not __import__("os").path.isfile(SHIPPED), reason="no shipped grid in this checkout")
+def test_snr_from_the_shipped_grid_agrees_with_direct(capsys):
+    assert main(BASE + ["--json"]) == 0
+    direct = json.loads(capsys.readouterr().out)
+    assert main(BASE + ["--json", "--grid"]) == 0
+    looked_up = json.loads(capsys.readouterr().out)
+    assert looked_up["snr_tot"] == pytest.approx(direct["snr_tot"], rel=0.03)
+    assert looked_up["snr_mem"] == pytest.approx(direct["snr_mem"], rel=0.03)
+    assert len(looked_up["grid_checksum"]) == 64
+
+
+def test_snr_grid_outside_range_is_an_error(capsys, tmp_path):
+    argv = list(BASE)
+    argv[argv.index("--q") + 1] = "30"
+    bad = tmp_path / "not-a-grid.parquet"
+    bad.write_bytes(b"PAR1 nothing")
+    assert main(argv + ["--grid", str(bad)]) != 0
+    assert "not a readable Parquet file" in capsys.readouterr().err

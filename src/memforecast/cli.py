@@ -53,8 +53,71 @@ def _add_snr_parser(subparsers):
     p.add_argument("--years", type=float, default=4.0, help="observation time for the confusion noise [yr] (default 4)")
     p.add_argument("--n-cycles", type=float, default=10.0, help="(2,2) cycles before the peak in the segment (default 10)")
     p.add_argument("--f-start", type=float, default=None, help="start a longer inspiral at this (2,2) frequency [Hz]")
+    p.add_argument("--grid", nargs="?", const="default", default=None, metavar="PATH",
+                   help="look the SNRs up in a grid (PATH, or the shipped default without PATH) instead of computing them")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run_snr)
+
+
+def _add_build_grid_parser(subparsers):
+    p = subparsers.add_parser(
+        "build-grid", help="build a Parquet SNR grid (offline; needs the [build] extra)",
+        description="Build an SNR grid: Gram tables over (M, q, chi1z, chi2z) from real waveforms and the static "
+                    "LISA response. Options override the TOML configuration; defaults build the shipped grid.",
+    )
+    p.add_argument("--config", help="TOML file with GridConfig keys (see grids/default.toml)")
+    p.add_argument("--out", default="grid.parquet", help="output Parquet file (default grid.parquet)")
+    p.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="dask.distributed scheduler address")
+    p.add_argument("--resume", action="store_true", help="continue an interrupted build, keeping finished chunks")
+    p.add_argument("--waveform", help="waveform model (default SEOBNRv5HM)")
+    p.add_argument("--modes", help="'all' or '22'")
+    p.add_argument("--memory-terms", help="'all' or '22'")
+    p.add_argument("--galactic", action="store_true", default=None, help="include the Galactic confusion noise")
+    p.add_argument("--years", type=float, default=None, help="observation time of the confusion noise [yr]")
+    p.add_argument("--mass-points", type=int, help="points on the log10 mass axis")
+    p.add_argument("--q-points", type=int, help="points on the (log-spaced) q axis")
+    p.add_argument("--chi-points", type=int, help="points on each spin axis")
+    p.set_defaults(func=_run_build_grid)
+
+
+def _run_build_grid(args):
+    from tqdm import tqdm
+
+    from .grid.build import GridConfig, build_grid
+
+    try:
+        config = GridConfig.from_toml(args.config) if args.config else GridConfig()
+    except (OSError, ValueError) as error:
+        raise CliError(f"--config {args.config}: {error}") from error
+    overrides = {"waveform": args.waveform, "modes": args.modes, "memory_terms": args.memory_terms,
+                 "galactic": args.galactic, "observation_years": args.years}
+    for key, value in overrides.items():
+        if value is not None:
+            setattr(config, key, value)
+    if args.mass_points:
+        config.log10_mass = {**config.log10_mass, "num": args.mass_points}
+    if args.q_points:
+        config.q = {**config.q, "num": args.q_points}
+    if args.chi_points:
+        config.chi1z = {**config.chi1z, "num": args.chi_points}
+        config.chi2z = {**config.chi2z, "num": args.chi_points}
+    bar = tqdm(total=None, unit="chunk", desc="build-grid", dynamic_ncols=True)
+
+    def progress(done, total):
+        bar.total = total
+        bar.n = done
+        bar.refresh()
+
+    try:
+        meta = build_grid(config, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
+                          progress=progress)
+    except (ValueError, FileExistsError, ImportError) as error:
+        raise CliError(str(error)) from error
+    finally:
+        bar.close()
+    print(f"wrote {args.out}  data checksum {meta['data_checksum']}")
+    return 0
 
 
 def _run_snr(args):
@@ -79,6 +142,8 @@ def _run_snr(args):
     else:
         sky = dict(ra=REFERENCE_POINT["ra"] if args.ra is None else args.ra,
                    dec=REFERENCE_POINT["dec"] if args.dec is None else args.dec)
+    if args.grid is not None:
+        return _snr_from_grid(args, sky)
     try:
         result = compute_snr(
             args.mass, args.q, args.chi1, args.chi2, args.distance, args.inclination, args.phase, args.psi,
@@ -101,6 +166,49 @@ def _run_snr(args):
     return 0
 
 
+def _snr_from_grid(args, sky):
+    import warnings
+
+    import numpy as np
+
+    from .grid import load_grid
+    from .grid.interp import GridRangeWarning
+    from .params import redshift_from_distance
+    from .response import equatorial_to_ecliptic
+
+    try:
+        grid = load_grid(args.grid)
+    except (ValueError, FileNotFoundError) as error:
+        raise CliError(str(error)) from error
+    redshift = redshift_from_distance(args.distance)
+    mass = args.mass * (1 + redshift) if args.source_frame else args.mass
+    if "ra" in sky:
+        lon, lat = equatorial_to_ecliptic(sky["ra"], sky["dec"])
+    else:
+        lon, lat = sky["ecliptic_longitude"], sky["ecliptic_latitude"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", GridRangeWarning)
+        prepared = grid.prepare(mass, args.q, args.chi1, args.chi2)
+    if prepared.n_outside:
+        axis = ", ".join(prepared.outside_by_axis())
+        raise CliError(f"the binary lies outside the grid on {axis} ({grid.describe()}); nothing is extrapolated")
+    tot, mem = grid.evaluate(prepared, [0], args.distance, args.inclination, args.phase, args.psi,
+                             float(lon), float(lat), args.tc)
+    snr_tot, snr_mem = float(tot[0]), float(mem[0])
+    log10_b = snr_mem**2 / (2 * np.log(10))
+    if args.json:
+        print(json.dumps({"snr_tot": snr_tot, "snr_mem": snr_mem, "log10_bayes_factor": log10_b,
+                          "mass_msun": mass, "redshift": redshift, "grid": grid.path,
+                          "grid_checksum": grid.checksum, "model": grid.meta["waveform"]["model"]}, sort_keys=True))
+    else:
+        print(f"grid              {grid.describe()}")
+        print(f"detector mass     {mass:.6g} Msun   (z = {redshift:.4g})")
+        print(f"SNR_tot           {snr_tot:.6g}")
+        print(f"SNR_mem           {snr_mem:.6g}")
+        print(f"log10 B (mean)    {log10_b:.6g}")
+    return 0
+
+
 def create_parser():
     """The argument parser of ``memforecast``."""
     parser = argparse.ArgumentParser(
@@ -111,6 +219,7 @@ def create_parser():
     parser.add_argument("-v", "--verbose", action="count", default=0, help="more log output")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     _add_snr_parser(subparsers)
+    _add_build_grid_parser(subparsers)
     return parser
 
 

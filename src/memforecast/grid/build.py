@@ -17,6 +17,7 @@ import json
 import logging
 import math
 import os
+import shutil
 import subprocess
 import time
 from dataclasses import dataclass, field
@@ -143,6 +144,14 @@ class GridConfig:
         return [nodes[i:i + size] for i in range(0, len(nodes), size)]
 
 
+#: Spins are interpolated linearly in u = -ln(1 - chi): the memory (and the merger's
+#: power) grows roughly as a power of (1 - chi) towards maximal aligned spin.
+SPIN_INTERPOLATION = "linear in -ln(1 - chi)"
+
+#: Floor of a mode's power relative to the strongest (odd modes vanish at q = 1, equal spins).
+POWER_FLOOR = 1e-12
+
+
 def _basis_payload(factorization):
     return {"f_hz": factorization.f_hz, "rms": factorization.rms, "right": factorization.right}
 
@@ -161,15 +170,20 @@ def compute_node(config, factorization, iq, i1, i2):
     grams = gram_tables(signal, masses, factorization, layouts, config.galactic, config.observation_years,
                         config.f_min_hz, config.f_max_hz)
     ae = grams["AE"]
-    # normalisation: the first-rank diagonal of every mode (incl. memory) in A/E
-    first = [i for i, r in enumerate(layouts["AE"].slot_rank) if r == 0]
-    norm = np.real(ae[:, first, first]).sum(axis=1)
+    # each mode's own power (first-rank diagonal in A/E) carries the steep dependence on
+    # mass and spin; it is interpolated in log, the normalised matrices linearly
+    first = [int(np.nonzero((layouts["AE"].slot_mode == j) & (layouts["AE"].slot_rank == 0))[0][0])
+             for j in range(len(layouts["AE"].modes))]
+    power = np.real(ae[:, first, first])  # (n_mass, n_modes)
+    power = np.maximum(power, POWER_FLOOR * power.max(axis=1, keepdims=True))
     rows = {
         "q": np.full(masses.size, q), "chi1z": np.full(masses.size, chi1), "chi2z": np.full(masses.size, chi2),
-        "log10_mass": log_mass.copy(), "log_norm": np.log(norm),
-        "gram_ae": pack_hermitian(ae / norm[:, None, None]).astype(np.float32),
-        "gram_t": pack_hermitian(grams["T"] / norm[:, None, None]).astype(np.float32),
+        "log10_mass": log_mass.copy(), "log_norm": np.log(power),
     }
+    for group, name in (("AE", "gram_ae"), ("T", "gram_t")):
+        amplitude = np.sqrt(power[:, layouts[group].slot_mode])  # (n_mass, D)
+        normalised = grams[group] / (amplitude[:, :, None] * amplitude[:, None, :])
+        rows[name] = pack_hermitian(normalised).astype(np.float32)
     return rows, signal.terms_used
 
 
@@ -290,6 +304,7 @@ def build_grid(config, out, workers=None, scheduler=None, resume=False, progress
                 if progress:
                     progress(done, len(chunks))
     meta = merge_parts(config, out, parts_dir, len(chunks), factorization, layouts)
+    shutil.rmtree(parts_dir)  # the merged file holds everything the parts did
     logger.info("grid %s built in %.0f s", out, time.time() - start)
     return meta
 
@@ -338,12 +353,13 @@ def merge_parts(config, out, parts_dir, n_chunks, factorization, layouts):
             "log10_mass": {"values": log_mass.tolist(), "unit": "log10(M / Msun), detector-frame total mass",
                            "interpolation": "linear"},
             "q": {"values": q_axis.tolist(), "unit": "m1/m2 >= 1", "interpolation": "linear in ln q"},
-            "chi1z": {"values": c1_axis.tolist(), "unit": "dimensionless", "interpolation": "linear"},
-            "chi2z": {"values": c2_axis.tolist(), "unit": "dimensionless", "interpolation": "linear"},
+            "chi1z": {"values": c1_axis.tolist(), "unit": "dimensionless", "interpolation": SPIN_INTERPOLATION},
+            "chi2z": {"values": c2_axis.tolist(), "unit": "dimensionless", "interpolation": SPIN_INTERPOLATION},
         },
         "layout": {g: {"modes": [list(m) for m in layouts[g].modes], "ranks": list(layouts[g].ranks)}
                    for g in GROUPS},
-        "representation": ("SNR^2 = sum_alpha gamma^H Q gamma / d_L^2; Q = exp(log_norm) * unpack(gram) at 1 Mpc; "
+        "representation": ("SNR^2 = sum_alpha gamma^H Q gamma / d_L^2; Q_ab = sqrt(N_a N_b) unpack(gram)_ab at 1 Mpc, "
+                           "N = exp(log_norm) per mode; "
                            "gamma from the sky tables (rank-R factorisation of T(f, k)), -2Y_lm harmonics and psi; "
                            "positive-frequency mode spectra"),
         "reference_distance_mpc": 1.0,

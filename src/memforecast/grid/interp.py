@@ -88,6 +88,20 @@ def _harmonic_tables(modes, n_iota=2049):
     return iota, p, x
 
 
+def spin_coordinate(chi):
+    """The interpolation coordinate of the spin axes, ``u = -ln(1 - chi)`` (NaN for chi >= 1)."""
+    chi = np.asarray(chi, dtype=float)
+    return np.ascontiguousarray(-np.log1p(-np.where(chi < 1.0, chi, np.nan)))
+
+
+def _packed_mode_pairs(group_layout):
+    """Mode pair (a, b) of each entry of a packed matrix (real parts, then imaginary parts)."""
+    rows, cols = np.triu_indices(group_layout.size)
+    modes = group_layout.slot_mode
+    pairs = np.stack([modes[rows], modes[cols]], axis=1)
+    return np.ascontiguousarray(np.concatenate([pairs, pairs]), dtype=np.int64)
+
+
 class SNRGrid:
     """A loaded SNR grid.
 
@@ -109,9 +123,9 @@ class SNRGrid:
         self.chi2z = np.asarray(axes["chi2z"]["values"], dtype=float)
         shape = (self.q.size, self.chi1z.size, self.chi2z.size, self.log10_mass.size)
         n = int(np.prod(shape))
-        if columns["log_norm"].size != n:
-            raise ValueError(f"grid {path!r} has {columns['log_norm'].size} rows, its axes need {n}")
-        self.log_norm = columns["log_norm"].reshape(shape)
+        if columns["log_norm"].shape[0] != n:
+            raise ValueError(f"grid {path!r} has {columns['log_norm'].shape[0]} rows, its axes need {n}")
+        self.log_norm = columns["log_norm"].reshape(shape + (-1,))
         self.gram_ae = columns["gram_ae"].reshape(shape + (-1,))
         self.gram_t = columns["gram_t"].reshape(shape + (-1,))
         self.layouts = {g: GroupLayout(tuple(tuple(m) for m in v["modes"]), tuple(v["ranks"]))
@@ -130,6 +144,7 @@ class SNRGrid:
         self.period = float(aux["period_s"][0])
         self._slots = {g: (self.layouts[g].slot_mode.astype(np.int64), self.layouts[g].slot_rank.astype(np.int64))
                        for g in ("AE", "T")}
+        self._pairs = {g: _packed_mode_pairs(self.layouts[g]) for g in ("AE", "T")}
 
     # -- ranges ------------------------------------------------------------
     @property
@@ -167,9 +182,11 @@ class SNRGrid:
         out_ae = np.empty((n, self.gram_ae.shape[-1]))
         out_t = np.empty((n, self.gram_t.shape[-1]))
         status = np.empty(n, dtype=np.int8)
-        kernels.prepare_events(log_mass, log_q, np.ascontiguousarray(chi1z.ravel()), np.ascontiguousarray(chi2z.ravel()),
-                               self.log10_mass, np.log(self.q), self.chi1z, self.chi2z, self.gram_ae, self.gram_t,
-                               self.log_norm, out_ae, out_t, status)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u1, u2 = spin_coordinate(chi1z.ravel()), spin_coordinate(chi2z.ravel())
+        kernels.prepare_events(log_mass, log_q, u1, u2, self.log10_mass, np.log(self.q), spin_coordinate(self.chi1z),
+                               spin_coordinate(self.chi2z), self.gram_ae, self.gram_t,
+                               self.log_norm, self._pairs["AE"], self._pairs["T"], out_ae, out_t, status)
         prepared = PreparedEvents(out_ae, out_t, status)
         if warn and prepared.n_outside:
             counts = ", ".join(f"{k}: {v}" for k, v in prepared.outside_by_axis().items())

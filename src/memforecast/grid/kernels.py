@@ -31,16 +31,21 @@ def _locate(axis, value):
 
 @numba.njit(cache=True)
 def prepare_events(log_mass, log_q, chi1, chi2, ax_mass, ax_q, ax_c1, ax_c2, table_ae, table_t, log_norm,
-                   out_ae, out_t, status):
-    """Multilinear interpolation of the packed Gram tables for each event.
+                   pair_ae, pair_t, out_ae, out_t, status):
+    """Interpolate the packed Gram tables for each event, then restore each mode's power.
 
-    ``status[i]`` is 0 inside the grid, else 1 + the first axis (0 mass,
-    1 q, 2 chi1, 3 chi2) on which the event lies outside; then the outputs
-    are NaN.  Tables have shape (n_q, n_c1, n_c2, n_mass, P).
+    Normalised matrices are interpolated multilinearly, the per-mode log powers
+    ``log_norm`` likewise (i.e. geometrically in the powers); entry ``k`` of a
+    packed matrix then gets ``sqrt(N_a N_b)`` for its pair of modes
+    ``pair[k] = (a, b)``.  ``status[i]`` is 0 inside the grid, else 1 + the
+    first axis (0 mass, 1 q, 2 chi1, 3 chi2) on which the event lies outside;
+    its outputs are NaN.  Tables have shape (n_q, n_c1, n_c2, n_mass, P).
     """
     n = log_mass.size
     p_ae = table_ae.shape[4]
     p_t = table_t.shape[4]
+    n_modes = log_norm.shape[4]
+    norm = np.empty(n_modes)
     for e in range(n):
         im, fm = _locate(ax_mass, log_mass[e])
         iq, fq = _locate(ax_q, log_q[e])
@@ -62,7 +67,7 @@ def prepare_events(log_mass, log_q, chi1, chi2, ax_mass, ax_q, ax_c1, ax_c2, tab
             continue
         out_ae[e, :] = 0.0
         out_t[e, :] = 0.0
-        norm = 0.0
+        norm[:] = 0.0
         for corner in range(16):
             dq = (corner >> 0) & 1
             d1 = (corner >> 1) & 1
@@ -72,16 +77,16 @@ def prepare_events(log_mass, log_q, chi1, chi2, ax_mass, ax_q, ax_c1, ax_c2, tab
             if w == 0.0:
                 continue
             a, b, c, d = iq + dq, i1 + d1, i2 + d2, im + dm
-            norm += w * log_norm[a, b, c, d]
+            for j in range(n_modes):
+                norm[j] += w * log_norm[a, b, c, d, j]
             for k in range(p_ae):
                 out_ae[e, k] += w * table_ae[a, b, c, d, k]
             for k in range(p_t):
                 out_t[e, k] += w * table_t[a, b, c, d, k]
-        scale = math.exp(norm)
         for k in range(p_ae):
-            out_ae[e, k] *= scale
+            out_ae[e, k] *= math.exp(0.5 * (norm[pair_ae[k, 0]] + norm[pair_ae[k, 1]]))
         for k in range(p_t):
-            out_t[e, k] *= scale
+            out_t[e, k] *= math.exp(0.5 * (norm[pair_t[k, 0]] + norm[pair_t[k, 1]]))
 
 
 @numba.njit(cache=True)

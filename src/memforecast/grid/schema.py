@@ -8,8 +8,8 @@ column        type                         content
 q             float64                      mass ratio m1/m2
 chi1z, chi2z  float64                      aligned spins
 log10_mass    float64                      log10 of the detector-frame total mass [Msun]
-log_norm      float64                      ln N, the Gram normalisation at d_L = 1 Mpc
-gram_ae       fixed_size_list<float32>     packed Hermitian Gram matrix of A/E over N
+log_norm      fixed_size_list<float64>     ln N_j: power of each mode j at d_L = 1 Mpc
+gram_ae       fixed_size_list<float32>     packed Hermitian A/E Gram matrix, Q_ab / sqrt(N_a N_b)
 gram_t        fixed_size_list<float32>     same for T
 ============  ===========================  =========================================
 
@@ -84,10 +84,10 @@ def to_arrow(columns):
     import pyarrow as pa
 
     fields = []
-    for name in ("q", "chi1z", "chi2z", "log10_mass", "log_norm"):
+    for name in ("q", "chi1z", "chi2z", "log10_mass"):
         fields.append(pa.array(np.asarray(columns[name], dtype=np.float64)))
-    for name in ("gram_ae", "gram_t"):
-        values = np.ascontiguousarray(columns[name], dtype=np.float32)
+    for name, dtype in (("log_norm", np.float64), ("gram_ae", np.float32), ("gram_t", np.float32)):
+        values = np.ascontiguousarray(columns[name], dtype=dtype)
         fields.append(pa.FixedSizeListArray.from_arrays(pa.array(values.ravel()), values.shape[1]))
     return pa.Table.from_arrays(fields, names=list(DATA_COLUMNS))
 
@@ -95,12 +95,12 @@ def to_arrow(columns):
 def from_arrow(table):
     """Data columns as numpy arrays from an Arrow table."""
     out = {}
-    for name in ("q", "chi1z", "chi2z", "log10_mass", "log_norm"):
+    for name in ("q", "chi1z", "chi2z", "log10_mass"):
         out[name] = table.column(name).to_numpy().astype(np.float64)
-    for name in ("gram_ae", "gram_t"):
+    for name, dtype in (("log_norm", np.float64), ("gram_ae", np.float32), ("gram_t", np.float32)):
         column = table.column(name).combine_chunks()
         width = column.type.list_size
-        out[name] = column.flatten().to_numpy().astype(np.float32).reshape(-1, width)
+        out[name] = column.flatten().to_numpy().astype(dtype).reshape(-1, width)
     return out
 
 

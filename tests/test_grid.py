@@ -1,0 +1,209 @@
+"""SNR grids: representation accuracy, exact scalings, file integrity, builds that resume and agree."""
+
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+import warnings
+
+import numpy as np
+import pytest
+
+from memforecast.grid import layout, schema
+from memforecast.grid.interp import GridRangeWarning, load_grid
+
+pytest.importorskip("pyseobnr")
+pytest.importorskip("lisaorbits")
+
+from memforecast.grid.build import GridConfig, build_grid, compute_node  # noqa: E402
+from memforecast.snr import compute_snr  # noqa: E402
+
+SMALL = dict(log10_mass={"start": 4.0, "stop": 8.0, "num": 5}, q=[1.5, 3.0], chi1z=[0.0, 0.5], chi2z=[-0.3, 0.3],
+             nodes_per_chunk=1, sky={"n_sky": 1200, "n_f": 500, "n_lon": 96, "n_lat": 49, "n_rotation": 1024})
+
+
+def write_toml(path, config):
+    lines = []
+    tables = {}
+    for key, value in config.items():
+        if isinstance(value, dict):
+            tables[key] = value
+        else:
+            lines.append(f"{key} = {json.dumps(value)}")
+    for key, value in tables.items():
+        lines.append(f"[{key}]")
+        lines += [f"{k} = {json.dumps(v)}" for k, v in value.items()]
+    path.write_text("\n".join(lines) + "\n")
+
+
+@pytest.fixture(scope="module")
+def small_grid(tmp_path_factory):
+    out = tmp_path_factory.mktemp("grid") / "small.parquet"
+    meta = build_grid(GridConfig(**SMALL), str(out), workers=2)
+    return str(out), meta
+
+
+def test_pack_round_trip():
+    rng = np.random.default_rng(0)
+    a = rng.normal(size=(7, 7)) + 1j * rng.normal(size=(7, 7))
+    h = a + a.conj().T
+    assert np.allclose(layout.unpack_hermitian(layout.pack_hermitian(h), 7), h)
+    lay = layout.make_layout([(2, 2), (3, 3)], 6, 5, 3)
+    assert lay.size == 14 and lay.packed_size == 14 * 15
+    assert list(lay.slot_mode[:6]) == [0] * 6 and lay.memory_slots == slice(9, 14)
+
+
+def test_grid_reproduces_direct_snr_at_nodes(small_grid, rng):
+    """At grid nodes only the sky factorisation and the spectra's positive-frequency form are approximate."""
+    path, _ = small_grid
+    grid = load_grid(path)
+    errors_tot, errors_mem = [], []
+    for _ in range(24):
+        mass = 10 ** rng.choice([5.0, 6.0, 7.0])
+        q, c1, c2 = rng.choice([1.5, 3.0]), rng.choice([0.0, 0.5]), rng.choice([-0.3, 0.3])
+        iota, phi, psi = math.acos(rng.uniform(-1, 1)), rng.uniform(0, 2 * math.pi), rng.uniform(0, math.pi)
+        ra, dec, tc = rng.uniform(0, 2 * math.pi), math.asin(rng.uniform(-1, 1)), rng.uniform(0, 1.3e8)
+        direct = compute_snr(mass, q, c1, c2, 3e3, iota, phi, psi, ra=ra, dec=dec, t_c=tc)
+        tot, mem = grid.snr(mass, q, c1, c2, 3e3, iota, phi, psi, ra, dec, tc)
+        errors_tot.append(float(tot) / direct.snr_tot - 1)
+        errors_mem.append(float(mem) / direct.snr_mem - 1)
+    assert np.median(np.abs(errors_tot)) < 0.005 and np.max(np.abs(errors_tot)) < 0.03
+    assert np.median(np.abs(errors_mem)) < 0.005 and np.max(np.abs(errors_mem)) < 0.03
+
+
+def test_exact_scalings(small_grid):
+    grid = load_grid(small_grid[0])
+    args = (2e6, 2.0, 0.2, 0.1)
+    prepared = grid.prepare(*args)
+    tot1, mem1 = grid.evaluate(prepared, [0, 0], [1e3, 1e4], 1.0, 0.3, 0.2, 1.0, 0.4, 1e6)
+    assert tot1[0] == pytest.approx(10 * tot1[1], rel=1e-12) and mem1[0] == pytest.approx(10 * mem1[1], rel=1e-12)
+    iotas = np.array([0.0, 0.4, 1.0, math.pi / 2, 2.5])
+    tot, mem = grid.evaluate(prepared, np.zeros(5, int), 1e4, iotas, 0.3, 0.2, 1.0, 0.4, 1e6)
+    assert mem[0] == 0.0
+    assert np.allclose(mem[1:], mem[3] * np.sin(iotas[1:]) ** 2, rtol=1e-3)  # harmonic table interpolation
+    # the memory does not depend on phi_ref (m = 0)
+    _, mem_phi = grid.evaluate(prepared, np.zeros(4, int), 1e4, 1.0, [0.0, 1.0, 2.0, 5.0], 0.2, 1.0, 0.4, 1e6)
+    assert np.allclose(mem_phi, mem_phi[0], rtol=1e-12)
+
+
+def test_two_stage_equals_one_shot(small_grid):
+    grid = load_grid(small_grid[0])
+    tot, mem = grid.snr(3e6, 2.2, 0.1, 0.0, 5e3, 1.2, 0.4, 0.9, 2.0, -0.4, 5e7)
+    from memforecast.response import equatorial_to_ecliptic
+
+    lon, lat = equatorial_to_ecliptic(2.0, -0.4)
+    prepared = grid.prepare(3e6, 2.2, 0.1, 0.0)
+    tot2, mem2 = grid.evaluate(prepared, [0], 5e3, 1.2, 0.4, 0.9, float(lon), float(lat), 5e7)
+    assert float(tot) == tot2[0] and float(mem) == mem2[0]
+
+
+def test_outside_points_are_nan_and_counted(small_grid):
+    grid = load_grid(small_grid[0])
+    with pytest.warns(GridRangeWarning, match=r"3 of 5 points lie outside the grid.*mass: 1.*q: 1.*chi1z: 1"):
+        prepared = grid.prepare([1e6, 1e9, 1e6, 1e6, 1e6], [2.0, 2.0, 4.0, 2.0, 2.0], [0.1, 0.1, 0.1, 0.9, 0.1],
+                                [0.0, 0.0, 0.0, 0.0, 0.2])
+    tot, mem = grid.evaluate(prepared, np.arange(5), 1e4, 1.0, 0.0, 0.0, 1.0, 0.2, 0.0)
+    assert np.isfinite(tot[[0, 4]]).all() and np.isnan(tot[1:4]).all() and np.isnan(mem[1:4]).all()
+    assert prepared.outside_by_axis() == {"mass": 1, "q": 1, "chi1z": 1}
+
+
+def test_truncated_or_edited_grid_is_refused(small_grid, tmp_path):
+    path, meta = small_grid
+    data = open(path, "rb").read()
+    truncated = tmp_path / "truncated.parquet"
+    truncated.write_bytes(data[: len(data) // 2])
+    with pytest.raises(schema.GridFileError, match="truncated or corrupt"):
+        load_grid(str(truncated))
+    columns, aux, stored = schema.read_grid(path)
+    columns["gram_ae"] = columns["gram_ae"].copy()
+    columns["gram_ae"][3, 5] *= 1.001
+    import pyarrow.parquet as pq
+
+    table = schema.to_arrow(columns).replace_schema_metadata(pq.read_schema(path).metadata)
+    edited = tmp_path / "edited.parquet"
+    pq.write_table(table, edited)
+    with pytest.raises(schema.GridFileError, match="fails its data checksum"):
+        load_grid(str(edited))
+    stored = dict(stored, format_version=99)
+    newer = tmp_path / "newer.parquet"
+    pq.write_table(schema.to_arrow(columns).replace_schema_metadata(
+        {schema.META_KEY: json.dumps(stored).encode(), schema.AUX_KEY: pq.read_schema(path).metadata[schema.AUX_KEY]}),
+        newer)
+    with pytest.raises(schema.GridFileError, match="format version 99"):
+        load_grid(str(newer))
+
+
+def test_lookups_need_no_waveform_or_orbit_package(small_grid):
+    code = (
+        "import sys; from memforecast.grid import load_grid; g = load_grid(sys.argv[1]); "
+        "print(float(g.snr(1e6, 2.0, 0.1, 0.0, 1e4, 1.0, 0.0, 0.0, 1.0, 0.2)[0])); "
+        "bad = [m for m in ('pyseobnr', 'lal', 'lalsimulation', 'gwsurrogate', 'lisaorbits', 'lisagwresponse', 'pytdi') "
+        "if m in sys.modules]; assert not bad, bad"
+    )
+    out = subprocess.run([sys.executable, "-c", code, small_grid[0]], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert float(out.stdout.strip()) > 0
+
+
+def test_killed_build_resumes_to_the_same_grid(small_grid, tmp_path):
+    config = tmp_path / "small.toml"
+    write_toml(config, SMALL)
+    out = tmp_path / "resumed.parquet"
+    cmd = [sys.executable, "-m", "memforecast.cli", "build-grid", "--config", str(config), "--out", str(out),
+           "--workers", "1"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    parts = tmp_path / "resumed.parquet.parts"
+    deadline = time.time() + 240
+    while time.time() < deadline:
+        if parts.is_dir() and len([p for p in os.listdir(parts) if p.endswith(".parquet")]) >= 1:
+            break
+        time.sleep(0.2)
+    os.killpg(proc.pid, 9)  # the whole build, workers included, as a killed job would be
+    proc.wait()
+    finished = len([p for p in os.listdir(parts) if p.endswith(".parquet")])
+    assert 1 <= finished < 8 and not out.exists()
+    refused = subprocess.run(cmd, capture_output=True, text=True)
+    assert refused.returncode != 0 and "--resume" in refused.stderr
+    assert subprocess.run(cmd + ["--resume"], capture_output=True).returncode == 0
+    assert schema.read_grid(str(out))[2]["data_checksum"] == small_grid[1]["data_checksum"]
+    assert open(out, "rb").read() == open(small_grid[0], "rb").read()
+
+
+def test_dask_build_is_identical(small_grid, tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        meta = build_grid(GridConfig(**SMALL), str(tmp_path / "dask.parquet"), scheduler=cluster.scheduler_address)
+    assert meta["data_checksum"] == small_grid[1]["data_checksum"]
+    a = schema.read_grid(str(tmp_path / "dask.parquet"))[0]
+    b = schema.read_grid(small_grid[0])[0]
+    for name in schema.DATA_COLUMNS:
+        assert np.array_equal(a[name], b[name]), name
+
+
+SHIPPED = os.path.join(os.path.dirname(__file__), "..", "grids", "default.parquet")
+
+
+@pytest.mark.skipif(not os.path.isfile(SHIPPED), reason="no shipped grid in this checkout")
+def test_shipped_grid_matches_a_rebuilt_slice():
+    """Rebuild two nodes of the shipped grid with its own recorded configuration and compare."""
+    from memforecast.grid.sky import SkyFactorization, build_factorization
+
+    columns, aux, meta = schema.read_grid(SHIPPED)
+    config = GridConfig.from_dict(meta["build"]["config"])
+    assert config.to_dict() == GridConfig.from_toml(os.path.join(os.path.dirname(SHIPPED), "default.toml")).to_dict()
+    layouts = config.layouts()
+    factorization = build_factorization({g: max(layouts[g].ranks) for g in layouts}, **config.sky,
+                                        f_min_hz=config.f_min_hz, f_max_hz=config.f_max_hz)
+    assert np.array_equal(factorization.table["AE"][..., :6].real.astype(np.float32), aux["sky_AE_re"])
+    _, q_axis, c1_axis, c2_axis = config.axes()
+    for node in ((2, 1, 5), (6, 4, 0)):
+        rows, _ = compute_node(config, SkyFactorization(factorization.f_hz, factorization.rms, factorization.right, {}),
+                               *node)
+        match = (columns["q"] == q_axis[node[0]]) & (columns["chi1z"] == c1_axis[node[1]]) & \
+                (columns["chi2z"] == c2_axis[node[2]])
+        assert match.sum() == rows["log_norm"].size
+        assert np.allclose(columns["log_norm"][match], rows["log_norm"], rtol=0, atol=1e-9)
+        assert np.allclose(columns["gram_ae"][match], rows["gram_ae"], rtol=1e-5, atol=1e-6)
+        assert np.allclose(columns["gram_t"][match], rows["gram_t"], rtol=1e-5, atol=1e-6)
