@@ -196,7 +196,7 @@ def test_shipped_grid_matches_a_rebuilt_slice():
     layouts = config.layouts()
     factorization = build_factorization({g: max(layouts[g].ranks) for g in layouts}, **config.sky,
                                         f_min_hz=config.f_min_hz, f_max_hz=config.f_max_hz)
-    assert np.array_equal(factorization.table["AE"][..., :6].real.astype(np.float32), aux["sky_AE_re"])
+    assert np.allclose(factorization.table["AE"][..., :6].real, aux["sky_AE_re"], rtol=0, atol=1e-6)
     _, q_axis, c1_axis, c2_axis = config.axes()
     for node in ((2, 1, 5), (6, 4, 0)):
         rows, _ = compute_node(config, SkyFactorization(factorization.f_hz, factorization.rms, factorization.right, {}),

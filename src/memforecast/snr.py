@@ -25,6 +25,7 @@ import functools
 import math
 from dataclasses import asdict, dataclass
 
+import numba
 import numpy as np
 
 from . import noise, response, strain
@@ -193,6 +194,26 @@ def frequency_grid(n_samples, dt, mass_msun, f_min_hz=F_MIN_HZ, f_max_hz=F_MAX_H
     return FrequencyGrid(f_hz, trapezoid_weights(f_hz), low, bins, n_fft)
 
 
+@numba.njit(cache=True)
+def _direct_fourier_sum(series, t0, dt, mf):
+    """``sum_n x_n exp(-2 pi i mf (t0 + n dt))`` for each series and frequency.
+
+    The phasor advances by multiplication (rounding grows as ~N eps, 1e-12 for
+    the longest segments); the sum runs in a fixed order, so the result is the
+    same bit for bit in every process and for every BLAS thread count.
+    """
+    n_series, n = series.shape
+    out = np.zeros((n_series, mf.size), dtype=np.complex128)
+    for k in range(mf.size):
+        step = np.exp(-2j * np.pi * mf[k] * dt)
+        phasor = np.exp(-2j * np.pi * mf[k] * t0)
+        for i in range(n):
+            for s in range(n_series):
+                out[s, k] += series[s, i] * phasor
+            phasor *= step
+    return out
+
+
 def fourier_transform(series, times, grid):
     """Geometric Fourier transform ``X(Mf) = int x(t) exp(-2 pi i Mf t) dt`` on a grid.
 
@@ -214,8 +235,9 @@ def fourier_transform(series, times, grid):
     parts = []
     mf_all = []
     if grid.low_mf.size:
-        kernel = np.exp(-2j * math.pi * np.outer(times, grid.low_mf))
-        parts.append((series @ kernel) * dt)
+        flat = np.ascontiguousarray(series.reshape(-1, series.shape[-1]), dtype=np.complex128)
+        low = _direct_fourier_sum(flat, float(t0), float(dt), np.ascontiguousarray(grid.low_mf))
+        parts.append(low.reshape(series.shape[:-1] + (grid.low_mf.size,)) * dt)
         mf_all.append(grid.low_mf)
     if grid.fft_bins.size:
         transform = np.fft.rfft(series, n=grid.n_fft) if np.isrealobj(series) else np.fft.fft(series, n=grid.n_fft)

@@ -42,6 +42,13 @@ def _axis(spec):
     return np.linspace(start, stop, num)
 
 
+#: Default axes (those of the shipped grid, grids/default.toml).
+DEFAULT_LOG10_MASS = tuple(np.round(np.r_[np.arange(4.0, 5.5, 1 / 12), np.arange(5.5, 8.0001, 1 / 6)], 6).tolist())
+DEFAULT_Q = tuple(np.round(np.geomspace(1.0, 10.0, 7), 6).tolist())
+DEFAULT_CHI1 = tuple([-0.99, -0.6, -0.25, 0.1, 0.4, 0.6, 0.75, 0.88, 0.99])
+DEFAULT_CHI2 = tuple([-0.99, -0.5, 0.0, 0.4, 0.7, 0.88, 0.99])
+
+
 @dataclass
 class GridConfig:
     """Everything that determines a grid's content.
@@ -61,8 +68,8 @@ class GridConfig:
         "2.0" or "1.5" (label only: identical SNRs for a static equal-arm constellation).
     f_min_hz, f_max_hz : float
         Band.
-    log10_mass, q, chi1z, chi2z : dict or list
-        Axes (see :func:`_axis`).
+    log10_mass, q, chi1z, chi2z : list or dict
+        Axes: explicit increasing values, or ``{"start", "stop", "num", "spacing"}`` (see :func:`_axis`).
     ranks : dict
         Sky-basis ranks ``{"AE": {"22", "memory", "higher"}, "T": {...}}``.
     sky : dict
@@ -80,12 +87,12 @@ class GridConfig:
     tdi: str = "2.0"
     f_min_hz: float = 1e-4
     f_max_hz: float = 1e-1
-    log10_mass: dict = field(default_factory=lambda: {"start": 4.0, "stop": 8.0, "num": 25})
-    q: dict = field(default_factory=lambda: {"start": 1.0, "stop": 10.0, "num": 9, "spacing": "log"})
-    chi1z: dict = field(default_factory=lambda: {"start": -0.99, "stop": 0.99, "num": 7})
-    chi2z: dict = field(default_factory=lambda: {"start": -0.99, "stop": 0.99, "num": 7})
+    log10_mass: list = field(default_factory=lambda: list(DEFAULT_LOG10_MASS))
+    q: list = field(default_factory=lambda: list(DEFAULT_Q))
+    chi1z: list = field(default_factory=lambda: list(DEFAULT_CHI1))
+    chi2z: list = field(default_factory=lambda: list(DEFAULT_CHI2))
     ranks: dict = field(default_factory=lambda: {"AE": {"22": 6, "memory": 5, "higher": 3},
-                                                 "T": {"22": 4, "memory": 3, "higher": 2}})
+                                                 "T": {"22": 3, "memory": 2, "higher": 1}})
     sky: dict = field(default_factory=lambda: {"n_sky": 3000, "n_f": 1000, "n_lon": 96, "n_lat": 49,
                                                "n_rotation": 4096})
     nodes_per_chunk: int = 7
@@ -143,10 +150,6 @@ class GridConfig:
         size = max(1, int(self.nodes_per_chunk))
         return [nodes[i:i + size] for i in range(0, len(nodes), size)]
 
-
-#: Spins are interpolated linearly in u = -ln(1 - chi): the memory (and the merger's
-#: power) grows roughly as a power of (1 - chi) towards maximal aligned spin.
-SPIN_INTERPOLATION = "linear in -ln(1 - chi)"
 
 #: Floor of a mode's power relative to the strongest (odd modes vanish at q = 1, equal spins).
 POWER_FLOOR = 1e-12
@@ -349,12 +352,12 @@ def merge_parts(config, out, parts_dir, n_chunks, factorization, layouts):
         "noise": {"model": "SciRD analytic (OMS 15 pm/rtHz, acceleration 3 fm/s^2/rtHz)", "tdi": config.tdi,
                   "galactic": config.galactic, "observation_years": config.observation_years},
         "band_hz": [config.f_min_hz, config.f_max_hz],
+        # interpolation is the reader's (memforecast.grid.interp), not the file's
         "axes": {
-            "log10_mass": {"values": log_mass.tolist(), "unit": "log10(M / Msun), detector-frame total mass",
-                           "interpolation": "linear"},
-            "q": {"values": q_axis.tolist(), "unit": "m1/m2 >= 1", "interpolation": "linear in ln q"},
-            "chi1z": {"values": c1_axis.tolist(), "unit": "dimensionless", "interpolation": SPIN_INTERPOLATION},
-            "chi2z": {"values": c2_axis.tolist(), "unit": "dimensionless", "interpolation": SPIN_INTERPOLATION},
+            "log10_mass": {"values": log_mass.tolist(), "unit": "log10(M / Msun), detector-frame total mass"},
+            "q": {"values": q_axis.tolist(), "unit": "m1/m2 >= 1"},
+            "chi1z": {"values": c1_axis.tolist(), "unit": "dimensionless"},
+            "chi2z": {"values": c2_axis.tolist(), "unit": "dimensionless"},
         },
         "layout": {g: {"modes": [list(m) for m in layouts[g].modes], "ranks": list(layouts[g].ranks)}
                    for g in GROUPS},

@@ -51,8 +51,8 @@ class PreparedEvents:
 
     Attributes
     ----------
-    gram_ae, gram_t : ndarray
-        Packed Gram matrices at 1 Mpc, one row per event (NaN outside the grid).
+    gram_ae, gram_t : ndarray, shape (n, D, 2 pad)
+        Gram matrices at 1 Mpc, column layout for the contraction kernel (NaN outside the grid).
     status : ndarray of int8
         0 inside; 1 + index into :data:`AXES` of the first axis out of range.
     """
@@ -86,6 +86,18 @@ def _harmonic_tables(modes, n_iota=2049):
         p[j] = 0.5 * ((-1) ** l * a_neg + a_pos)
         x[j] = 0.5 * ((-1) ** l * a_neg - a_pos)
     return iota, p, x
+
+
+def mass_ratio_coordinate(q):
+    """The interpolation coordinate of the q axis, ``-ln(eta)`` with ``eta = q / (1 + q)^2``.
+
+    Mode amplitudes scale with eta at leading order (and the odd modes with
+    ``delta = (q - 1)/(q + 1)``, whose square is linear in it near q = 1), so
+    log powers are nearly linear in this coordinate.  NaN for q < 1.
+    """
+    q = np.asarray(q, dtype=float)
+    q = np.where(q >= 1.0, q, np.nan)
+    return np.ascontiguousarray(-np.log(q / (1.0 + q) ** 2))
 
 
 def spin_coordinate(chi):
@@ -133,8 +145,13 @@ class SNRGrid:
         modes = self.layouts["AE"].modes
         self.mode_m = np.array([m for _, m in modes], dtype=np.float64)
         self.iota_axis, self.harm_p, self.harm_x = _harmonic_tables(modes)
-        self.sky = {g: (np.ascontiguousarray(aux[f"sky_{g}_re"], dtype=np.float64),
-                        np.ascontiguousarray(aux[f"sky_{g}_im"], dtype=np.float64)) for g in ("AE", "T")}
+        # sky tables flattened to (lon, lat, channel * pattern * rank) for contiguous lookups
+        self.sky = {}
+        for g in ("AE", "T"):
+            re, im = aux[f"sky_{g}_re"], aux[f"sky_{g}_im"]
+            flat = re.shape[:2] + (-1,)
+            self.sky[g] = (np.ascontiguousarray(re.reshape(flat), dtype=np.float32),
+                           np.ascontiguousarray(im.reshape(flat), dtype=np.float32))
         lon, lat = aux["sky_lon"], aux["sky_lat"]
         self.dlon = float(lon[1] - lon[0])
         self.lat0 = float(lat[0])
@@ -178,16 +195,17 @@ class SNRGrid:
         n = mass.size
         with np.errstate(divide="ignore", invalid="ignore"):
             log_mass = np.log10(mass.ravel())
-            log_q = np.log(q.ravel())
+            log_q = mass_ratio_coordinate(q.ravel())
         out_ae = np.empty((n, self.gram_ae.shape[-1]))
         out_t = np.empty((n, self.gram_t.shape[-1]))
         status = np.empty(n, dtype=np.int8)
         with np.errstate(divide="ignore", invalid="ignore"):
             u1, u2 = spin_coordinate(chi1z.ravel()), spin_coordinate(chi2z.ravel())
-        kernels.prepare_events(log_mass, log_q, u1, u2, self.log10_mass, np.log(self.q), spin_coordinate(self.chi1z),
+        kernels.prepare_events(log_mass, log_q, u1, u2, self.log10_mass, mass_ratio_coordinate(self.q),
+                               spin_coordinate(self.chi1z),
                                spin_coordinate(self.chi2z), self.gram_ae, self.gram_t,
                                self.log_norm, self._pairs["AE"], self._pairs["T"], out_ae, out_t, status)
-        prepared = PreparedEvents(out_ae, out_t, status)
+        prepared = PreparedEvents(self._columns(out_ae, "AE"), self._columns(out_t, "T"), status)
         if warn and prepared.n_outside:
             counts = ", ".join(f"{k}: {v}" for k, v in prepared.outside_by_axis().items())
             warnings.warn(f"{prepared.n_outside} of {n} points lie outside the grid and got NaN ({counts}); "
@@ -195,6 +213,14 @@ class SNRGrid:
                           f"q=[{self.q[0]:g}, {self.q[-1]:g}], chi1z, chi2z=[{self.chi1z[0]:g}, {self.chi1z[-1]:g}]",
                           GridRangeWarning, stacklevel=2)
         return prepared
+
+    def _columns(self, packed, group):
+        """Packed matrices -> float32 column layout for the contraction kernel (NaN rows kept NaN)."""
+        dim = self.layouts[group].size
+        pad = -(-dim // 8) * 8
+        out = np.empty((packed.shape[0], dim, 2 * pad), dtype=np.float32)
+        kernels.unpack_columns(packed, dim, pad, out)
+        return out
 
     # -- stage 2 -----------------------------------------------------------
     def evaluate(self, prepared, event, distance_mpc, inclination, phase, psi, ecliptic_longitude,
@@ -213,10 +239,11 @@ class SNRGrid:
         -------
         snr_tot, snr_mem : ndarray
         """
-        arrays = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in
-                                       (distance_mpc, inclination, phase, psi, ecliptic_longitude,
-                                        ecliptic_latitude, t_c)))
-        event = np.broadcast_to(np.asarray(event, dtype=np.int64), arrays[0].shape).ravel()
+        event, *arrays = np.broadcast_arrays(np.asarray(event, dtype=np.int64),
+                                             *(np.asarray(a, dtype=float) for a in
+                                               (distance_mpc, inclination, phase, psi, ecliptic_longitude,
+                                                ecliptic_latitude, t_c)))
+        event = np.ascontiguousarray(event.ravel())
         d, iota, phi, psi_, lon, lat, tc = (np.ascontiguousarray(a.ravel()) for a in arrays)
         if np.any(d <= 0) or np.any(~np.isfinite(d)):
             raise ValueError("distance_mpc must be finite and > 0 for every draw")

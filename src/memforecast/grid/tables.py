@@ -29,11 +29,37 @@ import math
 
 import numpy as np
 
+import numba
+
 from ..constants import MPC_M, MSUN_M, MSUN_S
 from ..snr import fourier_transform, frequency_grid, noise_psd_reduced
 from .sky import GROUPS
 
 REFERENCE_DISTANCE_MPC = 1.0
+
+
+@numba.njit(cache=True)
+def weighted_gram(phi, weight):
+    """``G_ab = sum_f conj(phi_a(f)) w(f) phi_b(f)``, Hermitian, summed in a fixed order.
+
+    A plain sequential loop (no SIMD reassociation, no BLAS): the result is
+    bit-for-bit the same in any process, on any thread count and for any
+    memory alignment, so grids built by different executors are identical.
+    """
+    dim, n = phi.shape
+    out = np.empty((dim, dim), dtype=np.complex128)
+    for a in range(dim):
+        for b in range(a, dim):
+            acc_re = 0.0
+            acc_im = 0.0
+            for f in range(n):
+                xr, xi = phi[a, f].real, -phi[a, f].imag
+                yr, yi = phi[b, f].real, phi[b, f].imag
+                acc_re += weight[f] * (xr * yr - xi * yi)
+                acc_im += weight[f] * (xr * yi + xi * yr)
+            out[a, b] = complex(acc_re, acc_im)
+            out[b, a] = complex(acc_re, -acc_im)
+    return out
 
 
 def mode_spectra(signal, grid, mass_msun):
@@ -85,7 +111,5 @@ def gram_tables(signal, masses_msun, factorization, layouts, galactic=False, obs
             basis = factorization.basis_at(group, grid.f_hz, max(layout.ranks))
             phi = basis[layout.slot_rank] * spectra[layout.slot_mode]  # (D, F)
             weight = 4.0 * grid.weights_hz / psd[channels[0]]
-            # explicit contraction (no BLAS): bit-for-bit the same on any machine and thread count
-            gram = np.einsum("af,bf->ab", np.conj(phi) * weight, phi, optimize=False)
-            out[group].append(0.5 * (gram + np.conj(gram.T)))
+            out[group].append(weighted_gram(np.ascontiguousarray(phi), np.ascontiguousarray(weight)))
     return {group: np.stack(values) for group, values in out.items()}
