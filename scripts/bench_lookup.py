@@ -5,7 +5,7 @@ Usage:  python scripts/bench_lookup.py [--grid PATH] [--draws 2000000] [--events
 
 After JIT warm-up, on one core (the kernels are single-threaded):
   * two-stage path: 1000 events prepared once, then random extrinsic draws
-    (target >= 1e6 draws/s);
+    (target >= 1e6 draws/s), in random order and grouped by event;
   * random events through SNRGrid.snr (ICRS sky, target >= 1e5 events/s),
     and the same without the astropy sky conversion;
   * direct compute_snr (SEOBNRv5HM, new waveform each time) for the ratios.
@@ -61,6 +61,10 @@ def main():
     extrinsic = random_extrinsic(rng, args.draws)
     t_draws = best_of(lambda: grid.evaluate(prepared, event, **extrinsic))
     draws_per_s = args.draws / t_draws
+    # event-major order, as a forecast can loop (each event's Gram data stays in L1/L2)
+    order = np.argsort(event, kind="stable")
+    sorted_event = event[order]
+    t_sorted = best_of(lambda: grid.evaluate(prepared, sorted_event, **extrinsic))
 
     intrinsic = random_intrinsic(rng, grid, args.events)
     ext = random_extrinsic(rng, args.events)
@@ -87,21 +91,23 @@ def main():
 
     dim_ae = grid.layouts["AE"].size
     dim_t = grid.layouts["T"].size
-    upper_ae, upper_t = dim_ae * (dim_ae + 1) // 2, dim_t * (dim_t + 1) // 2
-    flops = upper_ae * 2 * 8 + upper_t * 8 + (2 * dim_ae + dim_t) * 20 + 4 * 2 * (2 * 2 * 6 + 2 * 4) * 2 + 200
-    bytes_per_event = 8 * (grid.gram_ae.shape[-1] + grid.gram_t.shape[-1])
+    pad_ae, pad_t = prepared.gram_ae.shape[2] // 2, prepared.gram_t.shape[2] // 2
+    # (Q x)_i over padded columns: 8 flops per complex MAC, 2 vectors (A, E) or 1 (T)
+    flops = dim_ae * pad_ae * 8 * 2 + dim_t * pad_t * 8 + 2000  # + sky lookup, rotation, harmonics, gamma
+    bytes_per_event = prepared.gram_ae[0].nbytes + prepared.gram_t[0].nbytes
     print(f"grid {grid.describe()}")
     print(f"two-stage: {args.draws} draws of 1000 prepared events in {t_draws:.3f} s -> {draws_per_s:.3g} draws/s "
           f"(target 1e6) = {draws_per_s / direct_per_s:.3g} x direct")
+    print(f"two-stage, draws grouped by event: {args.draws / t_sorted:.3g} draws/s")
     print(f"random events, ecliptic sky: {args.events} in {t_events_ecl:.3f} s -> {args.events / t_events_ecl:.3g} "
           f"events/s (prepare alone {args.events / t_prepare:.3g}/s)")
     print(f"random events via .snr (ICRS, astropy conversion): {args.events / t_events:.3g} events/s "
           f"(target 1e5) = {args.events / t_events / direct_per_s:.3g} x direct")
     print(f"direct compute_snr: {direct_per_s:.3g} binaries/s")
-    print(f"per draw: ~{flops} flops (Hermitian forms {dim_ae}x{dim_ae} for A and E, {dim_t}x{dim_t} for T, "
-          f"sky and angle factors) -> {flops * draws_per_s / 1e9:.2f} GFlop/s achieved; "
-          f"per prepared event {bytes_per_event / 1024:.1f} KiB of Gram data "
-          f"({1000 * bytes_per_event / 2**20:.1f} MiB for 1000 events: cache-resident)")
+    print(f"per draw: ~{flops} flops (Q x for {dim_ae} columns of {pad_ae} for A and E, {dim_t} of {pad_t} for T, "
+          f"+ ~2000 for sky, rotation, harmonics) -> {flops * draws_per_s / 1e9:.2f} GFlop/s achieved in random order; "
+          f"{bytes_per_event / 1024:.1f} KiB of Gram data per prepared event "
+          f"({1000 * bytes_per_event / 2**20:.1f} MiB for 1000 events: beyond L2, so random order waits on L3)")
     print(f"per random event: 16 corners x {grid.gram_ae.shape[-1] + grid.gram_t.shape[-1]} floats = "
           f"{16 * (grid.gram_ae.shape[-1] + grid.gram_t.shape[-1]) * 4 / 1024:.0f} KiB read from the tables")
 

@@ -203,7 +203,7 @@ def test_shipped_grid_matches_a_rebuilt_slice():
                                *node)
         match = (columns["q"] == q_axis[node[0]]) & (columns["chi1z"] == c1_axis[node[1]]) & \
                 (columns["chi2z"] == c2_axis[node[2]])
-        assert match.sum() == rows["log_norm"].size
+        assert match.sum() == rows["log_norm"].shape[0]
         assert np.allclose(columns["log_norm"][match], rows["log_norm"], rtol=0, atol=1e-9)
         assert np.allclose(columns["gram_ae"][match], rows["gram_ae"], rtol=1e-5, atol=1e-6)
         assert np.allclose(columns["gram_t"][match], rows["gram_t"], rtol=1e-5, atol=1e-6)

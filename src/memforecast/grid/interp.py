@@ -191,7 +191,8 @@ class SNRGrid:
         -------
         PreparedEvents
         """
-        mass, q, chi1z, chi2z = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (mass_msun, q, chi1z, chi2z)))
+        mass, q, chi1z, chi2z = (np.array(a, dtype=float) for a in
+                                 np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (mass_msun, q, chi1z, chi2z))))
         n = mass.size
         with np.errstate(divide="ignore", invalid="ignore"):
             log_mass = np.log10(mass.ravel())
@@ -243,8 +244,9 @@ class SNRGrid:
                                              *(np.asarray(a, dtype=float) for a in
                                                (distance_mpc, inclination, phase, psi, ecliptic_longitude,
                                                 ecliptic_latitude, t_c)))
-        event = np.ascontiguousarray(event.ravel())
-        d, iota, phi, psi_, lon, lat, tc = (np.ascontiguousarray(a.ravel()) for a in arrays)
+        # own, writeable, contiguous copies for the kernel (broadcast views are read-only)
+        event = np.array(event, dtype=np.int64).ravel()
+        d, iota, phi, psi_, lon, lat, tc = (np.array(a, dtype=float).ravel() for a in arrays)
         if np.any(d <= 0) or np.any(~np.isfinite(d)):
             raise ValueError("distance_mpc must be finite and > 0 for every draw")
         if np.any((iota < 0) | (iota > math.pi)):

@@ -270,6 +270,11 @@ def evaluate_draws(event, distance, inclination, phase, psi, lon, lat, t_c,
     ph_im = np.empty(n_modes)
     pw_re = np.empty(5)
     pw_im = np.empty(5)
+    r_max = max(r_ae, r_t)
+    rp_re = np.zeros((3, r_max))
+    rp_im = np.zeros((3, r_max))
+    rx_re = np.zeros((3, r_max))
+    rx_im = np.zeros((3, r_max))
     n_iota = iota_axis.size
     diota = iota_axis[1] - iota_axis[0]
     for d in range(n_draws):
@@ -341,30 +346,34 @@ def evaluate_draws(event, distance, inclination, phase, psi, lon, lat, t_c,
             else:
                 ph_re[j] = math.cos(mode_m[j] * phi_obs)
                 ph_im[j] = -math.sin(mode_m[j] * phi_obs)
+        # sky coefficients rotated by psi_eff: U~+ = c U+ + s Ux, U~x = -s U+ + c Ux (per channel and rank)
+        for c in range(2):
+            for r in range(r_ae):
+                kp = (2 * c) * r_ae + r
+                kx = (2 * c + 1) * r_ae + r
+                rp_re[c, r] = c2 * u_ae_re[kp] + s2 * u_ae_re[kx]
+                rp_im[c, r] = c2 * u_ae_im[kp] + s2 * u_ae_im[kx]
+                rx_re[c, r] = -s2 * u_ae_re[kp] + c2 * u_ae_re[kx]
+                rx_im[c, r] = -s2 * u_ae_im[kp] + c2 * u_ae_im[kx]
+        for r in range(r_t):
+            rp_re[2, r] = c2 * u_t_re[r] + s2 * u_t_re[r_t + r]
+            rp_im[2, r] = c2 * u_t_im[r] + s2 * u_t_im[r_t + r]
+            rx_re[2, r] = -s2 * u_t_re[r] + c2 * u_t_re[r_t + r]
+            rx_im[2, r] = -s2 * u_t_im[r] + c2 * u_t_im[r_t + r]
         # gamma_{jn} = e^{-i m phi'} (U~+_n P_j + i U~x_n X_j), for A, E and T
         for c in range(2):
             for s in range(dim_ae):
                 j = slot_mode_ae[s]
                 r = slot_rank_ae[s]
-                kp = (2 * c) * r_ae + r
-                kx = (2 * c + 1) * r_ae + r
-                up_re = c2 * u_ae_re[kp] + s2 * u_ae_re[kx]
-                up_im = c2 * u_ae_im[kp] + s2 * u_ae_im[kx]
-                ux_re = -s2 * u_ae_re[kp] + c2 * u_ae_re[kx]
-                ux_im = -s2 * u_ae_im[kp] + c2 * u_ae_im[kx]
-                a_re = up_re * hp[j] - ux_im * hx[j]
-                a_im = up_im * hp[j] + ux_re * hx[j]
+                a_re = rp_re[c, r] * hp[j] - rx_im[c, r] * hx[j]
+                a_im = rp_im[c, r] * hp[j] + rx_re[c, r] * hx[j]
                 g_ae_re[c, s] = ph_re[j] * a_re - ph_im[j] * a_im
                 g_ae_im[c, s] = ph_re[j] * a_im + ph_im[j] * a_re
         for s in range(dim_t):
             j = slot_mode_t[s]
             r = slot_rank_t[s]
-            up_re = c2 * u_t_re[r] + s2 * u_t_re[r_t + r]
-            up_im = c2 * u_t_im[r] + s2 * u_t_im[r_t + r]
-            ux_re = -s2 * u_t_re[r] + c2 * u_t_re[r_t + r]
-            ux_im = -s2 * u_t_im[r] + c2 * u_t_im[r_t + r]
-            a_re = up_re * hp[j] - ux_im * hx[j]
-            a_im = up_im * hp[j] + ux_re * hx[j]
+            a_re = rp_re[2, r] * hp[j] - rx_im[2, r] * hx[j]
+            a_im = rp_im[2, r] * hp[j] + rx_re[2, r] * hx[j]
             g_t_re[0, s] = ph_re[j] * a_re - ph_im[j] * a_im
             g_t_im[0, s] = ph_re[j] * a_im + ph_im[j] * a_re
         tot_ae, mem_ae_v = _quadratic2(prep_ae[e], g_ae_re[0], g_ae_im[0], g_ae_re[1], g_ae_im[1], dim_ae, pad_ae,
