@@ -206,7 +206,7 @@ def full_tdi_factor(f_hz, tdi="2.0", arm_length_m=LISA_ARM_LENGTH_M):
     return factor
 
 
-def _fibonacci_sphere(n):
+def fibonacci_sky(n):
     """Nearly uniform points on the sphere (ecliptic longitude, latitude)."""
     i = np.arange(n) + 0.5
     latitude = np.arcsin(1.0 - 2.0 * i / n)
@@ -220,7 +220,7 @@ def _sky_averaged_table(channel, arm_length_m, n_sky=4096):
     constellation = ideal_constellation(arm_length_m)
     index = CHANNELS.index(channel)
     total = np.zeros(f_table.size)
-    for lam, beta in zip(*_fibonacci_sphere(n_sky)):
+    for lam, beta in zip(*fibonacci_sky(n_sky)):
         k, u, v = sky_basis(lam, beta)
         transfer = tdi_transfer(f_table, k, u, v, constellation)[index]
         total += 0.5 * (np.abs(transfer[0]) ** 2 + np.abs(transfer[1]) ** 2)

@@ -195,7 +195,7 @@ def frequency_grid(n_samples, dt, mass_msun, f_min_hz=F_MIN_HZ, f_max_hz=F_MAX_H
 
 
 @numba.njit(cache=True)
-def _direct_fourier_sum(series, t0, dt, mf):
+def direct_fourier_sum(series, t0, dt, mf):
     """``sum_n x_n exp(-2 pi i mf (t0 + n dt))`` for each series and frequency.
 
     The phasor advances by multiplication (rounding grows as ~N eps, 1e-12 for
@@ -236,7 +236,7 @@ def fourier_transform(series, times, grid):
     mf_all = []
     if grid.low_mf.size:
         flat = np.ascontiguousarray(series.reshape(-1, series.shape[-1]), dtype=np.complex128)
-        low = _direct_fourier_sum(flat, float(t0), float(dt), np.ascontiguousarray(grid.low_mf))
+        low = direct_fourier_sum(flat, float(t0), float(dt), np.ascontiguousarray(grid.low_mf))
         parts.append(low.reshape(series.shape[:-1] + (grid.low_mf.size,)) * dt)
         mf_all.append(grid.low_mf)
     if grid.fft_bins.size:

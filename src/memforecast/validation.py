@@ -14,7 +14,7 @@ import numpy as np
 
 from . import noise, response, strain
 from .constants import F_MAX_HZ, F_MIN_HZ, MPC_M, MSUN_M, MSUN_S, SPEED_OF_LIGHT
-from .snr import channel_spectra
+from .snr import direct_fourier_sum, channel_spectra
 
 #: Half-width of the bands excluded around the zeros of the TDI 2.0 factor
 #: in the time-domain comparison, where the time-domain spectra are 0/0 [Hz].
@@ -93,29 +93,24 @@ def time_domain_tdi(signal, binary, constellation, include_memory=True, include_
     return t, channels
 
 
-def _direct_transform(series, times, mf, chunk=512):
-    """``int x(t) exp(-2 pi i mf t) dt`` at arbitrary geometric frequencies."""
-    dt = times[1] - times[0]
-    out = np.empty(mf.size, dtype=complex)
-    for start in range(0, mf.size, chunk):
-        part = mf[start:start + chunk]
-        out[start:start + chunk] = (np.exp(-2j * math.pi * np.outer(part, times)) @ series) * dt
-    return out
-
-
 def fast_tdi_spectra(signal, binary, constellation, f_hz, include_memory=True, include_oscillatory=True, tdi="2.0"):
     """Full (not reduced) A, E, T spectra of the fast response at ``f_hz``."""
     m_s = binary.mass_msun * MSUN_S
     scale = binary.mass_msun * MSUN_M / (binary.distance_mpc * MPC_M) * m_s
-    mf = np.asarray(f_hz) * m_s
+    mf = np.ascontiguousarray(np.asarray(f_hz) * m_s)
+    t0, dt = float(signal.times[0]), signal.dt
+
+    def transform(series):
+        return direct_fourier_sum(np.ascontiguousarray(series, dtype=complex)[None, :], t0, dt, mf)[0] * dt
+
     h_plus = np.zeros(mf.size, dtype=complex)
     h_cross = np.zeros(mf.size, dtype=complex)
     if include_oscillatory:
         hp_t, hc_t = strain.polarizations(signal.modes, binary.inclination, binary.phase, 0.0)
-        h_plus += _direct_transform(hp_t, signal.times, mf) * scale
-        h_cross += _direct_transform(hc_t, signal.times, mf) * scale
+        h_plus += transform(hp_t) * scale
+        h_cross += transform(hc_t) * scale
     if include_memory:
-        memory = _direct_transform(signal.memory_rate, signal.times, mf) / (2j * math.pi * mf)
+        memory = transform(signal.memory_rate) / (2j * math.pi * mf)
         h_plus += memory * scale * strain.memory_coefficient(binary.inclination)
     h_plus, h_cross = strain.rotate_polarization(h_plus, h_cross, binary.psi)
     k, u, v = response.sky_basis(binary.ecliptic_longitude, binary.ecliptic_latitude)

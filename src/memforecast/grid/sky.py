@@ -89,14 +89,6 @@ class SkyFactorization:
         return spline(np.log(f))
 
 
-def fibonacci_sky(n):
-    """``n`` nearly uniform directions: ecliptic (longitude, latitude) [rad]."""
-    i = np.arange(n) + 0.5
-    latitude = np.arcsin(1.0 - 2.0 * i / n)
-    longitude = np.mod(i * math.pi * (3.0 - math.sqrt(5.0)), 2.0 * math.pi)
-    return longitude, latitude
-
-
 def _transfer_over_sky(f_hz, lon, lat, constellation):
     out = np.empty((3, 2, lon.size, f_hz.size), dtype=complex)
     for s in range(lon.size):
@@ -123,7 +115,7 @@ def compute_factorization(constellation, ranks, n_sky=3000, n_f=1000, f_min_hz=F
         Without sky tables (see :func:`add_sky_tables`).
     """
     f = np.geomspace(0.98 * f_min_hz, 1.02 * f_max_hz, n_f)
-    lon, lat = fibonacci_sky(n_sky)
+    lon, lat = response.fibonacci_sky(n_sky)
     transfer = _transfer_over_sky(f, lon, lat, constellation)
     rms, right, values = {}, {}, {}
     for group, channels in GROUPS.items():
