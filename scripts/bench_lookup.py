@@ -7,7 +7,7 @@ After JIT warm-up, on one core (the kernels are single-threaded):
   * two-stage path: 1000 events prepared once, then random extrinsic draws
     (target >= 1e6 draws/s), in random order and grouped by event;
   * random events through SNRGrid.snr (ICRS sky, target >= 1e5 events/s),
-    and the same without the astropy sky conversion;
+    and the same with an ecliptic sky (no conversion);
   * direct compute_snr (SEOBNRv5HM, new waveform each time) for the ratios.
 It also prints the flops and bytes each draw needs, to say what bounds it.
 """
@@ -101,7 +101,7 @@ def main():
     print(f"two-stage, draws grouped by event: {args.draws / t_sorted:.3g} draws/s")
     print(f"random events, ecliptic sky: {args.events} in {t_events_ecl:.3f} s -> {args.events / t_events_ecl:.3g} "
           f"events/s (prepare alone {args.events / t_prepare:.3g}/s)")
-    print(f"random events via .snr (ICRS, astropy conversion): {args.events / t_events:.3g} events/s "
+    print(f"random events via .snr (ICRS sky, fixed rotation to ecliptic): {args.events / t_events:.3g} events/s "
           f"(target 1e5) = {args.events / t_events / direct_per_s:.3g} x direct")
     print(f"direct compute_snr: {direct_per_s:.3g} binaries/s")
     print(f"per draw: ~{flops} flops (Q x for {dim_ae} columns of {pad_ae} for A and E, {dim_t} of {pad_t} for T, "

@@ -129,3 +129,15 @@ def test_fast_response_agrees_with_lisagwresponse_and_pytdi(mass, sky, constella
     for part in ("tot", "osc", "mem"):
         assert result[part]["ratio"] == pytest.approx(1.0, abs=0.03), part
         assert result[part]["overlap"] > 0.999, part
+
+
+def test_fast_sky_conversion_matches_astropy():
+    import astropy.units as u
+    from astropy.coordinates import ICRS, BarycentricMeanEcliptic
+
+    rng = np.random.default_rng(11)
+    ra, dec = rng.uniform(0, 2 * math.pi, 200), np.arcsin(rng.uniform(-1, 1, 200))
+    lon, lat = response.equatorial_to_ecliptic(ra, dec)
+    ecl = ICRS(ra=ra * u.rad, dec=dec * u.rad).transform_to(BarycentricMeanEcliptic())
+    dlon = np.angle(np.exp(1j * (lon - ecl.lon.to_value(u.rad))))
+    assert np.all(np.abs(dlon * np.cos(lat)) < 1e-9) and np.allclose(lat, ecl.lat.to_value(u.rad), atol=1e-9)

@@ -116,14 +116,35 @@ def sky_basis(ecliptic_longitude, ecliptic_latitude):
     return k, u, v
 
 
-def equatorial_to_ecliptic(ra, dec):
-    """ICRS (ra, dec) to barycentric mean ecliptic (lambda, beta) [rad], with astropy."""
-    import astropy.units as u
-    from astropy.coordinates import ICRS, BarycentricMeanEcliptic
+@functools.lru_cache(maxsize=1)
+def _icrs_to_ecliptic_matrix():
+    """Rotation taking ICRS unit vectors to barycentric mean ecliptic (J2000) ones, from astropy.
 
-    coord = ICRS(ra=np.asarray(ra, dtype=float) * u.rad, dec=np.asarray(dec, dtype=float) * u.rad)
-    ecl = coord.transform_to(BarycentricMeanEcliptic())
-    return ecl.lon.to_value(u.rad), ecl.lat.to_value(u.rad)
+    For directions (sources at infinity, no aberration in a barycentric frame) the
+    transformation is a fixed rotation: its columns are the images of the ICRS axes.
+    """
+    import astropy.units as u
+    from astropy.coordinates import ICRS, BarycentricMeanEcliptic, CartesianRepresentation
+
+    axes = ICRS(CartesianRepresentation(np.eye(3) * u.one, xyz_axis=0))
+    images = axes.transform_to(BarycentricMeanEcliptic()).cartesian.xyz.to_value(u.one)
+    return np.asarray(images, dtype=float)
+
+
+def equatorial_to_ecliptic(ra, dec):
+    """ICRS (ra, dec) to barycentric mean ecliptic (lambda, beta) [rad].
+
+    Applies astropy's ICRS -> ``BarycentricMeanEcliptic`` transformation as the
+    fixed rotation it is for directions (:func:`_icrs_to_ecliptic_matrix`);
+    a test checks it against astropy's full transform point by point.
+    """
+    ra = np.asarray(ra, dtype=float)
+    dec = np.asarray(dec, dtype=float)
+    vector = np.stack([np.cos(dec) * np.cos(ra), np.cos(dec) * np.sin(ra), np.sin(dec)])
+    x, y, z = np.tensordot(_icrs_to_ecliptic_matrix(), vector, axes=1)
+    lon = np.mod(np.arctan2(y, x), 2.0 * math.pi)
+    lat = np.arcsin(np.clip(z, -1.0, 1.0))
+    return lon, lat
 
 
 def link_transfer(f_hz, k, constellation):

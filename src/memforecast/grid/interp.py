@@ -218,7 +218,7 @@ class SNRGrid:
     def _columns(self, packed, group):
         """Packed matrices -> float32 column layout for the contraction kernel (NaN rows kept NaN)."""
         dim = self.layouts[group].size
-        pad = -(-dim // 8) * 8
+        pad = -(-dim // 8) * 8  # whole AVX2 float32 vectors (measured faster than multiples of 4)
         out = np.empty((packed.shape[0], dim, 2 * pad), dtype=np.float32)
         kernels.unpack_columns(packed, dim, pad, out)
         return out

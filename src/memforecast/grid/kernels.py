@@ -89,8 +89,10 @@ def prepare_events(log_mass, log_q, chi1, chi2, ax_mass, ax_q, ax_c1, ax_c2, tab
             out_ae[e, :] = np.nan
             out_t[e, :] = np.nan
             continue
-        out_ae[e, :] = 0.0
-        out_t[e, :] = 0.0
+        dst_ae = out_ae[e]
+        dst_t = out_t[e]
+        dst_ae[:] = 0.0
+        dst_t[:] = 0.0
         norm[:] = 0.0
         n_mass = _cubic_weights(ax_mass, im, log_mass[e], mass_index, mass_weight)
         for corner in range(8):
@@ -110,16 +112,18 @@ def prepare_events(log_mass, log_q, chi1, chi2, ax_mass, ax_q, ax_c1, ax_c2, tab
                 if wl == 0.0:
                     continue
                 d = im + dm
+                src_ae = table_ae[a, b, c, d]
+                src_t = table_t[a, b, c, d]
                 for k in range(p_ae):
-                    out_ae[e, k] += wl * table_ae[a, b, c, d, k]
+                    dst_ae[k] += wl * src_ae[k]
                 for k in range(p_t):
-                    out_t[e, k] += wl * table_t[a, b, c, d, k]
+                    dst_t[k] += wl * src_t[k]
         for j in range(n_modes):
             amplitude[j] = math.exp(0.5 * norm[j])
         for k in range(p_ae):
-            out_ae[e, k] *= amplitude[pair_ae[k, 0]] * amplitude[pair_ae[k, 1]]
+            dst_ae[k] *= amplitude[pair_ae[k, 0]] * amplitude[pair_ae[k, 1]]
         for k in range(p_t):
-            out_t[e, k] *= amplitude[pair_t[k, 0]] * amplitude[pair_t[k, 1]]
+            dst_t[k] *= amplitude[pair_t[k, 0]] * amplitude[pair_t[k, 1]]
 
 
 @numba.njit(cache=True)
