@@ -50,6 +50,7 @@ def test_pack_round_trip():
     h = a + a.conj().T
     assert np.allclose(layout.unpack_hermitian(layout.pack_hermitian(h), 7), h)
     lay = layout.make_layout([(2, 2), (3, 3)], 6, 5, 3)
+    assert layout.make_layout([(2, 2), (2, 1), (3, 3)], 6, 5, 3, {"21": 2}).ranks == (6, 2, 3, 5)
     assert lay.size == 14 and lay.packed_size == 14 * 15
     assert list(lay.slot_mode[:6]) == [0] * 6 and lay.memory_slots == slice(9, 14)
 

@@ -70,7 +70,7 @@ class GridConfig:
     log10_mass, q, chi1z, chi2z : list or dict
         Axes: explicit increasing values, or ``{"start", "stop", "num", "spacing"}`` (see :func:`_axis`).
     ranks : dict
-        Sky-basis ranks ``{"AE": {"22", "memory", "higher"}, "T": {...}}``.
+        Sky-basis ranks ``{"AE": {"22", "memory", "higher", optional per mode "21", "43", ...}, "T": {...}}``.
     sky : dict
         Factorisation sampling: ``n_sky``, ``n_f``, ``n_lon``, ``n_lat``, ``n_rotation``.
     nodes_per_chunk : int
@@ -90,7 +90,7 @@ class GridConfig:
     q: list = field(default_factory=lambda: list(DEFAULT_Q))
     chi1z: list = field(default_factory=lambda: list(DEFAULT_CHI1))
     chi2z: list = field(default_factory=lambda: list(DEFAULT_CHI2))
-    ranks: dict = field(default_factory=lambda: {"AE": {"22": 6, "memory": 5, "higher": 3},
+    ranks: dict = field(default_factory=lambda: {"AE": {"22": 6, "memory": 5, "higher": 3, "21": 2, "43": 2},
                                                  "T": {"22": 3, "memory": 2, "higher": 1}})
     sky: dict = field(default_factory=lambda: {"n_sky": 3000, "n_f": 1000, "n_lon": 96, "n_lat": 49,
                                                "n_rotation": 4096})
@@ -136,7 +136,11 @@ class GridConfig:
         from ..waveforms import model_modes
 
         modes = model_modes(self.waveform, self.modes)
-        return {g: make_layout(modes, int(r["22"]), int(r["memory"]), int(r["higher"])) for g, r in self.ranks.items()}
+        layouts = {}
+        for group, r in self.ranks.items():
+            per_mode = {k: v for k, v in r.items() if k not in ("22", "memory", "higher")}
+            layouts[group] = make_layout(modes, int(r["22"]), int(r["memory"]), int(r["higher"]), per_mode)
+        return layouts
 
     def nodes(self):
         """All (iq, i1, i2) node indices, in storage order."""

@@ -59,11 +59,13 @@ class GroupLayout:
         return slice(self.size - self.ranks[-1], self.size)
 
 
-def make_layout(modes, ranks_22, ranks_memory, ranks_higher):
-    """Group layout with rank ``ranks_22`` for (2,2), ``ranks_memory`` for memory, ``ranks_higher`` otherwise."""
+def make_layout(modes, ranks_22, ranks_memory, ranks_higher, per_mode=None):
+    """Group layout: rank ``ranks_22`` for (2,2), ``ranks_memory`` for the memory,
+    ``per_mode["lm"]`` for a mode named there (e.g. ``{"21": 2}``), ``ranks_higher`` otherwise."""
+    per_mode = per_mode or {}
     osc = tuple(tuple(lm) for lm in modes)
-    ranks = tuple(ranks_22 if lm == (2, 2) else ranks_higher for lm in osc) + (ranks_memory,)
-    return GroupLayout(osc + (MEMORY,), ranks)
+    ranks = tuple(ranks_22 if lm == (2, 2) else int(per_mode.get(f"{lm[0]}{lm[1]}", ranks_higher)) for lm in osc)
+    return GroupLayout(osc + (MEMORY,), ranks + (ranks_memory,))
 
 
 def pack_hermitian(matrix):
