@@ -33,6 +33,8 @@ logger = logging.getLogger(__name__)
 #: The shipped default grid (see grids/README.md).
 DEFAULT_GRID = os.path.join(os.path.dirname(__file__), "..", "..", "..", "grids", "default.parquet")
 AXES = ("mass", "q", "chi1z", "chi2z")
+#: Events interpolated per block in :meth:`SNRGrid.prepare` (bounds its float64 scratch memory).
+PREPARE_BLOCK = 16384
 
 
 class GridRangeWarning(UserWarning):
@@ -197,16 +199,23 @@ class SNRGrid:
         with np.errstate(divide="ignore", invalid="ignore"):
             log_mass = np.log10(mass.ravel())
             log_q = mass_ratio_coordinate(q.ravel())
-        out_ae = np.empty((n, self.gram_ae.shape[-1]))
-        out_t = np.empty((n, self.gram_t.shape[-1]))
         status = np.empty(n, dtype=np.int8)
         with np.errstate(divide="ignore", invalid="ignore"):
             u1, u2 = spin_coordinate(chi1z.ravel()), spin_coordinate(chi2z.ravel())
-        kernels.prepare_events(log_mass, log_q, u1, u2, self.log10_mass, mass_ratio_coordinate(self.q),
-                               spin_coordinate(self.chi1z),
-                               spin_coordinate(self.chi2z), self.gram_ae, self.gram_t,
-                               self.log_norm, self._pairs["AE"], self._pairs["T"], out_ae, out_t, status)
-        prepared = PreparedEvents(self._columns(out_ae, "AE"), self._columns(out_t, "T"), status)
+        axes = (self.log10_mass, mass_ratio_coordinate(self.q), spin_coordinate(self.chi1z),
+                spin_coordinate(self.chi2z))
+        columns = {g: np.empty((n,) + self._column_shape(g), dtype=np.float32) for g in ("AE", "T")}
+        # in blocks, so the float64 interpolation buffers stay small for large catalogues
+        for start in range(0, n, PREPARE_BLOCK):
+            part = slice(start, min(n, start + PREPARE_BLOCK))
+            size = part.stop - part.start
+            out_ae = np.empty((size, self.gram_ae.shape[-1]))
+            out_t = np.empty((size, self.gram_t.shape[-1]))
+            kernels.prepare_events(log_mass[part], log_q[part], u1[part], u2[part], *axes, self.gram_ae, self.gram_t,
+                                   self.log_norm, self._pairs["AE"], self._pairs["T"], out_ae, out_t, status[part])
+            self._columns(out_ae, "AE", columns["AE"][part])
+            self._columns(out_t, "T", columns["T"][part])
+        prepared = PreparedEvents(columns["AE"], columns["T"], status)
         if warn and prepared.n_outside:
             counts = ", ".join(f"{k}: {v}" for k, v in prepared.outside_by_axis().items())
             warnings.warn(f"{prepared.n_outside} of {n} points lie outside the grid and got NaN ({counts}); "
@@ -215,12 +224,15 @@ class SNRGrid:
                           GridRangeWarning, stacklevel=2)
         return prepared
 
-    def _columns(self, packed, group):
-        """Packed matrices -> float32 column layout for the contraction kernel (NaN rows kept NaN)."""
+    def _column_shape(self, group):
+        """(D, 2 pad) of the contraction kernel's column layout; pad = whole AVX2 float32 vectors."""
         dim = self.layouts[group].size
-        pad = -(-dim // 8) * 8  # whole AVX2 float32 vectors (measured faster than multiples of 4)
-        out = np.empty((packed.shape[0], dim, 2 * pad), dtype=np.float32)
-        kernels.unpack_columns(packed, dim, pad, out)
+        return dim, 2 * (-(-dim // 8) * 8)
+
+    def _columns(self, packed, group, out):
+        """Packed matrices -> float32 column layout for the contraction kernel, into ``out`` (NaN rows stay NaN)."""
+        dim, width = self._column_shape(group)
+        kernels.unpack_columns(packed, dim, width // 2, out)
         return out
 
     # -- stage 2 -----------------------------------------------------------
