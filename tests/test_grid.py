@@ -207,3 +207,23 @@ def test_shipped_grid_matches_a_rebuilt_slice():
         assert np.allclose(columns["log_norm"][match], rows["log_norm"], rtol=0, atol=1e-9)
         assert np.allclose(columns["gram_ae"][match], rows["gram_ae"], rtol=1e-5, atol=1e-6)
         assert np.allclose(columns["gram_t"][match], rows["gram_t"], rtol=1e-5, atol=1e-6)
+
+
+def test_one_shot_blocks_agree_with_two_stage_and_count_outside(small_grid, monkeypatch):
+    """SNRGrid.snr works block by block; results and the outside count do not depend on the block size."""
+    from memforecast.grid import interp
+
+    grid = load_grid(small_grid[0])
+    rng = np.random.default_rng(4)
+    n = 50
+    args = (10 ** rng.uniform(4.2, 8.2, n), rng.uniform(1.5, 3.0, n), rng.uniform(0.0, 0.5, n),
+            rng.uniform(-0.3, 0.3, n), 1e4, rng.uniform(0, 3, n), 0.3, 0.2, rng.uniform(0, 6, n), 0.1, 0.0)
+    with pytest.warns(GridRangeWarning) as full:
+        tot, mem = grid.snr(*args)
+    monkeypatch.setattr(interp, "PREPARE_BLOCK", 7)
+    with pytest.warns(GridRangeWarning) as blocked:
+        tot7, mem7 = grid.snr(*args)
+    assert np.array_equal(np.isnan(tot), np.isnan(tot7))
+    assert np.allclose(tot[np.isfinite(tot)], tot7[np.isfinite(tot7)], rtol=1e-12)
+    assert str(full[0].message).split(" points")[0] == str(blocked[0].message).split(" points")[0]
+    assert np.isnan(tot).sum() == int(str(full[0].message).split(" of")[0])

@@ -217,12 +217,15 @@ class SNRGrid:
             self._columns(out_t, "T", columns["T"][part])
         prepared = PreparedEvents(columns["AE"], columns["T"], status)
         if warn and prepared.n_outside:
-            counts = ", ".join(f"{k}: {v}" for k, v in prepared.outside_by_axis().items())
-            warnings.warn(f"{prepared.n_outside} of {n} points lie outside the grid and got NaN ({counts}); "
-                          f"grid covers M=[{self.mass_range_msun[0]:.3g}, {self.mass_range_msun[1]:.3g}] Msun, "
-                          f"q=[{self.q[0]:g}, {self.q[-1]:g}], chi1z, chi2z=[{self.chi1z[0]:g}, {self.chi1z[-1]:g}]",
-                          GridRangeWarning, stacklevel=2)
+            self._warn_outside(prepared.n_outside, n, prepared.outside_by_axis())
         return prepared
+
+    def _warn_outside(self, n_outside, n, by_axis):
+        counts = ", ".join(f"{k}: {v}" for k, v in by_axis.items())
+        warnings.warn(f"{n_outside} of {n} points lie outside the grid and got NaN ({counts}); "
+                      f"grid covers M=[{self.mass_range_msun[0]:.3g}, {self.mass_range_msun[1]:.3g}] Msun, "
+                      f"q=[{self.q[0]:g}, {self.q[-1]:g}], chi1z, chi2z=[{self.chi1z[0]:g}, {self.chi1z[-1]:g}]",
+                      GridRangeWarning, stacklevel=3)
 
     def _column_shape(self, group):
         """(D, 2 pad) of the contraction kernel's column layout; pad = whole AVX2 float32 vectors."""
@@ -284,9 +287,22 @@ class SNRGrid:
         shape = arrays[0].shape
         flat = [a.ravel() for a in arrays]
         lon, lat = equatorial_to_ecliptic(flat[8], flat[9])
-        prepared = self.prepare(*flat[:4])
-        tot, mem = self.evaluate(prepared, np.arange(flat[0].size), flat[4], flat[5], flat[6], flat[7],
-                                 np.atleast_1d(lon), np.atleast_1d(lat), flat[10])
+        lon, lat = np.atleast_1d(lon), np.atleast_1d(lat)
+        n = flat[0].size
+        tot = np.empty(n)
+        mem = np.empty(n)
+        outside = {}
+        # block by block: each block's prepared Gram data is used once and stays in cache
+        for start in range(0, n, PREPARE_BLOCK):
+            part = slice(start, min(n, start + PREPARE_BLOCK))
+            prepared = self.prepare(*(a[part] for a in flat[:4]), warn=False)
+            for axis, count in prepared.outside_by_axis().items():
+                outside[axis] = outside.get(axis, 0) + count
+            tot[part], mem[part] = self.evaluate(prepared, np.arange(part.stop - part.start), flat[4][part],
+                                                 flat[5][part], flat[6][part], flat[7][part], lon[part], lat[part],
+                                                 flat[10][part])
+        if outside:
+            self._warn_outside(sum(outside.values()), n, outside)
         return tot.reshape(shape), mem.reshape(shape)
 
 
