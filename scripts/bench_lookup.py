@@ -96,9 +96,10 @@ def main():
     flops = dim_ae * pad_ae * 8 * 2 + dim_t * pad_t * 8 + 2000  # + sky lookup, rotation, harmonics, gamma
     bytes_per_event = prepared.gram_ae[0].nbytes + prepared.gram_t[0].nbytes
     print(f"grid {grid.describe()}")
-    print(f"two-stage: {args.draws} draws of 1000 prepared events in {t_draws:.3f} s -> {draws_per_s:.3g} draws/s "
-          f"(target 1e6) = {draws_per_s / direct_per_s:.3g} x direct")
-    print(f"two-stage, draws grouped by event: {args.draws / t_sorted:.3g} draws/s")
+    print(f"two-stage, 1000 prepared events, their draws grouped by event (as a forecast runs them): "
+          f"{args.draws / t_sorted:.3g} draws/s (target 1e6) = {args.draws / t_sorted / direct_per_s:.3g} x direct")
+    print(f"two-stage, the same {args.draws} draws in random event order: {draws_per_s:.3g} draws/s "
+          f"({t_draws:.3f} s)")
     print(f"random events, ecliptic sky: {args.events} in {t_events_ecl:.3f} s -> {args.events / t_events_ecl:.3g} "
           f"events/s (prepare alone {args.events / t_prepare:.3g}/s)")
     print(f"random events via .snr (ICRS sky, fixed rotation to ecliptic): {args.events / t_events:.3g} events/s "

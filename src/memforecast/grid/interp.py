@@ -147,13 +147,16 @@ class SNRGrid:
         modes = self.layouts["AE"].modes
         self.mode_m = np.array([m for _, m in modes], dtype=np.float64)
         self.iota_axis, self.harm_p, self.harm_x = _harmonic_tables(modes)
-        # sky tables flattened to (lon, lat, channel * pattern * rank) for contiguous lookups
-        self.sky = {}
+        # one sky table, flattened to (lon, lat, [A/E channel x pattern x rank, T pattern x rank]),
+        # so that one bilinear lookup per draw serves all three channels
+        parts_re, parts_im = [], []
         for g in ("AE", "T"):
             re, im = aux[f"sky_{g}_re"], aux[f"sky_{g}_im"]
-            flat = re.shape[:2] + (-1,)
-            self.sky[g] = (np.ascontiguousarray(re.reshape(flat), dtype=np.float32),
-                           np.ascontiguousarray(im.reshape(flat), dtype=np.float32))
+            parts_re.append(re.reshape(re.shape[:2] + (-1,)))
+            parts_im.append(im.reshape(im.shape[:2] + (-1,)))
+        self.sky_ranks = (int(aux["sky_AE_re"].shape[-1]), int(aux["sky_T_re"].shape[-1]))
+        self.sky = (np.ascontiguousarray(np.concatenate(parts_re, axis=2), dtype=np.float32),
+                    np.ascontiguousarray(np.concatenate(parts_im, axis=2), dtype=np.float32))
         lon, lat = aux["sky_lon"], aux["sky_lat"]
         self.dlon = float(lon[1] - lon[0])
         self.lat0 = float(lat[0])
@@ -272,7 +275,7 @@ class SNRGrid:
         out_mem = np.empty(d.size)
         kernels.evaluate_draws(event, d, iota, phi, psi_, lon, lat, tc, prepared.gram_ae, prepared.gram_t,
                                *self._slots["AE"], *self._slots["T"], self.mode_m, self.iota_axis, self.harm_p,
-                               self.harm_x, *self.sky["AE"], *self.sky["T"], self.dlon, self.lat0, self.dlat,
+                               self.harm_x, *self.sky, *self.sky_ranks, self.dlon, self.lat0, self.dlat,
                                self.rotation_times, self.rotations, self.period, out_tot, out_mem)
         shape = arrays[0].shape
         return out_tot.reshape(shape), out_mem.reshape(shape)

@@ -215,28 +215,36 @@ def _quadratic2(q, ar, ai, br, bi, dim, pad, mem_start, work):
 
 @numba.njit(cache=True)
 def unpack_columns(packed, dim, pad, out):
-    """Packed upper triangles (n, dim (dim + 1)) -> full column layout (n, dim, 2 pad), zero-padded."""
+    """Packed upper triangles (n, dim (dim + 1)) -> full column layout (n, dim, 2 pad), zero-padded.
+
+    Column j holds ``Q[i, j]`` for the rows i; the upper triangle ``i <= j`` is
+    stored at ``i dim - i (i - 1) / 2 + (j - i)``, and ``Q[i, j] = conj(Q[j, i])``
+    below it.  Writes run along each column.
+    """
     n_upper = dim * (dim + 1) // 2
     for e in range(packed.shape[0]):
-        out[e, :, :] = 0.0
-        idx = 0
-        for i in range(dim):
-            for j in range(i, dim):
-                re = packed[e, idx]
-                im = packed[e, n_upper + idx]
-                idx += 1
-                # Q[i, j] = re + i im; Q[j, i] = re - i im; column j holds rows i
-                out[e, j, i] = re
-                out[e, j, pad + i] = im
-                out[e, i, j] = re
-                out[e, i, pad + j] = -im
+        src = packed[e]
+        for j in range(dim):
+            column = out[e, j]
+            for i in range(dim):
+                if i <= j:
+                    k = i * dim - (i * (i - 1)) // 2 + (j - i)
+                    column[i] = src[k]
+                    column[pad + i] = src[n_upper + k]
+                else:
+                    k = j * dim - (j * (j - 1)) // 2 + (i - j)
+                    column[i] = src[k]
+                    column[pad + i] = -src[n_upper + k]
+            for i in range(dim, pad):
+                column[i] = 0.0
+                column[pad + i] = 0.0
 
 
 @numba.njit(cache=True)
 def evaluate_draws(event, distance, inclination, phase, psi, lon, lat, t_c,
                    prep_ae, prep_t, slot_mode_ae, slot_rank_ae, slot_mode_t, slot_rank_t, mode_m,
                    iota_axis, harm_p, harm_x,
-                   sky_ae_re, sky_ae_im, sky_t_re, sky_t_im, dlon, lat0, dlat,
+                   sky_re, sky_im, r_ae, r_t, dlon, lat0, dlat,
                    rot_times, rotations, period, out_tot, out_mem):
     """SNR_tot and SNR_mem of each draw of a prepared event (angles in rad, distance in Mpc)."""
     n_draws = event.size
@@ -254,12 +262,10 @@ def evaluate_draws(event, distance, inclination, phase, psi, lon, lat, t_c,
             mem_t = s
             break
     rot = np.empty((3, 3))
-    r_ae = sky_ae_re.shape[2] // 4  # flattened (channel A/E, pattern, rank)
-    r_t = sky_t_re.shape[2] // 2
-    u_ae_re = np.empty(sky_ae_re.shape[2])
-    u_ae_im = np.empty(sky_ae_re.shape[2])
-    u_t_re = np.empty(sky_t_re.shape[2])
-    u_t_im = np.empty(sky_t_re.shape[2])
+    # one flattened sky table: (A/E channel, pattern, rank r_ae) then (T pattern, rank r_t)
+    k_ae = 4 * r_ae
+    u_re = np.empty(sky_re.shape[2])
+    u_im = np.empty(sky_re.shape[2])
     pad_ae = prep_ae.shape[2] // 2
     pad_t = prep_t.shape[2] // 2
     g_ae_re = np.zeros((2, pad_ae), dtype=np.float32)
@@ -318,8 +324,7 @@ def evaluate_draws(event, distance, inclination, phase, psi, lon, lat, t_c,
         norm2 = along_u * along_u + along_v * along_v
         c2d = (along_u * along_u - along_v * along_v) / norm2
         s2d = 2.0 * along_u * along_v / norm2
-        _sky_lookup(sky_ae_re, sky_ae_im, dlon, lat0, dlat, lon_r, lat_r, u_ae_re, u_ae_im)
-        _sky_lookup(sky_t_re, sky_t_im, dlon, lat0, dlat, lon_r, lat_r, u_t_re, u_t_im)
+        _sky_lookup(sky_re, sky_im, dlon, lat0, dlat, lon_r, lat_r, u_re, u_im)
         c2p = math.cos(2.0 * psi[d])
         s2p = math.sin(2.0 * psi[d])
         c2 = c2p * c2d - s2p * s2d
@@ -355,15 +360,17 @@ def evaluate_draws(event, distance, inclination, phase, psi, lon, lat, t_c,
             for r in range(r_ae):
                 kp = (2 * c) * r_ae + r
                 kx = (2 * c + 1) * r_ae + r
-                rp_re[c, r] = c2 * u_ae_re[kp] + s2 * u_ae_re[kx]
-                rp_im[c, r] = c2 * u_ae_im[kp] + s2 * u_ae_im[kx]
-                rx_re[c, r] = -s2 * u_ae_re[kp] + c2 * u_ae_re[kx]
-                rx_im[c, r] = -s2 * u_ae_im[kp] + c2 * u_ae_im[kx]
+                rp_re[c, r] = c2 * u_re[kp] + s2 * u_re[kx]
+                rp_im[c, r] = c2 * u_im[kp] + s2 * u_im[kx]
+                rx_re[c, r] = -s2 * u_re[kp] + c2 * u_re[kx]
+                rx_im[c, r] = -s2 * u_im[kp] + c2 * u_im[kx]
         for r in range(r_t):
-            rp_re[2, r] = c2 * u_t_re[r] + s2 * u_t_re[r_t + r]
-            rp_im[2, r] = c2 * u_t_im[r] + s2 * u_t_im[r_t + r]
-            rx_re[2, r] = -s2 * u_t_re[r] + c2 * u_t_re[r_t + r]
-            rx_im[2, r] = -s2 * u_t_im[r] + c2 * u_t_im[r_t + r]
+            kp = k_ae + r
+            kx = k_ae + r_t + r
+            rp_re[2, r] = c2 * u_re[kp] + s2 * u_re[kx]
+            rp_im[2, r] = c2 * u_im[kp] + s2 * u_im[kx]
+            rx_re[2, r] = -s2 * u_re[kp] + c2 * u_re[kx]
+            rx_im[2, r] = -s2 * u_im[kp] + c2 * u_im[kx]
         # gamma_{jn} = e^{-i m phi'} (U~+_n P_j + i U~x_n X_j), for A, E and T
         for c in range(2):
             for s in range(dim_ae):
