@@ -169,12 +169,12 @@ def _run_snr(args):
 def _snr_from_grid(args, sky):
     import warnings
 
-    import numpy as np
 
     from .grid import load_grid
     from .grid.interp import GridRangeWarning
     from .params import redshift_from_distance
     from .response import equatorial_to_ecliptic
+    from .snr import log10_bayes_factor
 
     try:
         grid = load_grid(args.grid)
@@ -195,7 +195,7 @@ def _snr_from_grid(args, sky):
     tot, mem = grid.evaluate(prepared, [0], args.distance, args.inclination, args.phase, args.psi,
                              float(lon), float(lat), args.tc)
     snr_tot, snr_mem = float(tot[0]), float(mem[0])
-    log10_b = snr_mem**2 / (2 * np.log(10))
+    log10_b = float(log10_bayes_factor(snr_mem))
     if args.json:
         print(json.dumps({"snr_tot": snr_tot, "snr_mem": snr_mem, "log10_bayes_factor": log10_b,
                           "mass_msun": mass, "redshift": redshift, "grid": grid.path,

@@ -314,6 +314,15 @@ def log10_bayes_factor(snr_mem):
     return np.asarray(snr_mem) ** 2 / (2.0 * LN10)
 
 
+def spectrum_scale(mass_msun, distance_mpc):
+    """Factor from the geometric transform ``H~(M f)`` to the strain transform ``h~(f)`` [s].
+
+    ``h(t) = (G M / c^2 d_L) H(t / M)`` gives ``h~(f) = (G M / c^2 d_L)(G M / c^3) H~(M f)``
+    (module docstring); ``G M / c^2 d_L`` alone scales the time series.
+    """
+    return mass_msun * MSUN_M / (distance_mpc * MPC_M) * (mass_msun * MSUN_S)
+
+
 def polarization_spectra(signal, binary, grid):
     """Oscillatory h+, hx and the memory's h+ in the frequency domain [1/Hz].
 
@@ -324,7 +333,7 @@ def polarization_spectra(signal, binary, grid):
         rotation; the memory's pair is separate so that SNR_mem and SNR_tot
         come from one evaluation.
     """
-    scale = binary.mass_msun * MSUN_M / (binary.distance_mpc * MPC_M) * binary.mass_msun * MSUN_S
+    scale = spectrum_scale(binary.mass_msun, binary.distance_mpc)
     h_plus_t, h_cross_t = strain.polarizations(signal.modes, binary.inclination, binary.phase, psi=0.0)
     transforms = fourier_transform(np.stack([h_plus_t, h_cross_t, signal.memory_rate]), signal.times, grid)
     h_plus, h_cross = strain.rotate_polarization(transforms[0] * scale, transforms[1] * scale, binary.psi)

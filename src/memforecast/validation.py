@@ -13,8 +13,8 @@ import math
 import numpy as np
 
 from . import noise, response, strain
-from .constants import F_MAX_HZ, F_MIN_HZ, MPC_M, MSUN_M, MSUN_S, SPEED_OF_LIGHT
-from .snr import direct_fourier_sum, channel_spectra
+from .constants import F_MAX_HZ, F_MIN_HZ, MSUN_S, SPEED_OF_LIGHT
+from .snr import channel_spectra, direct_fourier_sum, spectrum_scale
 
 #: Half-width of the bands excluded around the zeros of the TDI 2.0 factor
 #: in the time-domain comparison, where the time-domain spectra are 0/0 [Hz].
@@ -28,7 +28,7 @@ def strain_time_series(signal, binary, include_memory=True, include_oscillatory=
     at the segment start and stays at its final value afterwards.
     """
     m_s = binary.mass_msun * MSUN_S
-    scale = binary.mass_msun * MSUN_M / (binary.distance_mpc * MPC_M)
+    scale = spectrum_scale(binary.mass_msun, binary.distance_mpc) / m_s  # strain per geometric unit
     times = signal.times * m_s
     memory = None
     if include_memory:
@@ -96,7 +96,7 @@ def time_domain_tdi(signal, binary, constellation, include_memory=True, include_
 def fast_tdi_spectra(signal, binary, constellation, f_hz, include_memory=True, include_oscillatory=True, tdi="2.0"):
     """Full (not reduced) A, E, T spectra of the fast response at ``f_hz``."""
     m_s = binary.mass_msun * MSUN_S
-    scale = binary.mass_msun * MSUN_M / (binary.distance_mpc * MPC_M) * m_s
+    scale = spectrum_scale(binary.mass_msun, binary.distance_mpc)
     mf = np.ascontiguousarray(np.asarray(f_hz) * m_s)
     t0, dt = float(signal.times[0]), signal.dt
 

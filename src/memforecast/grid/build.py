@@ -199,7 +199,6 @@ def _part_path(parts_dir, index):
 
 def build_chunk(config_dict, basis, index, nodes, parts_dir):
     """Compute one chunk and write it as a Parquet part (atomically). Runs in a worker."""
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
     from .sky import SkyFactorization
 
     config = GridConfig.from_dict(config_dict)
@@ -226,6 +225,15 @@ def _valid_part(path, index, digest):
     except Exception:
         return False
     return meta.get("index") == index and meta.get("config") == digest
+
+
+def _wait_for_chunks(futures, as_completed, done, total, progress):
+    """Collect chunk futures as they finish (re-raising worker errors), reporting progress."""
+    for future in as_completed(futures):
+        future.result()
+        done += 1
+        if progress:
+            progress(done, total)
 
 
 def _git_commit():
@@ -293,22 +301,14 @@ def build_grid(config, out, workers=None, scheduler=None, resume=False, progress
         with Client(scheduler) as client:
             futures = [client.submit(build_chunk, config_dict, basis, i, chunks[i], parts_dir, pure=False)
                        for i in todo]
-            for future in as_completed(futures):
-                future.result()
-                done += 1
-                if progress:
-                    progress(done, len(chunks))
+            _wait_for_chunks(futures, as_completed, done, len(chunks), progress)
     elif todo:
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
         workers = workers or os.cpu_count() or 1
         with ProcessPoolExecutor(max_workers=workers) as pool:
             futures = [pool.submit(build_chunk, config_dict, basis, i, chunks[i], parts_dir) for i in todo]
-            for future in as_completed(futures):
-                future.result()
-                done += 1
-                if progress:
-                    progress(done, len(chunks))
+            _wait_for_chunks(futures, as_completed, done, len(chunks), progress)
     meta = merge_parts(config, out, parts_dir, len(chunks), factorization, layouts)
     shutil.rmtree(parts_dir)  # the merged file holds everything the parts did
     logger.info("grid %s built in %.0f s", out, time.time() - start)

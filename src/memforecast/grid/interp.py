@@ -3,7 +3,8 @@
 ``load_grid(path=None)`` returns a :class:`SNRGrid`.  ``SNRGrid.snr(...)``
 takes arrays of binaries and returns ``(snr_tot, snr_mem)``.  Forecasts use
 the two-stage path: :meth:`SNRGrid.prepare` interpolates each catalogue
-event's Gram matrices once (multilinear in log10 M, ln q, chi1z, chi2z),
+event's Gram matrices once (per-mode log powers cubically in log10 M; everything
+linearly in -ln(eta) and in -ln(1 - chi) for the spins; see ``kernels.prepare_events``),
 :meth:`SNRGrid.evaluate` then contracts them with any number of extrinsic
 draws (distance exactly, angles exactly, sky through the tabulated
 factorisation).  Nothing here needs a waveform package or lisaorbits.
@@ -90,6 +91,12 @@ def _harmonic_tables(modes, n_iota=2049):
     return iota, p, x
 
 
+def _blocks(n):
+    """Slices of at most :data:`PREPARE_BLOCK` consecutive events covering ``range(n)``."""
+    for start in range(0, n, PREPARE_BLOCK):
+        yield slice(start, min(n, start + PREPARE_BLOCK))
+
+
 def mass_ratio_coordinate(q):
     """The interpolation coordinate of the q axis, ``-ln(eta)`` with ``eta = q / (1 + q)^2``.
 
@@ -167,6 +174,9 @@ class SNRGrid:
         self._slots = {g: (self.layouts[g].slot_mode.astype(np.int64), self.layouts[g].slot_rank.astype(np.int64))
                        for g in ("AE", "T")}
         self._pairs = {g: _packed_mode_pairs(self.layouts[g]) for g in ("AE", "T")}
+        # interpolation coordinates of the axes (log10 M, -ln eta, -ln(1 - chi1), -ln(1 - chi2))
+        self._interp_axes = (self.log10_mass, mass_ratio_coordinate(self.q), spin_coordinate(self.chi1z),
+                             spin_coordinate(self.chi2z))
 
     # -- ranges ------------------------------------------------------------
     @property
@@ -202,19 +212,16 @@ class SNRGrid:
         with np.errstate(divide="ignore", invalid="ignore"):
             log_mass = np.log10(mass.ravel())
             log_q = mass_ratio_coordinate(q.ravel())
-        status = np.empty(n, dtype=np.int8)
-        with np.errstate(divide="ignore", invalid="ignore"):
             u1, u2 = spin_coordinate(chi1z.ravel()), spin_coordinate(chi2z.ravel())
-        axes = (self.log10_mass, mass_ratio_coordinate(self.q), spin_coordinate(self.chi1z),
-                spin_coordinate(self.chi2z))
+        status = np.empty(n, dtype=np.int8)
         columns = {g: np.empty((n,) + self._column_shape(g), dtype=np.float32) for g in ("AE", "T")}
         # in blocks, so the float64 interpolation buffers stay small for large catalogues
-        for start in range(0, n, PREPARE_BLOCK):
-            part = slice(start, min(n, start + PREPARE_BLOCK))
+        for part in _blocks(n):
             size = part.stop - part.start
             out_ae = np.empty((size, self.gram_ae.shape[-1]))
             out_t = np.empty((size, self.gram_t.shape[-1]))
-            kernels.prepare_events(log_mass[part], log_q[part], u1[part], u2[part], *axes, self.gram_ae, self.gram_t,
+            kernels.prepare_events(log_mass[part], log_q[part], u1[part], u2[part], *self._interp_axes,
+                                   self.gram_ae, self.gram_t,
                                    self.log_norm, self._pairs["AE"], self._pairs["T"], out_ae, out_t, status[part])
             self._columns(out_ae, "AE", columns["AE"][part])
             self._columns(out_t, "T", columns["T"][part])
@@ -296,8 +303,7 @@ class SNRGrid:
         mem = np.empty(n)
         outside = {}
         # block by block: each block's prepared Gram data is used once and stays in cache
-        for start in range(0, n, PREPARE_BLOCK):
-            part = slice(start, min(n, start + PREPARE_BLOCK))
+        for part in _blocks(n):
             prepared = self.prepare(*(a[part] for a in flat[:4]), warn=False)
             for axis, count in prepared.outside_by_axis().items():
                 outside[axis] = outside.get(axis, 0) + count

@@ -31,8 +31,8 @@ import numpy as np
 
 import numba
 
-from ..constants import MPC_M, MSUN_M, MSUN_S
-from ..snr import fourier_transform, frequency_grid, noise_psd_reduced
+from ..constants import MSUN_S
+from ..snr import fourier_transform, frequency_grid, noise_psd_reduced, spectrum_scale
 from .sky import GROUPS
 
 REFERENCE_DISTANCE_MPC = 1.0
@@ -71,7 +71,7 @@ def mode_spectra(signal, grid, mass_msun):
         Oscillatory modes in ``signal.modes`` order, memory last.
     """
     m_s = mass_msun * MSUN_S
-    scale = mass_msun * MSUN_M / (REFERENCE_DISTANCE_MPC * MPC_M) * m_s
+    scale = spectrum_scale(mass_msun, REFERENCE_DISTANCE_MPC)
     series = np.stack([np.conj(h) for h in signal.modes.values()])
     osc = fourier_transform(series, signal.times, grid) * scale
     memory = fourier_transform(signal.memory_rate, signal.times, grid) / (2j * math.pi * grid.f_hz * m_s) * scale

@@ -107,13 +107,21 @@ def planck_taper(times, t_start, t_rise):
 
 
 def orbital_phase(times, h22):
-    """Orbital phase ``Phi(t)`` with ``Phi(0) = 0``, continuous in time, from the (2,2) mode.
+    """Orbital phase from the (2,2) mode, continuous in time, and its value at t = 0.
 
     With ``h22 ~ -|h22| exp(-2 i Phi)`` (LAL's leading-order sign) the orbital
     phase is ``Phi = -arg(-h22) / 2`` up to a multiple of pi, unwrapped in time.
+
+    Returns
+    -------
+    phi : ndarray
+        ``Phi(t) - Phi(0)``.
+    alpha : float
+        ``Phi(0)``, the model's own orbital phase at the peak.
     """
-    phi = -0.5 * np.unwrap(np.angle(-np.asarray(h22)))
-    return phi - float(np.interp(0.0, times, phi))
+    raw = -0.5 * np.unwrap(np.angle(-np.asarray(h22)))
+    phi = raw - float(np.interp(0.0, times, raw))
+    return phi, float(raw[0] - phi[0])
 
 
 def _orbital_branch_flip(times, modes, phi):
@@ -162,9 +170,7 @@ def align_and_cut(times, modes, n_cycles=PAPER_N_CYCLES):
         same window can be applied to the memory rate (DESIGN.md §2).
     """
     times = np.asarray(times, dtype=float) - peak_time(times, modes[(2, 2)])
-    phi = orbital_phase(times, modes[(2, 2)])
-    phi_raw = -0.5 * np.unwrap(np.angle(-np.asarray(modes[(2, 2)])))
-    alpha = float(phi_raw[0] - phi[0])  # the raw phase at the peak
+    phi, alpha = orbital_phase(times, modes[(2, 2)])
     # rotate so that Phi(0) = 0: h_lm exp(i m alpha); then fix the branch mod pi
     modes = {(l, m): np.asarray(h) * np.exp(1j * m * alpha) for (l, m), h in modes.items()}
     if _orbital_branch_flip(times, modes, phi):
