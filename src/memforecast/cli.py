@@ -209,6 +209,141 @@ def _snr_from_grid(args, sky):
     return 0
 
 
+def _add_forecast_parser(subparsers):
+    p = subparsers.add_parser(
+        "forecast", help="population forecast: detections, loud memories, cumulative Bayes factors",
+        description="Forecast population models: N universes of T years (distinct 1-year files, fresh extrinsic "
+                    "parameters), SNRs from a grid, counts with SNR_tot > 8, SNR_mem > 3 and > 5 (median and 2.5/97.5 "
+                    "%%), P(max SNR_mem > x), the detected events needed for log10 B > 2. Without arguments: the "
+                    "4-year forecast of all shipped synthetic presets on the shipped grid.",
+    )
+    which = p.add_mutually_exclusive_group()
+    which.add_argument("--model", action="append", metavar="NAME",
+                       help="model to forecast (a directory name under --catalog; repeat for several)")
+    which.add_argument("--all", action="store_true", help="every model under --catalog (the default)")
+    p.add_argument("--catalog", metavar="DIR",
+                   help="a model directory of 1-year files, or a directory of model directories "
+                        "(default: the shipped synthetic presets, catalogs/)")
+    p.add_argument("--columns", metavar="MAP",
+                   help="column map for headerless text catalogues, e.g. z=0,m1=1,m2=2,a1=3,a2=4,thS1=5,thS2=6")
+    p.add_argument("--strict", action="store_true",
+                   help="refuse a catalogue with a faulty event instead of dropping and counting it")
+    p.add_argument("--grid", metavar="PATH", default=None, help="SNR grid (default: the shipped grid)")
+    p.add_argument("--years", type=int, nargs="+", default=[4], metavar="T",
+                   help="mission durations in years, one forecast each (default 4; e.g. --years 4 10)")
+    p.add_argument("--universes", type=int, default=1000, help="universes per model and duration (default 1000)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--bf-noise", choices=("mean", "gaussian", "paper"), default="mean",
+                   help="log10 B per event: its mean SNR_mem^2/(2 ln 10), or drawn with the Gaussian-noise "
+                        "spread SNR_mem/ln 10, or with the paper's mass-dependent spread (default mean)")
+    p.add_argument("--orderings", type=int, default=500,
+                   help="random orderings of the detected events per universe (default 500)")
+    p.add_argument("--out", metavar="DIR", default="forecast",
+                   help="output directory for tables, figures and the JSON record (default ./forecast)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_run_forecast)
+
+
+def _run_forecast(args):
+    import time
+    import warnings
+
+    from tqdm import tqdm
+
+    from .catalogs import CatalogueError, default_catalog_root, load_models, parse_column_map
+    from .forecast import run_forecasts
+    from .grid import load_grid
+    from .grid.schema import GridFileError
+    from .report.outputs import write_forecast
+
+    for name, value, low in (("--universes", args.universes, 1), ("--orderings", args.orderings, 1)):
+        if value < low:
+            raise CliError(f"{name} must be >= {low}, got {value}")
+    bad_years = [y for y in args.years if y < 1]
+    if bad_years:
+        raise CliError(f"--years must be whole years >= 1, got {bad_years}")
+    start = time.perf_counter()
+    try:
+        columns = parse_column_map(args.columns) if args.columns else None
+        root = args.catalog or default_catalog_root()
+        models = load_models(root, names=args.model, columns=columns, strict=args.strict)
+        grid = load_grid(args.grid)
+    except (CatalogueError, GridFileError, FileNotFoundError) as error:
+        raise CliError(str(error)) from error
+    read_time = time.perf_counter() - start
+    years = sorted(set(args.years))
+    total = len(models) * len(years) * args.universes
+    bar = tqdm(total=total, unit="universe", desc="forecast", dynamic_ncols=True, disable=args.no_progress)
+
+    def progress(n, label):
+        bar.set_postfix_str(label, refresh=False)
+        bar.update(n)
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", category=RuntimeWarning)
+            run = run_forecasts(models, grid, years, args.universes, args.seed, args.bf_noise, args.orderings,
+                                progress=progress)
+    except ValueError as error:
+        raise CliError(str(error)) from error
+    finally:
+        bar.close()
+    options = {"catalog": root, "models": [m.name for m in models], "columns": columns, "strict": args.strict,
+               "years": years, "universes": args.universes, "seed": args.seed, "bf_noise": args.bf_noise,
+               "orderings": args.orderings}
+    start = time.perf_counter()
+    paths, text = write_forecast(run, args.out, options)
+    run.timings["write"] = time.perf_counter() - start
+    run.timings["read"] = read_time
+    print(f"grid: {grid.describe()}")
+    print(text)
+    reported = set()
+    for r in run.results:
+        if r.model.name in reported:
+            continue
+        reported.add(r.model.name)
+        drops = r.population.drop_summary()
+        if drops:
+            details = ", ".join(f"{k} {v}" for k, v in sorted(drops.items()))
+            print(f"{r.model.name}: dropped {sum(drops.values())} of {r.model.n_read} events "
+                  f"({100 * r.population.dropped_fraction:.1f} %): {details}")
+    stages = ", ".join(f"{k} {v:.2f} s" for k, v in run.timings.items())
+    print(f"time per stage: {stages}")
+    print(f"wrote {len(paths)} files to {args.out}/ (forecast.csv, forecast.tex, forecast.json, figures)")
+    return 0
+
+
+def _add_synth_catalogs_parser(subparsers):
+    p = subparsers.add_parser(
+        "synth-catalogs", help="write the synthetic population presets' 1-year catalogue files",
+        description="Draw the synthetic presets {light,heavy}-{short,delays}-{sn,nosn} (memforecast.catalogs."
+                    "synthetic) as 1-year Parquet files, one directory per model. The defaults regenerate the "
+                    "shipped catalogs/ bit for bit.",
+    )
+    p.add_argument("--out", default="catalogs", help="output directory (default catalogs)")
+    p.add_argument("--years", type=int, default=None, help="1-year files per model (default 20)")
+    p.add_argument("--seed", type=int, default=None, help="random seed (default: the shipped files' seed)")
+    p.add_argument("--model", action="append", metavar="NAME", help="only this preset (repeatable)")
+    p.set_defaults(func=_run_synth_catalogs)
+
+
+def _run_synth_catalogs(args):
+    from .catalogs.synthetic import DEFAULT_SEED, DEFAULT_YEARS, PRESETS, write_preset
+
+    names = args.model or list(PRESETS)
+    unknown = [n for n in names if n not in PRESETS]
+    if unknown:
+        raise CliError(f"no preset {unknown}; presets: {sorted(PRESETS)}")
+    years = DEFAULT_YEARS if args.years is None else args.years
+    if years < 1:
+        raise CliError(f"--years must be >= 1, got {years}")
+    seed = DEFAULT_SEED if args.seed is None else args.seed
+    for name in names:
+        paths = write_preset(PRESETS[name], args.out, years, seed)
+        print(f"{name}: {len(paths)} files in {args.out}/{name}/")
+    return 0
+
+
 def create_parser():
     """The argument parser of ``memforecast``."""
     parser = argparse.ArgumentParser(
@@ -220,6 +355,8 @@ def create_parser():
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     _add_snr_parser(subparsers)
     _add_build_grid_parser(subparsers)
+    _add_forecast_parser(subparsers)
+    _add_synth_catalogs_parser(subparsers)
     return parser
 
 

@@ -1,0 +1,1 @@
+"""Tables (CSV, Parquet, LaTeX, text) and figures (matplotlib) of memforecast results."""

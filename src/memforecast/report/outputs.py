@@ -1,0 +1,103 @@
+"""Everything ``memforecast forecast`` writes into its output directory.
+
+=====================================  ==================================================
+file                                   content
+=====================================  ==================================================
+forecast.csv / .parquet / .tex         one row per (model, duration): counts, P(max), BF
+p_max_snr_mem.csv                      P(max SNR_mem > x) per model, duration and x
+universes.parquet                      the per-universe values behind every statistic
+forecast.json                          inputs (catalogue files and their SHA-256, grid and
+                                       its checksum), seed, options, package version,
+                                       drops, output SHA-256s and the data checksum
+mem_counts_{T}yr.png / .pdf            histograms of N(SNR_mem > 3), N(SNR_mem > 5)
+p_max_snr_mem.png / .pdf               P(max SNR_mem > x) curves, one panel per duration
+=====================================  ==================================================
+
+No file holds a timestamp or a timing, so the same inputs and seed give the same bytes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+
+from .. import __version__
+from . import figures, tables
+
+
+def _sha256(path):
+    with open(path, "rb") as handle:
+        return hashlib.sha256(handle.read()).hexdigest()
+
+
+def run_record(run, options):
+    """The JSON record of a forecast run (no timestamps)."""
+    models = {}
+    for r in run.results:
+        m = r.model
+        if m.name in models:
+            continue
+        models[m.name] = {
+            "directory": m.directory, "synthetic": m.synthetic, "preset": m.meta or None,
+            "files": [{"name": os.path.basename(c.path), "sha256": c.checksum, "rows": c.n_read,
+                       "dropped": c.dropped, "swapped": c.swapped} for c in m.years],
+            "events_read": m.n_read, "events_in_grid": int(r.population.mass_msun.size),
+            "dropped": r.population.drop_summary(), "dropped_fraction": r.population.dropped_fraction,
+        }
+    grid = run.grid
+    return {"memforecast_version": __version__, "options": options,
+            "grid": {"path": grid.path, "data_checksum": grid.checksum, "description": grid.describe()},
+            "models": models}
+
+
+def write_forecast(run, out_dir, options):
+    """Write the tables, figures and JSON record of ``run`` into ``out_dir``.
+
+    Returns
+    -------
+    paths : list of str
+    text : str
+        The paper-style table as text (for the terminal).
+    """
+    os.makedirs(out_dir, exist_ok=True)
+    summary = tables.summary_frame(run.results)
+    p_max = tables.p_max_frame(run.results)
+    per_universe = tables.universes_frame(run.results)
+    paths = []
+
+    def out(name):
+        path = os.path.join(out_dir, name)
+        paths.append(path)
+        return path
+
+    with open(out("forecast.csv"), "wb") as handle:
+        handle.write(tables.to_csv_bytes(summary))
+    tables.write_parquet(summary, out("forecast.parquet"))
+    with open(out("forecast.tex"), "w") as handle:
+        handle.write(tables.latex_table(summary))
+    with open(out("p_max_snr_mem.csv"), "wb") as handle:
+        handle.write(tables.to_csv_bytes(p_max))
+    tables.write_parquet(per_universe, out("universes.parquet"))
+    table_files = list(paths)
+    for years in sorted({r.years for r in run.results}):
+        paths.extend(figures.plot_memory_count_histograms(run.results, years,
+                                                          os.path.join(out_dir, f"mem_counts_{years}yr")))
+    paths.extend(figures.plot_p_max_snr_mem(run.results, os.path.join(out_dir, "p_max_snr_mem")))
+    record = run_record(run, options)
+    record["outputs"] = {os.path.basename(p): _sha256(p) for p in table_files}
+    record["data_checksum"] = tables.data_checksum([summary, p_max, per_universe])
+    with open(out("forecast.json"), "w") as handle:
+        json.dump(record, handle, indent=1, sort_keys=True, default=_json_default)
+        handle.write("\n")
+    return paths, tables.text_table(summary)
+
+
+def _json_default(value):
+    import numpy as np
+
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.floating):
+        return float(value)
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")

@@ -1,0 +1,195 @@
+"""Forecast tables: one row per (model, duration), written as CSV, Parquet and LaTeX.
+
+The text and LaTeX layouts follow the paper's population table: SN feedback, delays and
+seeds, then median [2.5 %, 97.5 %] over universes of the detected events
+(``SNR_tot > 8``), the events with ``SNR_mem > 3`` and ``> 5``, and the number of detected
+events the cumulative Bayes factor needs to reach ``log10 B > 2``.  Synthetic presets are
+labelled as such in the table and its caption.
+
+Every writer is deterministic: same results, same bytes (no timestamps, fixed float format).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+
+import numpy as np
+
+from .. import stats
+
+#: Row order of the paper's population table: (sn_feedback, delays, seeds).
+PAPER_ROW_ORDER = [(sn, d, s) for sn in (True, False) for d in ("short", "delays") for s in ("light", "heavy")]
+FLOAT_FORMAT = "%.6g"
+#: Per-universe columns written to universes.parquet.
+UNIVERSE_COLUMNS = ("universe", "n_events") + stats.COUNT_KEYS + ("max_snr_mem", "bf_events", "n_bf_spread_held")
+
+
+def _row_key(result):
+    meta = result.model.meta or {}
+    key = (meta.get("sn_feedback"), meta.get("delays"), meta.get("seeds"))
+    rank = PAPER_ROW_ORDER.index(key) if key in PAPER_ROW_ORDER else len(PAPER_ROW_ORDER)
+    return result.years, rank, result.model.name
+
+
+def ordered(results):
+    """Results sorted by duration, then in the paper's row order (other models after, by name)."""
+    return sorted(results, key=_row_key)
+
+
+def summary_frame(results):
+    """One row per (model, duration): inputs, drops and every statistic of :func:`memforecast.stats.summarise`."""
+    import pandas as pd
+
+    rows = []
+    for r in ordered(results):
+        meta = r.model.meta or {}
+        pop = r.population
+        drops = pop.drop_summary()
+        row = {"model": r.model.name, "label": r.model.label, "synthetic": bool(r.model.synthetic),
+               "sn_feedback": {True: "yes", False: "no"}.get(meta.get("sn_feedback"), ""),
+               "delays": meta.get("delays", ""), "seeds": meta.get("seeds", ""),
+               "years": r.years, "universes": r.n_universes, "seed": r.seed, "bf_noise": r.bf_noise,
+               "files": r.model.n_files, "events_read": r.model.n_read, "events_in_grid": int(pop.mass_msun.size),
+               "events_dropped": int(sum(drops.values())), "dropped_fraction": pop.dropped_fraction,
+               "events_swapped": r.model.n_swapped}
+        for reason, count in sorted(drops.items()):
+            row[f"dropped_{reason}"] = int(count)
+        row.update(r.summary)
+        rows.append(row)
+    frame = pd.DataFrame(rows)
+    drop_cols = sorted(c for c in frame.columns if c.startswith("dropped_") and c != "dropped_fraction")
+    frame[drop_cols] = frame[drop_cols].fillna(0).astype(np.int64)
+    return frame
+
+
+def p_max_frame(results):
+    """Long table of P(max SNR_mem > x) with its binomial standard error, per model, duration and x."""
+    import pandas as pd
+
+    rows = [{"model": r.model.name, "label": r.model.label, "years": r.years, "snr_mem_level": x,
+             "probability": r.summary[f"p_max_snr_mem_gt_{x}"], "standard_error": r.summary[f"p_max_snr_mem_gt_{x}_err"]}
+            for r in ordered(results) for x in stats.MAX_SNR_LEVELS]
+    return pd.DataFrame(rows)
+
+
+def universes_frame(results):
+    """Per-universe values of every (model, duration)."""
+    import pandas as pd
+
+    parts = []
+    for r in ordered(results):
+        part = pd.DataFrame({k: r.per_universe[k] for k in UNIVERSE_COLUMNS})
+        part.insert(0, "years", r.years)
+        part.insert(0, "model", r.model.name)
+        parts.append(part)
+    return pd.concat(parts, ignore_index=True)
+
+
+def to_csv_bytes(frame):
+    return frame.to_csv(index=False, float_format=FLOAT_FORMAT, lineterminator="\n").encode()
+
+
+def write_parquet(frame, path):
+    """Parquet without pandas' index metadata, so the bytes depend on the data only."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.Table.from_pandas(frame, preserve_index=False).replace_schema_metadata(None)
+    pq.write_table(table, path, compression="zstd")
+
+
+def data_checksum(frames):
+    """SHA-256 of the frames' CSV renderings, in the given order (what "identical output" compares)."""
+    digest = hashlib.sha256()
+    for frame in frames:
+        digest.update(to_csv_bytes(frame))
+    return digest.hexdigest()
+
+
+def _fmt(value):
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    if math.isinf(value):
+        return "N/A"
+    if abs(value - round(value)) < 1e-9 or abs(value) >= 100:
+        return f"{value:.0f}"
+    return f"{value:.1f}"
+
+
+def _cell(row, key):
+    med, lo, hi = row[f"{key}_median"], row[f"{key}_lo"], row[f"{key}_hi"]
+    return med, lo, hi
+
+
+COLUMNS = (("n_detected", "detected (SNR_tot > 8)"), ("n_snr_mem_gt_3", "SNR_mem > 3"),
+           ("n_snr_mem_gt_5", "SNR_mem > 5"), ("bf_events", "N_det for log10 B > 2"))
+
+
+def text_table(frame):
+    """The paper-style population table as aligned text, one block per duration."""
+    lines = []
+    for years, block in frame.groupby("years", sort=True):
+        synthetic = bool(block["synthetic"].all())
+        first = block.iloc[0]
+        lines.append(f"{years}-year forecast, {first['universes']} universes, seed {first['seed']}, "
+                     f"log10 B noise: {first['bf_noise']}; median [2.5 %, 97.5 %]"
+                     + ("  -- SYNTHETIC presets, not the Barausse et al. catalogues" if synthetic else ""))
+        header = ["SN feedback", "delays", "seeds", "model"] + [title for _, title in COLUMNS] + ["dropped"]
+        body = []
+        for _, row in block.iterrows():
+            cells = [row["sn_feedback"] or "-", row["delays"] or "-", row["seeds"] or "-", row["label"]]
+            for key, _ in COLUMNS:
+                med, lo, hi = _cell(row, key)
+                cells.append(f"{_fmt(med)} [{_fmt(lo)}, {_fmt(hi)}]")
+            cells.append(f"{100 * row['dropped_fraction']:.1f} %")
+            body.append(cells)
+        widths = [max(len(str(c)) for c in col) for col in zip(header, *body)]
+        lines.append("  ".join(h.ljust(w) for h, w in zip(header, widths)))
+        lines.append("  ".join("-" * w for w in widths))
+        lines.extend("  ".join(str(c).ljust(w) for c, w in zip(cells, widths)) for cells in body)
+        never = block[block["bf_never_fraction"] > 0]
+        for _, row in never.iterrows():
+            lines.append(f"  {row['model']}: {100 * row['bf_never_fraction']:.1f} % of universes never reach "
+                         "log10 B > 2 (counted as N/A)")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _latex_cell(med, lo, hi):
+    if math.isinf(med):
+        return "N/A"
+    up = "N/A" if math.isinf(hi) else _fmt(hi - med)
+    return f"${_fmt(med)}^{{+{up}}}_{{-{_fmt(med - lo)}}}$"
+
+
+def latex_table(frame):
+    """The paper-style population table in LaTeX (booktabs), one table per duration."""
+    out = []
+    for years, block in frame.groupby("years", sort=True):
+        synthetic = bool(block["synthetic"].all())
+        first = block.iloc[0]
+        out.append("\\begin{table}")
+        out.append("  \\centering")
+        caption = (f"{years}-year forecast ({first['universes']} universes, seed {first['seed']}, "
+                   f"$\\log_{{10}}\\mathcal{{B}}$ noise: {first['bf_noise']}): median and 2.5/97.5\\,\\% quantiles "
+                   "over universes.")
+        if synthetic:
+            caption += " Synthetic population presets of memforecast, not the Barausse et al.\\ catalogues."
+        out.append(f"  \\caption{{{caption}}}")
+        out.append("  \\begin{tabular}{lll" + "c" * len(COLUMNS) + "}")
+        out.append("    \\toprule")
+        out.append("    SN feedback & delays & seeds & $\\rho_\\mathrm{tot} > 8$ & $\\rho_\\mathrm{mem} > 3$ & "
+                   "$\\rho_\\mathrm{mem} > 5$ & $N$ for $\\log_{10}\\mathcal{B} > 2$ \\\\")
+        out.append("    \\midrule")
+        for _, row in block.iterrows():
+            names = [row["sn_feedback"] or "--", row["delays"] or "--",
+                     row["seeds"] or str(row["model"]).replace("_", "\\_")]
+            cells = [_latex_cell(*_cell(row, key)) for key, _ in COLUMNS]
+            out.append("    " + " & ".join(names + cells) + " \\\\")
+        out.append("    \\bottomrule")
+        out.append("  \\end{tabular}")
+        out.append("\\end{table}")
+        out.append("")
+    return "\n".join(out)
+

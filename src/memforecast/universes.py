@@ -1,0 +1,248 @@
+"""Universes: resampled multi-year observations of a population model (DESIGN.md §4).
+
+A universe of T years is T distinct 1-year files of a model, drawn at random, with fresh
+extrinsic parameters for every event: sky isotropic in ecliptic coordinates
+(``lambda`` uniform, ``sin beta`` uniform), ``cos iota`` uniform in [-1, 1], ``psi``
+uniform in [0, pi), ``phi_ref`` uniform in [0, 2 pi), ``t_c`` uniform over the T years.
+Each event's intrinsic part is interpolated once (:meth:`SNRGrid.prepare`); the draws of
+a batch of universes are laid out grouped by event for :meth:`SNRGrid.evaluate`.
+
+Random streams: ``SeedSequence(seed, spawn_key=(crc32(model name), T))`` gives the file
+draws (child 0) and one stream per batch of :data:`UNIVERSE_BATCH` universes (child
+``b + 1``), itself split into the extrinsic draws and the statistics' draws.  A model's
+result therefore depends only on its own name, T, N and the seed, not on which other
+models run beside it.
+"""
+
+from __future__ import annotations
+
+import math
+import zlib
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .constants import YEAR_S
+from .params import distance_from_redshift
+
+#: Universes simulated per batch (fixes how random streams are split; part of the result's definition).
+UNIVERSE_BATCH = 50
+#: Default number of universes (paper Sec. V).
+DEFAULT_UNIVERSES = 1000
+
+
+@dataclass
+class PopulationEvents:
+    """The in-grid events of a population model, with their intrinsic part prepared.
+
+    Attributes
+    ----------
+    model : memforecast.catalogs.PopulationModel
+    file_index : ndarray of int
+        1-year file of each in-grid event.
+    events_by_file : list of ndarray
+        Indices (into the arrays below) of each file's in-grid events.
+    mass_msun, q, chi1z, chi2z, redshift, distance_mpc : ndarray
+        Detector-frame total mass ``(m1 + m2)(1 + z)``, ``q = m1/m2``, spins, z, d_L(z) (Planck15).
+    prepared : memforecast.grid.interp.PreparedEvents
+    n_events : int
+        Validated catalogue events (before the grid-range cut).
+    outside : dict
+        ``{axis: count}`` of events dropped as outside the grid (first axis out of range).
+    """
+
+    model: object
+    file_index: np.ndarray
+    events_by_file: list
+    mass_msun: np.ndarray
+    q: np.ndarray
+    chi1z: np.ndarray
+    chi2z: np.ndarray
+    redshift: np.ndarray
+    distance_mpc: np.ndarray
+    prepared: object
+    n_events: int
+    outside: dict = field(default_factory=dict)
+
+    @property
+    def n_outside(self):
+        return sum(self.outside.values())
+
+    def drop_summary(self):
+        """``{reason: count}`` of everything dropped from the model's files (validation and grid range)."""
+        summary = dict(self.model.dropped())
+        summary.update({f"outside_grid_{axis}": count for axis, count in self.outside.items()})
+        return summary
+
+    @property
+    def dropped_fraction(self):
+        """Fraction of the rows read that were dropped (validation + grid range)."""
+        n_read = self.model.n_read
+        return sum(self.drop_summary().values()) / n_read if n_read else 0.0
+
+
+def prepare_population(model, grid):
+    """Detector-frame parameters of a model's events, the grid-range cut, and the grid's stage 1.
+
+    Parameters
+    ----------
+    model : memforecast.catalogs.PopulationModel
+    grid : memforecast.grid.SNRGrid
+
+    Returns
+    -------
+    PopulationEvents
+    """
+    cats = model.years
+    z = np.concatenate([c.z for c in cats]) if cats else np.empty(0)
+    m1 = np.concatenate([c.m1 for c in cats]) if cats else np.empty(0)
+    m2 = np.concatenate([c.m2 for c in cats]) if cats else np.empty(0)
+    chi1 = np.concatenate([c.chi1z for c in cats]) if cats else np.empty(0)
+    chi2 = np.concatenate([c.chi2z for c in cats]) if cats else np.empty(0)
+    file_index = np.repeat(np.arange(len(cats)), [len(c) for c in cats])
+    mass = (m1 + m2) * (1.0 + z)
+    q = m1 / m2
+    prepared = grid.prepare(mass, q, chi1, chi2, warn=False)
+    inside = prepared.status == 0
+    keep = np.flatnonzero(inside)
+    prepared_in = type(prepared)(prepared.gram_ae[keep], prepared.gram_t[keep], prepared.status[keep])
+    file_in = file_index[keep]
+    events_by_file = [np.flatnonzero(file_in == f) for f in range(len(cats))]
+    return PopulationEvents(model=model, file_index=file_in, events_by_file=events_by_file, mass_msun=mass[keep],
+                            q=q[keep], chi1z=chi1[keep], chi2z=chi2[keep], redshift=z[keep],
+                            distance_mpc=distance_from_redshift(z[keep]), prepared=prepared_in,
+                            n_events=int(z.size), outside=prepared.outside_by_axis())
+
+
+def model_seed_sequence(seed, name, years):
+    """Root random stream of one (model, duration) forecast."""
+    return np.random.SeedSequence(int(seed), spawn_key=(zlib.crc32(name.encode()), int(years)))
+
+
+def draw_file_sets(rng, n_files, years, n_universes):
+    """For each universe, ``years`` distinct file indices out of ``n_files``.
+
+    Returns
+    -------
+    ndarray of int, shape (n_universes, years)
+        Each row a uniformly random ordered choice without replacement.
+    """
+    if years > n_files:
+        raise ValueError(f"a {years}-year universe needs {years} distinct 1-year files; the model has only "
+                         f"{n_files}: add files or forecast fewer years")
+    if years < 1:
+        raise ValueError(f"years must be >= 1, got {years}")
+    keys = rng.random((n_universes, n_files))
+    return np.argsort(keys, axis=1, kind="stable")[:, :years]
+
+
+def draw_extrinsic(rng, n, years):
+    """Extrinsic parameters of ``n`` draws (module docstring).
+
+    Returns
+    -------
+    dict of ndarray
+        ``ecliptic_longitude, ecliptic_latitude, inclination, psi, phase`` [rad], ``t_c`` [s].
+    """
+    u = rng.random((6, n))
+    return dict(ecliptic_longitude=2.0 * math.pi * u[0], ecliptic_latitude=np.arcsin(2.0 * u[1] - 1.0),
+                inclination=np.arccos(2.0 * u[2] - 1.0), psi=math.pi * u[3], phase=2.0 * math.pi * u[4],
+                t_c=years * YEAR_S * u[5])
+
+
+@dataclass
+class UniverseBatch:
+    """SNRs of every event of a batch of universes.
+
+    Attributes
+    ----------
+    first : int
+        Index of the batch's first universe.
+    files : ndarray, shape (n, years)
+        File indices of each universe.
+    universe : ndarray of int
+        Universe of each draw, relative to ``first``.
+    event : ndarray of int
+        Event (index into the :class:`PopulationEvents` arrays) of each draw.
+    snr_tot, snr_mem : ndarray
+    stats_seed : numpy.random.SeedSequence
+        Stream for the statistics' own draws (Bayes-factor noise, orderings).
+    """
+
+    first: int
+    files: np.ndarray
+    universe: np.ndarray
+    event: np.ndarray
+    snr_tot: np.ndarray
+    snr_mem: np.ndarray
+    stats_seed: np.random.SeedSequence
+
+    @property
+    def n_universes(self):
+        return self.files.shape[0]
+
+
+def grouped_draws(files, events_by_file):
+    """Draws of a batch of universes, laid out grouped by event.
+
+    Parameters
+    ----------
+    files : ndarray, shape (n, years)
+    events_by_file : list of ndarray
+
+    Returns
+    -------
+    universe, event : ndarray of int
+    """
+    universes, events = [], []
+    for f, ev in enumerate(events_by_file):
+        us = np.flatnonzero((files == f).any(axis=1))
+        if us.size and ev.size:
+            events.append(np.repeat(ev, us.size))
+            universes.append(np.tile(us, ev.size))
+    if not events:
+        return np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64)
+    return np.concatenate(universes).astype(np.int64), np.concatenate(events).astype(np.int64)
+
+
+def simulate(population, grid, years, n_universes=DEFAULT_UNIVERSES, seed=0, timings=None):
+    """Simulate universes batch by batch.
+
+    Parameters
+    ----------
+    population : PopulationEvents
+    grid : memforecast.grid.SNRGrid
+        The grid ``population`` was prepared with.
+    years : int
+        Duration of each universe (distinct 1-year files).
+    n_universes : int
+    seed : int
+    timings : dict, optional
+        Accumulates seconds spent in ``"draws"`` and ``"evaluate"``.
+
+    Yields
+    ------
+    UniverseBatch
+    """
+    import time
+
+    if n_universes < 1:
+        raise ValueError(f"n_universes must be >= 1, got {n_universes}")
+    root = model_seed_sequence(seed, population.model.name, years)
+    n_batches = -(-n_universes // UNIVERSE_BATCH)
+    children = root.spawn(n_batches + 1)
+    file_sets = draw_file_sets(np.random.default_rng(children[0]), population.model.n_files, years, n_universes)
+    timings = {} if timings is None else timings
+    for b in range(n_batches):
+        start = time.perf_counter()
+        first = b * UNIVERSE_BATCH
+        files = file_sets[first:first + UNIVERSE_BATCH]
+        extrinsic_seed, stats_seed = children[b + 1].spawn(2)
+        universe, event = grouped_draws(files, population.events_by_file)
+        angles = draw_extrinsic(np.random.default_rng(extrinsic_seed), event.size, years)
+        middle = time.perf_counter()
+        snr_tot, snr_mem = grid.evaluate(population.prepared, event, population.distance_mpc[event], **angles)
+        timings["draws"] = timings.get("draws", 0.0) + middle - start
+        timings["evaluate"] = timings.get("evaluate", 0.0) + time.perf_counter() - middle
+        yield UniverseBatch(first=first, files=files, universe=universe, event=event, snr_tot=snr_tot,
+                            snr_mem=snr_mem, stats_seed=stats_seed)
