@@ -1,0 +1,188 @@
+"""Catalogue readers (formats, validation with counted drops) and the synthetic presets."""
+
+import math
+import os
+
+import numpy as np
+import pytest
+from scipy import stats as sps
+
+from memforecast.catalogs import (CatalogueError, PRESETS, default_catalog_root, load_models, parse_column_map,
+                                  read_catalogue, read_model)
+from memforecast.catalogs import synthetic
+from memforecast.catalogs.readers import PARQUET_COLUMNS, read_parquet_columns
+
+LDC_HEADER = "z m1 m2 a1 a2 thS1 thS2 phS1 phS2\n"
+
+
+def write_text(path, rows, header=LDC_HEADER):
+    with open(path, "w") as handle:
+        if header:
+            handle.write(header)
+        for row in rows:
+            handle.write(" ".join(f"{v!r}" for v in row) + "\n")
+    return str(path)
+
+
+def test_ldc_text_header_gives_aligned_spin_a_cos_theta(tmp_path):
+    rows = [(1.5, 2e5, 1e5, 0.9, 0.5, 0.3, 2.0, 0.1, 0.2), (3.0, 4e6, 3e6, 0.2, 0.7, 1.2, 0.0, 0.0, 0.0)]
+    cat = read_catalogue(write_text(tmp_path / "y.txt", rows))
+    np.testing.assert_allclose(cat.chi1z, [0.9 * math.cos(0.3), 0.2 * math.cos(1.2)])
+    np.testing.assert_allclose(cat.chi2z, [0.5 * math.cos(2.0), 0.7])
+    np.testing.assert_array_equal(cat.z, [1.5, 3.0])
+    assert cat.n_read == 2 and not cat.dropped and cat.swapped == 0
+
+
+def test_header_with_hash_and_comment_lines(tmp_path):
+    path = tmp_path / "y.dat"
+    path.write_text("# z m1 m2 chi1z chi2z\n# a comment\n1.0 3e5 1e5 0.1 -0.2\n")
+    cat = read_catalogue(str(path))
+    assert cat.n_read == 1 and cat.chi2z[0] == pytest.approx(-0.2)
+
+
+def test_headerless_text_needs_a_column_map(tmp_path):
+    rows = [(2e5, 1e5, 1.5, 0.3, 0.0, 0.4, 1.0)]
+    path = write_text(tmp_path / "y.txt", rows, header=None)
+    with pytest.raises(CatalogueError, match="--columns"):
+        read_catalogue(path)
+    columns = parse_column_map("m1=0,m2=1,z=2,a1=3,thS1=4,a2=5,thS2=6")
+    cat = read_catalogue(path, columns=columns)
+    assert cat.z[0] == 1.5 and cat.m1[0] == 2e5
+    assert cat.chi1z[0] == pytest.approx(0.3) and cat.chi2z[0] == pytest.approx(0.4 * math.cos(1.0))
+    with pytest.raises(CatalogueError, match="index 9"):
+        read_catalogue(path, columns={"z": 9, "m1": 0, "m2": 1})
+    with pytest.raises(CatalogueError, match="NAME=INDEX"):
+        parse_column_map("z:0")
+
+
+def test_vector_spins_are_flattened_to_z_and_their_norm_checked(tmp_path):
+    path = tmp_path / "v.txt"
+    path.write_text("z m1 m2 chi1x chi1y chi1z chi2x chi2y chi2z\n"
+                    "1 2e5 1e5 0.3 0.4 0.5 0 0 -0.1\n"
+                    "1 2e5 1e5 0.8 0.0 0.7 0 0 0.1\n")  # |chi1| = 1.063: dropped
+    cat = read_catalogue(str(path))
+    np.testing.assert_allclose(cat.chi1z, [0.5])
+    np.testing.assert_allclose(cat.chi2z, [-0.1])
+    assert cat.dropped == {"spin_above_1": 1}
+
+
+def test_parquet_round_trip_keeps_data_and_metadata(tmp_path):
+    rng = np.random.default_rng(1)
+    events = synthetic.sample_year(PRESETS["heavy-short-sn"], rng)
+    path = str(tmp_path / "y.parquet")
+    synthetic.write_year(path, events, {"synthetic": True, "note": "x"})
+    cat = read_catalogue(path)
+    for name in PARQUET_COLUMNS:
+        np.testing.assert_array_equal(getattr(cat, name), events[name])
+    assert cat.meta == {"synthetic": True, "note": "x"}
+
+
+def test_missing_columns_are_an_error_naming_them(tmp_path):
+    path = tmp_path / "m.txt"
+    path.write_text("z m1 a1 a2 thS1 thS2\n1 2e5 0.1 0.1 0 0\n")
+    with pytest.raises(CatalogueError, match=r"missing column\(s\) \['m2'\]"):
+        read_catalogue(str(path))
+    path.write_text("z m1 m2 a1 thS1\n1 2e5 1e5 0.1 0\n")
+    with pytest.raises(CatalogueError, match="no spin columns for black hole 2"):
+        read_catalogue(str(path))
+
+
+FAULTS = [
+    ((1.0, math.nan, 1e5, 0.1, 0.1, 0.0, 0.0, 0, 0), "non_finite"),
+    ((1.0, 2e5, -1e5, 0.1, 0.1, 0.0, 0.0, 0, 0), "non_positive_mass"),
+    ((1.0, 0.0, 1e5, 0.1, 0.1, 0.0, 0.0, 0, 0), "non_positive_mass"),
+    ((0.0, 2e5, 1e5, 0.1, 0.1, 0.0, 0.0, 0, 0), "non_positive_redshift"),
+    ((1.0, 2e5, 1e5, 1.2, 0.1, 0.0, 0.0, 0, 0), "spin_above_1"),
+]
+GOOD = (2.0, 3e5, 1e5, 0.5, 0.2, 0.1, 0.2, 0, 0)
+
+
+@pytest.mark.parametrize("row,reason", FAULTS)
+def test_each_fault_is_dropped_and_counted_or_refused_in_strict_mode(tmp_path, row, reason):
+    path = write_text(tmp_path / "f.txt", [GOOD, row, GOOD])
+    cat = read_catalogue(path)
+    assert cat.dropped == {reason: 1}
+    assert len(cat) == 2 and cat.n_read == 3
+    with pytest.raises(CatalogueError, match=reason):
+        read_catalogue(path, strict=True)
+
+
+def test_swapped_masses_are_swapped_with_their_spins_and_counted(tmp_path):
+    path = write_text(tmp_path / "s.txt", [(1.0, 1e5, 4e5, 0.2, 0.9, 0.0, 0.0, 0, 0), GOOD])
+    cat = read_catalogue(path)
+    assert cat.swapped == 1 and not cat.dropped
+    assert cat.m1[0] == 4e5 and cat.m2[0] == 1e5
+    assert cat.chi1z[0] == pytest.approx(0.9) and cat.chi2z[0] == pytest.approx(0.2)
+    assert np.all(cat.m1 >= cat.m2)
+
+
+def test_model_directory_and_selection(tmp_path):
+    for name in ("a", "b"):
+        os.makedirs(tmp_path / name)
+        for year in range(3):
+            write_text(tmp_path / name / f"{year}.txt", [GOOD, (1.0, 1e5, 4e5, 0.2, 0.9, 0.0, 0.0, 0, 0)])
+    (tmp_path / "a" / "README.md").write_text("not a catalogue")
+    models = load_models(str(tmp_path))
+    assert [m.name for m in models] == ["a", "b"]
+    assert models[0].n_files == 3 and models[0].n_swapped == 3 and not models[0].synthetic
+    assert [m.name for m in load_models(str(tmp_path), names=["b"])] == ["b"]
+    with pytest.raises(CatalogueError, match="no model"):
+        load_models(str(tmp_path), names=["c"])
+    with pytest.raises(CatalogueError, match="no such catalogue directory"):
+        read_model(str(tmp_path / "missing"))
+
+
+# --- synthetic presets ---------------------------------------------------------------
+
+def test_presets_cover_the_eight_scenarios():
+    expected = {f"{s}-{d}-{f}" for s in ("light", "heavy") for d in ("short", "delays") for f in ("sn", "nosn")}
+    assert set(PRESETS) == expected
+    for p in PRESETS.values():
+        assert p.name == f"{p.seeds}-{p.delays}-{'sn' if p.sn_feedback else 'nosn'}"
+
+
+def test_shipped_presets_are_synthetic_with_at_least_20_years():
+    models = load_models()
+    assert sorted(m.name for m in models) == sorted(PRESETS)
+    for m in models:
+        assert m.synthetic and "(synthetic)" in m.label
+        assert m.n_files >= 20
+        assert m.meta["rate_per_year"] == PRESETS[m.name].rate_per_year
+
+
+@pytest.mark.parametrize("name", ["heavy-short-sn", "light-delays-nosn"])
+def test_shipped_files_regenerate_bit_for_bit(tmp_path, name):
+    synthetic.write_preset(PRESETS[name], str(tmp_path), n_years=2)
+    for year in range(2):
+        fresh, fresh_meta = read_parquet_columns(str(tmp_path / name / synthetic.year_file_name(year)))
+        shipped, shipped_meta = read_parquet_columns(
+            os.path.join(default_catalog_root(), name, synthetic.year_file_name(year)))
+        for column in PARQUET_COLUMNS:
+            np.testing.assert_array_equal(fresh[column], shipped[column])
+        for key in ("preset", "seed", "year", "synthetic", "generator"):
+            assert fresh_meta[key] == shipped_meta[key]
+
+
+def test_redshift_sampler_follows_the_truncated_gamma_law():
+    rng = np.random.default_rng(3)
+    z = synthetic.sample_redshift(rng, 20000, 2.0, 3.0, 10.0)
+    assert z.max() <= 10.0 and z.min() > 0
+    law = sps.gamma(3.0, scale=3.0)
+    cdf = lambda x: law.cdf(x) / law.cdf(10.0)  # noqa: E731
+    assert sps.kstest(z, cdf).pvalue > 0.01
+
+
+def test_mass_ratio_sampler_follows_the_power_law():
+    rng = np.random.default_rng(4)
+    q = synthetic.sample_mass_ratio(rng, 20000, 1.5, 20.0)
+    norm = 1 - 20.0 ** -0.5
+    assert sps.kstest(q, lambda x: (1 - np.asarray(x) ** -0.5) / norm).pvalue > 0.01
+    assert q.min() >= 1 and q.max() <= 20
+
+
+def test_tilts_isotropic_or_nearly_aligned():
+    rng = np.random.default_rng(5)
+    iso = synthetic.sample_tilt_cosine(rng, 20000, aligned=False, scale=0.1)
+    assert sps.kstest(iso, sps.uniform(-1, 2).cdf).pvalue > 0.01
+    aligned = synthetic.sample_tilt_cosine(rng, 20000, aligned=True, scale=0.1)
+    assert np.mean(1 - aligned) == pytest.approx(0.1, rel=0.03) and aligned.min() >= -1

@@ -1,0 +1,131 @@
+"""memforecast forecast end to end: outputs, reproducibility, errors, and the presets' calibration."""
+
+import json
+import os
+import shutil
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from memforecast.catalogs import PRESETS, default_catalog_root, load_models
+from memforecast.cli import main
+from memforecast.forecast import run_forecasts
+from memforecast.grid import load_grid
+
+COMPARED = ("forecast.csv", "forecast.parquet", "forecast.tex", "p_max_snr_mem.csv", "universes.parquet",
+            "forecast.json")
+
+
+@pytest.fixture(scope="module")
+def small_catalog(tmp_path_factory):
+    """Two shipped presets, 10 files each."""
+    root = tmp_path_factory.mktemp("cat")
+    for name in ("heavy-delays-sn", "light-short-nosn"):
+        os.makedirs(root / name)
+        for year in range(10):
+            f = f"year_{year:03d}.parquet"
+            shutil.copy(os.path.join(default_catalog_root(), name, f), root / name / f)
+    return str(root)
+
+
+def run_cli(tmp_path, catalog, *extra, out="out"):
+    argv = ["forecast", "--catalog", catalog, "--universes", "120", "--years", "2", "4", "--orderings", "50",
+            "--out", str(tmp_path / out), "--no-progress", *extra]
+    return main(argv)
+
+
+def test_forecast_writes_every_output_and_reproduces_them_byte_for_byte(tmp_path, small_catalog, capsys):
+    assert run_cli(tmp_path, small_catalog, out="a") == 0
+    text = capsys.readouterr().out
+    assert "SYNTHETIC" in text and "heavy-delays-sn (synthetic)" in text and "time per stage" in text
+    assert run_cli(tmp_path, small_catalog, out="b") == 0
+    for name in COMPARED:
+        a, b = (tmp_path / d / name for d in ("a", "b"))
+        assert a.read_bytes() == b.read_bytes(), name
+    for name in ("mem_counts_2yr.png", "mem_counts_4yr.pdf", "p_max_snr_mem.png", "p_max_snr_mem.pdf"):
+        assert (tmp_path / "a" / name).stat().st_size > 5000
+    record = json.loads((tmp_path / "a" / "forecast.json").read_text())
+    assert record["grid"]["data_checksum"] == load_grid().checksum
+    assert record["options"]["seed"] == 0 and record["options"]["years"] == [2, 4]
+    assert len(record["models"]["heavy-delays-sn"]["files"]) == 10
+    for name in COMPARED[:-1]:
+        assert name in record["outputs"]
+    assert "time" not in (tmp_path / "a" / "forecast.json").read_text()
+    # another seed changes the numbers
+    assert run_cli(tmp_path, small_catalog, "--seed", "1", out="c") == 0
+    c = json.loads((tmp_path / "c" / "forecast.json").read_text())
+    assert c["data_checksum"] != record["data_checksum"]
+
+
+def test_tables_agree_with_the_per_universe_values(tmp_path, small_catalog):
+    assert run_cli(tmp_path, small_catalog, "--model", "heavy-delays-sn") == 0
+    summary = pd.read_csv(tmp_path / "out" / "forecast.csv")
+    per = pd.read_parquet(tmp_path / "out" / "universes.parquet")
+    assert set(summary["model"]) == {"heavy-delays-sn"} and sorted(summary["years"]) == [2, 4]
+    for _, row in summary.iterrows():
+        u = per[(per.model == row.model) & (per.years == row.years)]
+        assert len(u) == 120
+        for key in ("n_detected", "n_snr_mem_gt_3", "n_snr_mem_gt_5"):
+            np.testing.assert_allclose([row[f"{key}_median"], row[f"{key}_lo"], row[f"{key}_hi"]],
+                                       np.quantile(u[key], [0.5, 0.025, 0.975]), rtol=1e-5)
+        assert row["p_max_snr_mem_gt_5"] == pytest.approx(np.mean(u["max_snr_mem"] > 5))
+        assert row["events_dropped"] == sum(row[c] for c in summary.columns
+                                            if c.startswith("dropped_") and c != "dropped_fraction")
+    # twice the mission, about twice the detections
+    med = summary.set_index("years")["n_detected_median"]
+    assert 1.6 < med[4] / med[2] < 2.4
+
+
+def test_more_years_than_files_is_refused(tmp_path, small_catalog, capsys):
+    assert main(["forecast", "--catalog", small_catalog, "--years", "11", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "11-year forecast" in err and "heavy-delays-sn has 10" in err
+
+
+def test_bad_catalogue_is_refused_with_the_fix(tmp_path, capsys):
+    os.makedirs(tmp_path / "m")
+    for year in range(4):
+        (tmp_path / "m" / f"{year}.txt").write_text("1.0 2e5 1e5 0.1 0.1 0 0\n")
+    assert main(["forecast", "--catalog", str(tmp_path / "m"), "--out", str(tmp_path / "o")]) == 2
+    assert "--columns" in capsys.readouterr().err
+    assert main(["forecast", "--catalog", str(tmp_path / "m"), "--universes", "20", "--no-progress",
+                 "--columns", "z=0,m1=1,m2=2,a1=3,a2=4,thS1=5,thS2=6", "--out", str(tmp_path / "o")]) == 0
+    assert main(["forecast", "--model", "nope", "--out", str(tmp_path / "o")]) == 2
+    assert "no model ['nope']" in capsys.readouterr().err
+
+
+def test_bf_noise_models_change_only_the_bayes_factor_column(tmp_path, small_catalog):
+    for noise in ("mean", "gaussian", "paper"):
+        assert run_cli(tmp_path, small_catalog, "--bf-noise", noise, "--model", "heavy-delays-sn", out=noise) == 0
+    frames = {n: pd.read_csv(tmp_path / n / "forecast.csv") for n in ("mean", "gaussian", "paper")}
+    for n in ("gaussian", "paper"):
+        pd.testing.assert_series_equal(frames[n]["n_detected_median"], frames["mean"]["n_detected_median"])
+        assert not frames[n]["bf_events_median"].equals(frames["mean"]["bf_events_median"])
+
+
+def test_presets_reproduce_the_paper_detected_column():
+    """The calibration (catalogs/README.md): median detected in 4 years within 15 % (or ±4 below 40)."""
+    run = run_forecasts(load_models(), load_grid(), (4,), 1000, seed=0)
+    for r in run.results:
+        target = PRESETS[r.model.name].target_detected_4yr
+        median = r.summary["n_detected_median"]
+        if target < 40:
+            assert abs(median - target) <= 4, (r.model.name, median, target)
+        else:
+            assert abs(median - target) <= 0.15 * target, (r.model.name, median, target)
+
+
+def test_forecast_needs_no_waveform_orbit_or_dask_package(tmp_path, small_catalog):
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; from memforecast.cli import main; "
+        f"assert main(['forecast', '--catalog', {small_catalog!r}, '--universes', '20', '--no-progress', "
+        f"'--out', {str(tmp_path / 'o')!r}]) == 0; "
+        "bad = [m for m in ('pyseobnr', 'lal', 'lalsimulation', 'gwsurrogate', 'lisaorbits', 'lisagwresponse', "
+        "'pytdi', 'dask', 'gwmemory') if m in sys.modules]; assert not bad, bad"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr

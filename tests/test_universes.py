@@ -1,0 +1,127 @@
+"""Universes: distinct files per universe, isotropic extrinsic draws, grid-range drops, grouped layout."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy import stats as sps
+
+from memforecast.catalogs.readers import Catalogue, PopulationModel
+from memforecast.constants import YEAR_S
+from memforecast.grid import load_grid
+from memforecast.universes import (UNIVERSE_BATCH, draw_extrinsic, draw_file_sets, grouped_draws,
+                                   prepare_population, simulate)
+
+
+def hand_model(n_files=6, events_per_file=4, name="hand"):
+    """Small catalogue: every file the same kind of loud heavy binaries at z = 1..3."""
+    rng = np.random.default_rng(7)
+    years = []
+    for f in range(n_files):
+        n = events_per_file
+        m2 = 10 ** rng.uniform(5, 6, n)
+        q = rng.uniform(1, 4, n)
+        years.append(Catalogue(path=f"{f}", z=rng.uniform(1, 3, n), m1=q * m2, m2=m2,
+                               chi1z=rng.uniform(-0.5, 0.5, n), chi2z=rng.uniform(-0.5, 0.5, n), n_read=n))
+    return PopulationModel(name=name, directory="", years=years)
+
+
+@pytest.fixture(scope="module")
+def grid():
+    return load_grid()
+
+
+def test_file_sets_are_distinct_with_the_right_number_of_years():
+    rng = np.random.default_rng(0)
+    sets = draw_file_sets(rng, 20, 10, 4000)
+    assert sets.shape == (4000, 10)
+    assert all(len(set(row)) == 10 for row in sets)
+    assert sets.min() >= 0 and sets.max() < 20
+    # every file equally likely: chi-square over the 20 files
+    counts = np.bincount(sets.ravel(), minlength=20)
+    assert sps.chisquare(counts).pvalue > 0.01
+    # and every position (the order of draws carries no preference)
+    assert sps.chisquare(np.bincount(sets[:, 0], minlength=20)).pvalue > 0.01
+
+
+def test_too_few_files_is_refused():
+    with pytest.raises(ValueError, match="needs 10 distinct 1-year files; the model has only 4"):
+        draw_file_sets(np.random.default_rng(0), 4, 10, 5)
+
+
+def test_extrinsic_draws_are_isotropic_and_uniform():
+    rng = np.random.default_rng(11)
+    n = 200_000
+    d = draw_extrinsic(rng, n, 4)
+    lon, lat = d["ecliptic_longitude"], d["ecliptic_latitude"]
+    n_hat = np.stack([np.cos(lat) * np.cos(lon), np.cos(lat) * np.sin(lon), np.sin(lat)])
+    # isotropic: no dipole and an isotropic quadrupole <n_i n_j> = delta_ij / 3, within Monte Carlo errors
+    assert np.all(np.abs(n_hat.mean(axis=1)) < 5 / math.sqrt(3 * n))
+    np.testing.assert_allclose(n_hat @ n_hat.T / n, np.eye(3) / 3, atol=5 * math.sqrt(4 / 45 / n))
+    assert sps.kstest(np.sin(lat), sps.uniform(-1, 2).cdf).pvalue > 0.01
+    assert sps.kstest(lon, sps.uniform(0, 2 * math.pi).cdf).pvalue > 0.01
+    assert sps.kstest(np.cos(d["inclination"]), sps.uniform(-1, 2).cdf).pvalue > 0.01
+    assert sps.kstest(d["psi"], sps.uniform(0, math.pi).cdf).pvalue > 0.01
+    assert sps.kstest(d["phase"], sps.uniform(0, 2 * math.pi).cdf).pvalue > 0.01
+    assert sps.kstest(d["t_c"], sps.uniform(0, 4 * YEAR_S).cdf).pvalue > 0.01
+
+
+def test_grouped_draws_give_each_universe_exactly_its_files_events():
+    files = np.array([[0, 2], [1, 2], [3, 0]])
+    events_by_file = [np.array([0, 1]), np.array([2]), np.array([3, 4, 5]), np.array([], dtype=int)]
+    universe, event = grouped_draws(files, events_by_file)
+    for u, row in enumerate(files):
+        expected = sorted(np.concatenate([events_by_file[f] for f in row]))
+        assert sorted(event[universe == u]) == expected
+    assert np.all(np.diff(event) >= 0)  # grouped by event
+
+
+def test_events_outside_the_grid_are_dropped_and_counted(grid):
+    model = hand_model(2, 3)
+    cat = model.years[0]
+    cat.m1[0], cat.m2[0] = 12e5, 1e5            # q = 12 > 10
+    cat.m1[1], cat.m2[1], cat.z[1] = 2e3, 1e3, 1.0  # M_det = 6e3 Msun < 1e4
+    cat.chi1z[2] = 0.995                       # |chi| > 0.99
+    pop = prepare_population(model, grid)
+    assert pop.outside == {"q": 1, "mass": 1, "chi1z": 1}
+    assert pop.n_events == 6 and pop.mass_msun.size == 3
+    assert pop.drop_summary() == {"outside_grid_q": 1, "outside_grid_mass": 1, "outside_grid_chi1z": 1}
+    assert pop.dropped_fraction == pytest.approx(0.5)
+    # the detector-frame mass and luminosity distance of the kept events
+    kept = model.years[1]
+    np.testing.assert_allclose(pop.mass_msun, (kept.m1 + kept.m2) * (1 + kept.z))
+    from memforecast.params import distance_from_redshift
+    np.testing.assert_allclose(pop.distance_mpc, distance_from_redshift(kept.z), rtol=1e-9)
+
+
+def test_universe_snrs_follow_isotropic_ICRS_lookups(grid):
+    """One event repeated over universes: its SNR distribution matches one-shot lookups with an
+    isotropic sky drawn independently in ICRS coordinates (another code path and frame)."""
+    one = Catalogue(path="0", z=np.array([2.0]), m1=np.array([6e5]), m2=np.array([4e5]), chi1z=np.array([0.3]),
+                    chi2z=np.array([0.1]), n_read=1)
+    model = PopulationModel(name="one", directory="", years=[one])
+    pop = prepare_population(model, grid)
+    n = 4000
+    tot = np.concatenate([b.snr_tot for b in simulate(pop, grid, 1, n, seed=3)])
+    assert tot.size == n
+    rng = np.random.default_rng(5)
+    ra, dec = rng.uniform(0, 2 * math.pi, n), np.arcsin(rng.uniform(-1, 1, n))
+    ref_tot, _ = grid.snr(pop.mass_msun[0], pop.q[0], 0.3, 0.1, pop.distance_mpc[0], np.arccos(rng.uniform(-1, 1, n)),
+                          rng.uniform(0, 2 * math.pi, n), rng.uniform(0, math.pi, n), ra, dec,
+                          rng.uniform(0, YEAR_S, n))
+    assert sps.ks_2samp(tot, ref_tot).pvalue > 0.01
+    assert np.median(tot) == pytest.approx(np.median(ref_tot), rel=0.05)
+
+
+def test_simulation_is_deterministic_and_batched(grid):
+    pop = prepare_population(hand_model(), grid)
+    a = list(simulate(pop, grid, 3, 2 * UNIVERSE_BATCH + 7, seed=1))
+    b = list(simulate(pop, grid, 3, 2 * UNIVERSE_BATCH + 7, seed=1))
+    c = list(simulate(pop, grid, 3, 2 * UNIVERSE_BATCH + 7, seed=2))
+    assert [x.n_universes for x in a] == [UNIVERSE_BATCH, UNIVERSE_BATCH, 7]
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x.snr_tot, y.snr_tot)
+        np.testing.assert_array_equal(x.files, y.files)
+    assert not np.array_equal(a[0].snr_tot, c[0].snr_tot)
+    # each universe has 3 files x 4 events
+    assert all(np.all(np.bincount(x.universe, minlength=x.n_universes) == 12) for x in a)
