@@ -13,6 +13,8 @@ import logging
 import math
 import sys
 
+import numpy as np
+
 from . import __version__
 
 #: The paper's reference binary (paper Table I and Sec. IV).
@@ -344,6 +346,137 @@ def _run_synth_catalogs(args):
     return 0
 
 
+def _add_thresholds_parser(subparsers):
+    p = subparsers.add_parser(
+        "thresholds", help="SNR_mem detection thresholds of a log10 B dispersion model (paper Table III)",
+        description="For M = 1e5, 1e6, 1e7 Msun: the SNR_mem below which log10 B > 2 happens with probability "
+                    "< Phi(-1) = 16 %% (< Phi(-2) = 2.3 %%) and above which it fails with that probability, for the "
+                    "chosen dispersion model; and the SNR_mem needed for 25-5 %% amplitude precision "
+                    "(delta_gamma = 2.5 SNR_mem^-1.1) beside the paper's Table IV.",
+    )
+    p.add_argument("--bf-noise", choices=("paper", "gaussian"), default="paper",
+                   help="spread of log10 B: the paper's measured k(M) SNR_mem, or SNR_mem / ln 10 (default paper)")
+    p.add_argument("--json", action="store_true", help="print JSON instead of Markdown")
+    p.add_argument("--out", metavar="DIR", help="also write the tables as Markdown, LaTeX and CSV into DIR")
+    p.set_defaults(func=_run_thresholds)
+
+
+def _run_thresholds(args):
+    from .report import tables
+
+    thresholds = tables.threshold_frame(args.bf_noise)
+    precision = tables.precision_frame()
+    if args.json:
+        print(json.dumps({"bf_noise": args.bf_noise, "thresholds": thresholds.to_dict(orient="records"),
+                          "amplitude_precision": precision.to_dict(orient="records"),
+                          "note": tables.rounding_note(precision)}, sort_keys=True))
+    else:
+        print(f"SNR_mem thresholds for log10 B > 2, dispersion model '{args.bf_noise}' (paper's Table III beside)\n")
+        print(tables.markdown_table(thresholds, tables.THRESHOLD_FORMATS))
+        print("SNR_mem needed for an amplitude precision (delta_gamma = 2.5 SNR_mem^-1.1; paper's Table IV beside)\n")
+        print(tables.markdown_table(precision, tables.PRECISION_FORMATS))
+        print(tables.rounding_note(precision))
+    if args.out:
+        paths = tables.write_threshold_tables(args.bf_noise, args.out)
+        if not args.json:
+            print(f"\nwrote {', '.join(paths)}")
+    return 0
+
+
+def _add_waterfall_parser(subparsers):
+    p = subparsers.add_parser(
+        "waterfall", help="waterfall / detectability map over mass and q (or redshift)",
+        description="Filled log-scale contours of SNR_mem, SNR_tot or P(log10 B > 2) over detector-frame mass "
+                    "[1e4, 1e8] Msun and q in [1, 8] (or source-frame mass and redshift in [0.1, 20] with --y "
+                    "redshift, q = 1), the other parameters at the paper's reference point unless given. Writes "
+                    "PNG, PDF and the table as CSV.",
+    )
+    p.add_argument("--x", choices=("mass",), default="mass", help="horizontal axis (total mass)")
+    p.add_argument("--y", choices=("q", "redshift"), default="q", help="vertical axis (default q)")
+    p.add_argument("--quantity", choices=("snr_mem", "snr_tot", "p_detect"), default="snr_mem",
+                   help="what to draw (default snr_mem); p_detect is the detectability map")
+    source = p.add_mutually_exclusive_group()
+    source.add_argument("--grid", nargs="?", const="default", default="default", metavar="PATH",
+                        help="look the SNRs up in a grid (default: the shipped grid)")
+    source.add_argument("--direct", action="store_true", help="compute every point directly (needs pyseobnr)")
+    p.add_argument("--bf-noise", choices=("gaussian", "paper", "mean"), default="gaussian",
+                   help="spread of log10 B for p_detect (default gaussian)")
+    p.add_argument("--points", type=int, nargs=2, metavar=("NX", "NY"), default=None,
+                   help="points along mass and y (default 61 36 from a grid, 21 12 direct)")
+    p.add_argument("--model", default="SEOBNRv5HM", help="waveform model of --direct (default SEOBNRv5HM)")
+    ref = REFERENCE_POINT
+    for flag, key, unit in (("--mass", "mass", "detector-frame total mass of the reference marker [Msun]"),
+                            ("--q", "q", "mass ratio (the fixed q of --y redshift, default 1 there)"),
+                            ("--chi1", "chi1", "aligned spin 1"), ("--chi2", "chi2", "aligned spin 2"),
+                            ("--distance", "distance", "luminosity distance of --y q [Mpc]"),
+                            ("--inclination", "inclination", "[rad]"), ("--phase", "phase", "phi_ref [rad]"),
+                            ("--psi", "psi", "[rad]"), ("--ra", "ra", "ICRS right ascension [rad]"),
+                            ("--dec", "dec", "ICRS declination [rad]")):
+        p.add_argument(flag, type=float, default=None, help=f"{unit} (default {ref[key]:g})")
+    p.add_argument("--tc", type=float, default=0.0, help="merger time [s] (constellation orientation; default 0)")
+    p.add_argument("--out", metavar="DIR", default="waterfalls", help="output directory (default ./waterfalls)")
+    p.set_defaults(func=_run_waterfall)
+
+
+def _waterfall_fixed(args):
+    names = {"mass": "mass_msun", "q": "q", "chi1": "chi1z", "chi2": "chi2z", "distance": "distance_mpc",
+             "inclination": "inclination", "phase": "phase", "psi": "psi", "ra": "ra", "dec": "dec"}
+    fixed = {"t_c": args.tc}
+    for flag, key in names.items():
+        value = getattr(args, flag)
+        if value is not None:
+            fixed[key] = value
+    checks = [("--q", fixed.get("q", 1.5), lambda v: v >= 1), ("--chi1", fixed.get("chi1z", 0), lambda v: abs(v) < 1),
+              ("--chi2", fixed.get("chi2z", 0), lambda v: abs(v) < 1),
+              ("--distance", fixed.get("distance_mpc", 1), lambda v: v > 0),
+              ("--inclination", fixed.get("inclination", 1), lambda v: 0 <= v <= math.pi)]
+    for flag, value, ok in checks:
+        if not ok(value):
+            raise CliError(f"{flag} {value:g} is out of range")
+    return fixed
+
+
+def _run_waterfall(args):
+    import os
+
+    from tqdm import tqdm
+
+    from .maps import waterfall
+    from .report.figures import plot_waterfall
+
+    fixed = _waterfall_fixed(args)
+    n_x, n_y = args.points or ((21, 12) if args.direct else (61, 36))
+    grid = None
+    if not args.direct:
+        from .grid import load_grid
+        from .grid.schema import GridFileError
+
+        try:
+            grid = load_grid(args.grid)
+        except (GridFileError, FileNotFoundError) as error:
+            raise CliError(str(error)) from error
+    bar = tqdm(total=n_x * n_y, unit="point", desc="waterfall", disable=not args.direct, dynamic_ncols=True)
+    try:
+        wmap = waterfall(args.y, grid=grid, direct=args.direct, n_mass=n_x, n_y=n_y, bf_noise=args.bf_noise,
+                         fixed=fixed, model=args.model, progress=bar.update)
+    except ValueError as error:
+        raise CliError(str(error)) from error
+    finally:
+        bar.close()
+    os.makedirs(args.out, exist_ok=True)
+    stem = f"waterfall_{args.quantity}_mass_{args.y}" + (f"_{args.bf_noise}" if args.quantity == "p_detect" else "")
+    path_stem = os.path.join(args.out, stem)
+    paths = plot_waterfall(wmap, args.quantity, path_stem)
+    with open(path_stem + ".csv", "w") as handle:
+        handle.write(wmap.to_frame().to_csv(index=False, float_format="%.6g", lineterminator="\n"))
+    paths.append(path_stem + ".csv")
+    values = wmap.quantity(args.quantity)
+    print(f"{args.quantity} over {n_x} x {n_y} points from {wmap.source}: range {np.nanmin(values):.3g} .. "
+          f"{np.nanmax(values):.3g}" + (f"; {wmap.n_outside} points outside the grid (blank)" if wmap.n_outside else ""))
+    print(f"wrote {', '.join(paths)}")
+    return 0
+
+
 def create_parser():
     """The argument parser of ``memforecast``."""
     parser = argparse.ArgumentParser(
@@ -357,6 +490,8 @@ def create_parser():
     _add_build_grid_parser(subparsers)
     _add_forecast_parser(subparsers)
     _add_synth_catalogs_parser(subparsers)
+    _add_thresholds_parser(subparsers)
+    _add_waterfall_parser(subparsers)
     return parser
 
 

@@ -294,3 +294,56 @@ def summarise(per_universe):
         out[f"p_max_snr_mem_gt_{x}_err"] = math.sqrt(p * (1.0 - p) / n)
     out["n_bf_spread_held"] = int(per_universe["n_bf_spread_held"].sum())
     return out
+
+
+# --- detection thresholds of a dispersion model (paper Table III) ------------------------
+
+#: Masses [Msun] and one-sided Gaussian levels z of the paper's threshold table.
+THRESHOLD_MASSES_MSUN = (1e5, 1e6, 1e7)
+THRESHOLD_SIGMAS = (1, 2)
+
+
+def snr_at_detection_probability(probability, mass_msun, model, target=BAYES_FACTOR_TARGET):
+    """SNR_mem at which ``P(log10 B > target)`` equals ``probability`` (root of a monotonic function).
+
+    ``P = Phi((mean - target) / sd)`` with ``mean = SNR^2 / (2 ln 10)`` and ``sd`` growing
+    linearly in SNR, so ``(mean - target) / sd`` increases with SNR and the root is unique.
+    """
+    from scipy.optimize import brentq
+
+    if model == "mean":
+        return math.sqrt(2.0 * LN10 * target)  # a step: every probability at the same SNR
+    if not 0.0 < probability < 1.0:
+        raise ValueError(f"probability must lie in (0, 1), got {probability!r}")
+    return float(brentq(lambda s: float(detection_probability(s, mass_msun, model, target)) - probability,
+                        1e-6, 1e3, xtol=1e-12, rtol=1e-12))
+
+
+def detection_thresholds(model, masses_msun=THRESHOLD_MASSES_MSUN, sigmas=THRESHOLD_SIGMAS):
+    """The SNR_mem thresholds of the paper's Table III for a dispersion model.
+
+    For each mass and level z: ``below``, the SNR_mem under which detection (log10 B > 2)
+    happens with probability < Phi(-z) (16 % at 1 sigma, 2.3 % at 2 sigma), and ``above``,
+    the SNR_mem over which it fails with probability < Phi(-z).
+
+    Returns
+    -------
+    list of dict
+        ``mass_msun, sigma, tail_probability, below, above, spread_coefficient`` per row.
+    """
+    from scipy.special import ndtr
+
+    if model not in BF_NOISE_MODELS:
+        raise ValueError(f"unknown Bayes-factor noise model {model!r}; choose one of {BF_NOISE_MODELS}")
+    rows = []
+    for mass in masses_msun:
+        k = {"mean": 0.0, "gaussian": 1.0 / LN10}.get(model)
+        if model == "paper":
+            k = float(paper_spread_coefficient(mass)[0])
+        for z in sigmas:
+            tail = float(ndtr(-z))
+            rows.append({"mass_msun": float(mass), "sigma": int(z), "tail_probability": tail,
+                         "below": snr_at_detection_probability(tail, mass, model),
+                         "above": snr_at_detection_probability(1.0 - tail, mass, model),
+                         "spread_coefficient": k})
+    return rows

@@ -110,3 +110,83 @@ def plot_p_max_snr_mem(results, path_stem):
     fig.legend(handles, labels, fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 0.95), frameon=False)
     fig.tight_layout()
     return save(fig, path_stem)
+
+
+QUANTITY_LABELS = {"snr_mem": r"$\rho_\mathrm{mem}$ (SNR of the memory)",
+                   "snr_tot": r"$\rho_\mathrm{tot}$ (SNR of oscillatory + memory)",
+                   "p_detect": r"$P(\log_{10}\mathcal{B} > 2)$"}
+
+
+def plot_waterfall(wmap, quantity, path_stem, title=None):
+    """Filled contours of a :class:`memforecast.maps.WaterfallMap` quantity, with labelled iso-lines.
+
+    SNRs are drawn on a logarithmic colour scale with decade iso-lines; ``p_detect`` on a
+    linear one with iso-lines at 2.5, 16, 50, 84 and 97.5 %.  The SNR_mem = 3 contour
+    (log10 B = 2 on average) is drawn in every panel, the reference point is starred, and
+    points outside the grid are hatched.
+    """
+    plt = _pyplot()
+    from matplotlib.colors import LogNorm
+    from matplotlib.patches import Patch
+    from matplotlib.ticker import LogFormatterMathtext
+
+    values = wmap.quantity(quantity)
+    x, y = wmap.mass_msun, wmap.y
+    fig, ax = plt.subplots(figsize=(6.6, 4.8))
+    ax.set_facecolor("0.85")
+    finite = values[np.isfinite(values) & (values > 0)]
+    if quantity == "p_detect":
+        filled = ax.contourf(x, y, values, levels=np.linspace(0, 1, 21), cmap="magma", extend="neither")
+        iso = [0.025, 0.16, 0.5, 0.84, 0.975]
+        shade = ["white" if v < 0.5 else "black" for v in iso]
+        lines = ax.contour(x, y, values, levels=iso, colors=shade, linewidths=0.7)
+        ax.clabel(lines, fmt=lambda v: f"{100 * v:g} %", fontsize=7, colors=shade)
+        bar = fig.colorbar(filled, ax=ax, ticks=np.linspace(0, 1, 6))
+    else:
+        lo = 10 ** math.floor(math.log10(max(finite.min(), 1e-3))) if finite.size else 1e-3
+        hi = 10 ** math.ceil(math.log10(finite.max())) if finite.size else 1.0
+        levels = np.geomspace(lo, hi, 4 * int(round(math.log10(hi / lo))) + 1)
+        clipped = np.clip(values, lo, hi)
+        filled = ax.contourf(x, y, clipped, levels=levels, norm=LogNorm(lo, hi), cmap="viridis")
+        decades = [v for v in np.geomspace(lo, hi, int(round(math.log10(hi / lo))) + 1)][1:-1]
+        if decades:
+            lines = ax.contour(x, y, values, levels=decades, colors="white", linewidths=0.7)
+            ax.clabel(lines, fmt=lambda v: f"{v:g}", fontsize=7)
+        bar = fig.colorbar(filled, ax=ax, format=LogFormatterMathtext())
+        bar.set_ticks([v for v in np.geomspace(lo, hi, int(round(math.log10(hi / lo))) + 1)])
+    bar.set_label(QUANTITY_LABELS[quantity])
+    handles = []
+    mem = wmap.snr_mem
+    if np.nanmax(mem) > 3 > np.nanmin(mem):
+        ax.contour(x, y, mem, levels=[3.0], colors="red", linewidths=1.8, linestyles="--")
+        handles.append(plt.Line2D([], [], color="red", ls="--", lw=1.8,
+                                  label=r"$\rho_\mathrm{mem} = 3$ ($\langle\log_{10}\mathcal{B}\rangle \approx 2$)"))
+    if np.isnan(values).any():
+        ax.contourf(x, y, np.isnan(values).astype(float), levels=[0.5, 1.5], colors="none", hatches=["//"])
+        handles.append(Patch(facecolor="0.85", hatch="//", label="outside the grid"))
+    ref = wmap.fixed
+    ref_x = ref["mass_msun"]
+    ref_y = ref["q"] if wmap.y_axis == "q" else None
+    if ref_y is not None:
+        ax.plot([ref_x], [ref_y], marker="*", color="white", mec="black", ms=12, ls="none")
+        handles.append(plt.Line2D([], [], marker="*", color="white", mec="black", ms=10, ls="none",
+                                  label="paper's reference point"))
+    ax.set_xscale("log")
+    if wmap.y_axis == "redshift":
+        ax.set_yscale("log")
+        ax.set_ylabel("redshift $z$")
+        ax.set_xlabel(r"source-frame total mass $M$ [$M_\odot$]")
+    else:
+        ax.set_ylabel(r"mass ratio $q = m_1/m_2$")
+        ax.set_xlabel(r"detector-frame total mass $M$ [$M_\odot$]")
+    if handles:
+        ax.legend(handles=handles, fontsize=7, loc="upper right", framealpha=0.85)
+    held = (rf"$d_L = {ref['distance_mpc']:g}$ Mpc, " if wmap.y_axis == "q" else rf"$q = {ref['q']:g}$, ")
+    subtitle = (held + rf"$\chi_{{1z}} = {ref['chi1z']:g}$, $\chi_{{2z}} = {ref['chi2z']:g}$, "
+                rf"$\iota = {ref['inclination']:.3g}$, $\phi = {ref['phase']:g}$, $\psi = {ref['psi']:g}$, "
+                rf"ra $= {ref['ra']:g}$, dec $= {ref['dec']:g}$; {wmap.source}")
+    if quantity == "p_detect":
+        subtitle += f"; spread: {wmap.bf_noise}"
+    ax.set_title((title + "\n" if title else "") + subtitle, fontsize=7.5)
+    fig.tight_layout()
+    return save(fig, path_stem)

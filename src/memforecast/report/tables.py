@@ -193,3 +193,121 @@ def latex_table(frame):
         out.append("")
     return "\n".join(out)
 
+
+
+# --- threshold and amplitude-precision tables (paper Tables III and IV) -----------------
+
+#: The paper's Table III (its measured spread): (M, sigma) -> (below, above) (paper-notes.md).
+PAPER_TABLE_III = {(1e5, 1): (2.47, 3.73), (1e5, 2): (2.02, 4.55), (1e6, 1): (2.36, 3.89), (1e6, 2): (1.87, 4.93),
+                   (1e7, 1): (2.02, 4.55), (1e7, 2): (1.42, 6.48)}
+#: The paper's Table IV: amplitude precision -> SNR_mem needed (from its unrounded fit).
+PAPER_TABLE_IV = {0.25: 8.15, 0.20: 9.99, 0.15: 13.0, 0.10: 18.8, 0.05: 35.4}
+
+
+def threshold_frame(model):
+    """Table III for a dispersion model, with the paper's values beside it."""
+    import pandas as pd
+
+    rows = []
+    for r in stats.detection_thresholds(model):
+        paper_below, paper_above = PAPER_TABLE_III[(r["mass_msun"], r["sigma"])]
+        rows.append({"mass_msun": r["mass_msun"], "criterion": f"{r['sigma']} sigma",
+                     "probability": r["tail_probability"], "spread_coefficient": r["spread_coefficient"],
+                     "no_detection_below": r["below"], "always_detected_above": r["above"],
+                     "paper_below": paper_below, "paper_above": paper_above})
+    return pd.DataFrame(rows)
+
+
+def precision_frame():
+    """SNR_mem needed for each amplitude precision: the law, the paper's Table IV, their difference."""
+    import pandas as pd
+
+    levels = sorted(PAPER_TABLE_IV, reverse=True)
+    law = stats.snr_for_precision(levels)
+    return pd.DataFrame({"precision": levels, "snr_mem_law": law,
+                         "snr_mem_paper_table_iv": [PAPER_TABLE_IV[x] for x in levels],
+                         "difference_percent": [100 * (a / PAPER_TABLE_IV[x] - 1) for a, x in zip(law, levels)]})
+
+
+def rounding_note(frame=None):
+    """One sentence on why the law's SNRs differ from the paper's Table IV, with the measured spread."""
+    frame = precision_frame() if frame is None else frame
+    d = frame["difference_percent"].abs()
+    return (f"The law delta_gamma = 2.5 SNR_mem^-1.1 is the paper's rounded fit; its Table IV came from the "
+            f"unrounded fit (exponent 1.10 +- 0.03), so the law's SNRs are {d.min():.1f}-{d.max():.1f} % below "
+            "the table's.")
+
+
+def markdown_table(frame, formats=None):
+    """A pandas frame as a GitHub Markdown table (``formats``: column -> format spec)."""
+    formats = formats or {}
+    header = "| " + " | ".join(frame.columns) + " |"
+    rule = "|" + "---|" * len(frame.columns)
+    body = []
+    for _, row in frame.iterrows():
+        cells = []
+        for col in frame.columns:
+            v = row[col]
+            cells.append(format(v, formats[col]) if col in formats else (f"{v:.6g}" if isinstance(v, float) else str(v)))
+        body.append("| " + " | ".join(cells) + " |")
+    return "\n".join([header, rule] + body) + "\n"
+
+
+THRESHOLD_FORMATS = {"mass_msun": ".0e", "probability": ".4f", "spread_coefficient": ".4f",
+                     "no_detection_below": ".2f", "always_detected_above": ".2f", "paper_below": ".2f",
+                     "paper_above": ".2f"}
+PRECISION_FORMATS = {"precision": ".0%", "snr_mem_law": ".3g", "snr_mem_paper_table_iv": ".3g",
+                     "difference_percent": "+.2f"}
+
+
+def threshold_latex(frame, model):
+    """Table III in LaTeX (booktabs)."""
+    lines = ["\\begin{table}", "  \\centering",
+             f"  \\caption{{SNR$_\\mathrm{{mem}}$ thresholds for $\\log_{{10}}\\mathcal{{B}} > 2$, dispersion model "
+             f"`{model}': no detection below (probability $< \\Phi(-z)$), always detected above (failure "
+             "probability $< \\Phi(-z)$); the paper's Table III beside.}",
+             "  \\begin{tabular}{llcccc}", "    \\toprule",
+             "    $M$ [$M_\\odot$] & criterion & below & above & paper below & paper above \\\\", "    \\midrule"]
+    for _, r in frame.iterrows():
+        exponent = int(round(math.log10(r["mass_msun"])))
+        criterion = r["criterion"].replace("sigma", "$\\sigma$")
+        lines.append(f"    $10^{{{exponent}}}$ & {criterion} & "
+                     f"{r['no_detection_below']:.2f} & {r['always_detected_above']:.2f} & {r['paper_below']:.2f} & "
+                     f"{r['paper_above']:.2f} \\\\")
+    lines += ["    \\bottomrule", "  \\end{tabular}", "\\end{table}", ""]
+    return "\n".join(lines)
+
+
+def precision_latex(frame):
+    """The amplitude-precision table in LaTeX, the paper's Table IV beside."""
+    lines = ["\\begin{table}", "  \\centering",
+             "  \\caption{SNR$_\\mathrm{mem}$ needed for an amplitude precision $\\delta\\gamma$, from "
+             "$\\delta\\gamma = 2.5\\,\\mathrm{SNR}_\\mathrm{mem}^{-1.1}$, and the paper's Table IV (unrounded fit).}",
+             "  \\begin{tabular}{cccc}", "    \\toprule",
+             "    $\\delta\\gamma$ & law & paper & difference \\\\", "    \\midrule"]
+    for _, r in frame.iterrows():
+        lines.append(f"    {100 * r['precision']:.0f}\\,\\% & {r['snr_mem_law']:.3g} & {r['snr_mem_paper_table_iv']:.3g} & "
+                     f"{r['difference_percent']:+.2f}\\,\\% \\\\")
+    lines += ["    \\bottomrule", "  \\end{tabular}", "\\end{table}", ""]
+    return "\n".join(lines)
+
+
+def write_threshold_tables(model, out_dir):
+    """thresholds_{model}.md/.tex/.csv and amplitude_precision.md/.tex/.csv in ``out_dir``; return the paths."""
+    import os
+
+    os.makedirs(out_dir, exist_ok=True)
+    paths = []
+    frames = {f"thresholds_{model}": (threshold_frame(model), THRESHOLD_FORMATS,
+                                      lambda f: threshold_latex(f, model)),
+              "amplitude_precision": (precision_frame(), PRECISION_FORMATS, precision_latex)}
+    for stem, (frame, formats, latex) in frames.items():
+        for ext, content in (("csv", to_csv_bytes(frame).decode()), ("md", markdown_table(frame, formats)),
+                             ("tex", latex(frame))):
+            path = os.path.join(out_dir, f"{stem}.{ext}")
+            with open(path, "w") as handle:
+                handle.write(content)
+                if ext == "md" and stem == "amplitude_precision":
+                    handle.write("\n" + rounding_note(frame) + "\n")
+            paths.append(path)
+    return paths
