@@ -26,12 +26,8 @@ class CliError(Exception):
     """A user error: printed as one line, exit status 2."""
 
 
-def _add_snr_parser(subparsers):
-    p = subparsers.add_parser(
-        "snr", help="SNR_tot, SNR_mem and log10 Bayes factor of one binary",
-        description="Direct SNR of one binary (oscillatory + memory, memory alone) in LISA TDI A, E, T. "
-                    "Defaults are the paper's reference point.",
-    )
+def _add_binary_arguments(p):
+    """The binary's parameters (defaults: the paper's reference point), its waveform and its noise."""
     ref = REFERENCE_POINT
     p.add_argument("--mass", type=float, default=ref["mass"], help="total mass [Msun], detector frame (default 1e6)")
     p.add_argument("--source-frame", action="store_true", help="--mass is source-frame: redshift it with z(d_L), Planck15")
@@ -50,11 +46,20 @@ def _add_snr_parser(subparsers):
     p.add_argument("--waveform", default="SEOBNRv5HM", help="SEOBNRv5HM (default), IMRPhenomTHM or NRHybSur3dq8_CCE")
     p.add_argument("--modes", default="all", help="'all' modes of the model (default) or '22'")
     p.add_argument("--memory-terms", default="all", help="'all' five balance-law terms (default) or '22' (first term)")
-    p.add_argument("--tdi", default="2.0", help="TDI generation, 2.0 (default) or 1.5")
     p.add_argument("--galactic", action="store_true", help="add the Galactic confusion noise")
     p.add_argument("--years", type=float, default=4.0, help="observation time for the confusion noise [yr] (default 4)")
     p.add_argument("--n-cycles", type=float, default=10.0, help="(2,2) cycles before the peak in the segment (default 10)")
     p.add_argument("--f-start", type=float, default=None, help="start a longer inspiral at this (2,2) frequency [Hz]")
+
+
+def _add_snr_parser(subparsers):
+    p = subparsers.add_parser(
+        "snr", help="SNR_tot, SNR_mem and log10 Bayes factor of one binary",
+        description="Direct SNR of one binary (oscillatory + memory, memory alone) in LISA TDI A, E, T. "
+                    "Defaults are the paper's reference point.",
+    )
+    _add_binary_arguments(p)
+    p.add_argument("--tdi", default="2.0", help="TDI generation, 2.0 (default) or 1.5")
     p.add_argument("--grid", nargs="?", const="default", default=None, metavar="PATH",
                    help="look the SNRs up in a grid (PATH, or the shipped default without PATH) instead of computing them")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -122,9 +127,8 @@ def _run_build_grid(args):
     return 0
 
 
-def _run_snr(args):
-    from .snr import compute_snr
-
+def _binary_sky(args):
+    """Check the binary's arguments; return its sky position as keyword arguments."""
     if args.mass is None or not args.mass > 0:
         raise CliError(f"--mass {args.mass} must be > 0 (total mass in Msun)")
     if not args.q >= 1:
@@ -144,6 +148,13 @@ def _run_snr(args):
     else:
         sky = dict(ra=REFERENCE_POINT["ra"] if args.ra is None else args.ra,
                    dec=REFERENCE_POINT["dec"] if args.dec is None else args.dec)
+    return sky
+
+
+def _run_snr(args):
+    from .snr import compute_snr
+
+    sky = _binary_sky(args)
     if args.grid is not None:
         return _snr_from_grid(args, sky)
     try:
@@ -477,6 +488,81 @@ def _run_waterfall(args):
     return 0
 
 
+def _add_bf_noise_parser(subparsers):
+    p = subparsers.add_parser(
+        "bf-noise", help="noise study of the Bayes-factor approximation (needs pyseobnr)",
+        description="Draw Gaussian noise realisations coloured by the PSD (independently per TDI channel, in the "
+                    "frequency domain), add them to the injected binary, and evaluate Delta log10 L = log10 "
+                    "L(o+mem) - log10 L(o) at the injection; over a series of distances fit mean vs SNR_mem^2 and "
+                    "sd vs SNR_mem; on memory-free data measure the false-detection rate. Binary defaults: the "
+                    "paper's reference point.",
+    )
+    _add_binary_arguments(p)
+    p.add_argument("--realizations", type=int, default=5000, help="noise realisations per distance (default 5000)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--distances", type=float, nargs="+", default=None, metavar="MPC",
+                   help="distance series [Mpc] (default: the distances of SNR_mem = 1, 1.5, 2, 3, 4, 5, 6, 8, 10)")
+    p.add_argument("--json", action="store_true", help="print the fitted numbers as one JSON object")
+    p.add_argument("--out", metavar="DIR", default="bf-noise", help="output directory of the figure and table "
+                   "(default ./bf-noise)")
+    p.set_defaults(func=_run_bf_noise)
+
+
+def _run_bf_noise(args):
+    import os
+
+    import pandas as pd
+    from tqdm import tqdm
+
+    from .bfnoise import DEFAULT_SNR_MEM_SERIES, run_noise_study
+    from .report.figures import plot_noise_study
+    from .snr import binary_signal, channel_signals
+
+    sky = _binary_sky(args)
+    try:
+        binary, signal, _ = binary_signal(
+            args.mass, args.q, args.chi1, args.chi2, args.distance, args.inclination, args.phase, args.psi,
+            t_c=args.tc, model=args.waveform, modes=args.modes, memory_terms=args.memory_terms,
+            mass_frame="source" if args.source_frame else "detector", n_cycles=args.n_cycles,
+            f_start_hz=args.f_start, **sky)
+        channels = channel_signals(signal, binary, args.galactic, args.years)
+    except (ValueError, ImportError, FileNotFoundError) as error:
+        raise CliError(str(error)) from error
+    n_distances = len(args.distances) if args.distances else len(DEFAULT_SNR_MEM_SERIES)
+    bar = tqdm(total=n_distances, unit="distance", desc="bf-noise", dynamic_ncols=True, disable=args.json)
+    try:
+        study = run_noise_study(channels, binary.distance_mpc, args.realizations, args.seed,
+                                distances_mpc=args.distances, progress=bar.update)
+    except ValueError as error:
+        raise CliError(str(error)) from error
+    finally:
+        bar.close()
+    os.makedirs(args.out, exist_ok=True)
+    stem = os.path.join(args.out, "bf_noise")
+    title = (f"{args.waveform}, M = {binary.mass_msun:.3g} Msun, q = {args.q:g}, chi = ({args.chi1:g}, {args.chi2:g}), "
+             f"iota = {args.inclination:.3g}; {args.realizations} realisations per distance, seed {args.seed}")
+    paths = plot_noise_study(study, stem, title)
+    frame = pd.DataFrame({"distance_mpc": study.distances_mpc, "snr_mem": study.snr_mem, "mean": study.mean,
+                          "sd": study.sd})
+    with open(stem + ".csv", "w") as handle:
+        handle.write(frame.to_csv(index=False, float_format="%.8g", lineterminator="\n"))
+    summary = study.to_dict()
+    with open(stem + ".json", "w") as handle:
+        json.dump(summary, handle, indent=1, sort_keys=True)
+    paths += [stem + ".csv", stem + ".json"]
+    if args.json:
+        print(json.dumps(summary, sort_keys=True))
+        return 0
+    print(f"mean slope        {study.mean_slope:.5f} +- {study.mean_slope_err:.5f}   (Gaussian noise: 1/(2 ln 10) = 0.21715)")
+    print(f"sd coefficient    {study.sd_coefficient:.5f} +- {study.sd_coefficient_err:.5f}   (Gaussian noise: 1/ln 10 = 0.43429)")
+    print(f"memory-free data  mean {np.mean(study.null_delta_log10_l):.4f} at SNR_mem {study.null_snr_mem:.3f} "
+          f"(expected {-study.null_snr_mem ** 2 / (2 * math.log(10)):.4f})")
+    print(f"false detections  {study.false_detection_rate:.3e} +- {study.false_detection_rate_err:.1e} "
+          f"(closed form {study.false_detection_prediction:.3e})")
+    print(f"wrote {', '.join(paths)}")
+    return 0
+
+
 def create_parser():
     """The argument parser of ``memforecast``."""
     parser = argparse.ArgumentParser(
@@ -492,6 +578,7 @@ def create_parser():
     _add_synth_catalogs_parser(subparsers)
     _add_thresholds_parser(subparsers)
     _add_waterfall_parser(subparsers)
+    _add_bf_noise_parser(subparsers)
     return parser
 
 

@@ -343,6 +343,42 @@ def polarization_spectra(signal, binary, grid):
     return h_plus, h_cross, memory_plus, memory_cross
 
 
+@dataclass(frozen=True)
+class ChannelSignals:
+    """TDI A, E, T spectra of one binary and the noise they are weighed with.
+
+    Attributes
+    ----------
+    f_hz, weights_hz : ndarray, shape (F,)
+        Frequencies and trapezoid weights [Hz] of the inner product.
+    oscillatory, memory : complex ndarray, shape (3, F)
+        Channel spectra of the oscillatory signal and of the memory [1/Hz].
+    psd : ndarray, shape (3, F)
+        Reduced noise PSDs of A, E, T.
+    """
+
+    f_hz: np.ndarray
+    weights_hz: np.ndarray
+    oscillatory: np.ndarray
+    memory: np.ndarray
+    psd: np.ndarray
+
+
+def channel_signals(signal, binary, galactic=False, observation_years=4.0, constellation=None, orbits=None,
+                    f_min_hz=F_MIN_HZ, f_max_hz=F_MAX_HZ):
+    """Oscillatory and memory spectra in the TDI channels, with their PSDs (the inputs of every inner product)."""
+    grid = frequency_grid(signal.times.size, signal.dt, binary.mass_msun, f_min_hz, f_max_hz)
+    if constellation is None:
+        constellation = response.constellation_at(binary.t_c, orbits)
+    k, u, v = response.sky_basis(binary.ecliptic_longitude, binary.ecliptic_latitude)
+    transfer = response.tdi_transfer(grid.f_hz, k, u, v, constellation)
+    psd = noise_psd_reduced(grid.f_hz, galactic, observation_years, constellation.arm_length_m)
+    h_plus, h_cross, m_plus, m_cross = polarization_spectra(signal, binary, grid)
+    osc = channel_spectra(transfer, h_plus, h_cross)
+    mem = channel_spectra(transfer, m_plus, m_cross)
+    return ChannelSignals(grid.f_hz, grid.weights_hz, osc, mem, psd)
+
+
 def snr_of_signal(signal, binary, tdi="2.0", galactic=False, observation_years=4.0,
                   constellation=None, orbits=None, f_min_hz=F_MIN_HZ, f_max_hz=F_MAX_HZ):
     """SNR_tot, SNR_mem and SNR_osc of a prepared signal for one binary.
@@ -357,20 +393,53 @@ def snr_of_signal(signal, binary, tdi="2.0", galactic=False, observation_years=4
         ``(snr_tot, snr_mem, snr_osc)``.
     """
     noise._check_tdi(tdi)
-    grid = frequency_grid(signal.times.size, signal.dt, binary.mass_msun, f_min_hz, f_max_hz)
-    if constellation is None:
-        constellation = response.constellation_at(binary.t_c, orbits)
-    k, u, v = response.sky_basis(binary.ecliptic_longitude, binary.ecliptic_latitude)
-    transfer = response.tdi_transfer(grid.f_hz, k, u, v, constellation)
-    psd = noise_psd_reduced(grid.f_hz, galactic, observation_years, constellation.arm_length_m)
-    h_plus, h_cross, m_plus, m_cross = polarization_spectra(signal, binary, grid)
-    osc = channel_spectra(transfer, h_plus, h_cross)
-    mem = channel_spectra(transfer, m_plus, m_cross)
-    snr_mem = math.sqrt(inner_product(mem, mem, psd, grid.weights_hz))
-    snr_osc = math.sqrt(inner_product(osc, osc, psd, grid.weights_hz))
-    tot = osc + mem
-    snr_tot = math.sqrt(inner_product(tot, tot, psd, grid.weights_hz))
+    c = channel_signals(signal, binary, galactic, observation_years, constellation, orbits, f_min_hz, f_max_hz)
+    snr_mem = math.sqrt(inner_product(c.memory, c.memory, c.psd, c.weights_hz))
+    snr_osc = math.sqrt(inner_product(c.oscillatory, c.oscillatory, c.psd, c.weights_hz))
+    tot = c.oscillatory + c.memory
+    snr_tot = math.sqrt(inner_product(tot, tot, c.psd, c.weights_hz))
     return snr_tot, snr_mem, snr_osc
+
+
+def binary_signal(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi, ra=None, dec=None,
+                  ecliptic_longitude=None, ecliptic_latitude=None, t_c=0.0, model=DEFAULT_MODEL, modes="all",
+                  memory_terms="all", mass_frame="detector", n_cycles=PAPER_N_CYCLES, f_start_hz=None, dt=DEFAULT_DT):
+    """Validated :class:`Binary` (detector-frame mass) and its prepared signal (arguments as :func:`compute_snr`).
+
+    Returns
+    -------
+    binary : Binary
+    signal : GeometricSignal
+    redshift : float
+        ``z(d_L)`` in Planck15.
+    """
+    if (ra is None) != (dec is None) or (ecliptic_longitude is None) != (ecliptic_latitude is None):
+        raise ValueError("give the sky position as both ra and dec, or both ecliptic_longitude and ecliptic_latitude")
+    if ra is not None and ecliptic_longitude is not None:
+        raise ValueError("give the sky position either as (ra, dec) or as (ecliptic_longitude, ecliptic_latitude), not both")
+    if ra is None and ecliptic_longitude is None:
+        raise ValueError("a sky position is needed: ra and dec, or ecliptic_longitude and ecliptic_latitude")
+    if mass_frame not in ("detector", "source"):
+        raise ValueError(f"mass_frame={mass_frame!r} must be 'detector' or 'source'")
+    if not (np.isfinite(distance_mpc) and distance_mpc > 0):
+        raise ValueError(f"distance_mpc={distance_mpc!r} must be > 0 Mpc")
+    if not (np.isfinite(mass_msun) and mass_msun > 0):
+        raise ValueError(f"mass_msun={mass_msun!r} must be > 0 Msun")
+    redshift = redshift_from_distance(distance_mpc)
+    detector_mass = mass_msun * (1.0 + redshift) if mass_frame == "source" else float(mass_msun)
+    common = dict(mass_msun=detector_mass, q=float(q), chi1z=float(chi1z), chi2z=float(chi2z),
+                  distance_mpc=float(distance_mpc), inclination=float(inclination), phase=float(phase),
+                  psi=float(psi), t_c=float(t_c))
+    if ra is not None:
+        binary = Binary.from_equatorial(ra, dec, **common)
+    else:
+        binary = Binary(ecliptic_longitude=float(ecliptic_longitude), ecliptic_latitude=float(ecliptic_latitude), **common)
+    model_modes(model, modes)  # validates model and mode selection before any waveform work
+    signal = prepare_signal(
+        model, binary.q, binary.chi1z, binary.chi2z, modes, memory_terms, n_cycles,
+        f_start_hz, detector_mass if f_start_hz is not None else None, dt,
+    )
+    return binary, signal, redshift
 
 
 def compute_snr(
@@ -443,32 +512,10 @@ def compute_snr(
     -------
     SNRResult
     """
-    if (ra is None) != (dec is None) or (ecliptic_longitude is None) != (ecliptic_latitude is None):
-        raise ValueError("give the sky position as both ra and dec, or both ecliptic_longitude and ecliptic_latitude")
-    if ra is not None and ecliptic_longitude is not None:
-        raise ValueError("give the sky position either as (ra, dec) or as (ecliptic_longitude, ecliptic_latitude), not both")
-    if ra is None and ecliptic_longitude is None:
-        raise ValueError("a sky position is needed: ra and dec, or ecliptic_longitude and ecliptic_latitude")
-    if mass_frame not in ("detector", "source"):
-        raise ValueError(f"mass_frame={mass_frame!r} must be 'detector' or 'source'")
-    if not (np.isfinite(distance_mpc) and distance_mpc > 0):
-        raise ValueError(f"distance_mpc={distance_mpc!r} must be > 0 Mpc")
-    if not (np.isfinite(mass_msun) and mass_msun > 0):
-        raise ValueError(f"mass_msun={mass_msun!r} must be > 0 Msun")
-    redshift = redshift_from_distance(distance_mpc)
-    detector_mass = mass_msun * (1.0 + redshift) if mass_frame == "source" else float(mass_msun)
-    common = dict(mass_msun=detector_mass, q=float(q), chi1z=float(chi1z), chi2z=float(chi2z),
-                  distance_mpc=float(distance_mpc), inclination=float(inclination), phase=float(phase),
-                  psi=float(psi), t_c=float(t_c))
-    if ra is not None:
-        binary = Binary.from_equatorial(ra, dec, **common)
-    else:
-        binary = Binary(ecliptic_longitude=float(ecliptic_longitude), ecliptic_latitude=float(ecliptic_latitude), **common)
-    model_modes(model, modes)  # validates model and mode selection before any waveform work
-    signal = prepare_signal(
-        model, binary.q, binary.chi1z, binary.chi2z, modes, memory_terms, n_cycles,
-        f_start_hz, detector_mass if f_start_hz is not None else None, dt,
-    )
+    binary, signal, redshift = binary_signal(
+        mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi, ra, dec, ecliptic_longitude,
+        ecliptic_latitude, t_c, model, modes, memory_terms, mass_frame, n_cycles, f_start_hz, dt)
+    detector_mass = binary.mass_msun
     snr_tot, snr_mem, snr_osc = snr_of_signal(
         signal, binary, tdi, galactic, observation_years, constellation, orbits, f_min_hz, f_max_hz
     )

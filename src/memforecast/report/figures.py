@@ -190,3 +190,49 @@ def plot_waterfall(wmap, quantity, path_stem, title=None):
     ax.set_title((title + "\n" if title else "") + subtitle, fontsize=7.5)
     fig.tight_layout()
     return save(fig, path_stem)
+
+
+def plot_noise_study(study, path_stem, title=""):
+    """The Bayes-factor noise study (:class:`memforecast.bfnoise.NoiseStudy`).
+
+    Left: mean Delta log10 L against SNR_mem with its spread (±1 sd band and error bars),
+    the fitted ``a SNR_mem^2`` and the Gaussian-noise expectation ``SNR_mem^2 / (2 ln 10)``,
+    and the detection level log10 B = 2.  Right: Delta log10 L on memory-free data at
+    SNR_mem = 3.03 with the expected Gaussian and the false detections beyond 2.
+    """
+    plt = _pyplot()
+    ln10 = math.log(10.0)
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10.5, 4.2))
+    s = study.snr_mem
+    order = np.argsort(s)
+    left.fill_between(s[order], (study.mean - study.sd)[order], (study.mean + study.sd)[order], color="tab:blue",
+                      alpha=0.2, label=r"$\pm 1$ sd over realisations")
+    left.errorbar(s, study.mean, yerr=study.sd, fmt="o", color="tab:blue", ms=4, capsize=3,
+                  label=f"mean of {study.n_realisations} realisations")
+    fine = np.linspace(0.0, s.max() * 1.05, 200)
+    left.plot(fine, study.mean_slope * fine ** 2, color="black",
+              label=rf"fit: ${study.mean_slope:.4f}\,\rho_\mathrm{{mem}}^2$, sd $= {study.sd_coefficient:.4f}\,\rho_\mathrm{{mem}}$")
+    left.plot(fine, fine ** 2 / (2 * ln10), color="tab:orange", ls="--",
+              label=r"Gaussian noise: $\rho_\mathrm{mem}^2 / (2\ln 10) = 0.2171\,\rho_\mathrm{mem}^2$")
+    left.axhline(2.0, color="red", lw=0.8, ls=":", label=r"$\log_{10}\mathcal{B} = 2$")
+    left.set_xlim(0.0, s.max() * 1.05)
+    left.set_xlabel(r"$\rho_\mathrm{mem}$ (SNR of the memory)")
+    left.set_ylabel(r"$\Delta\log_{10}\mathcal{L}$ at the injection")
+    left.legend(fontsize=7, loc="upper left")
+    left.grid(alpha=0.3)
+    null = study.null_delta_log10_l
+    mu, sd = -study.null_snr_mem ** 2 / (2 * ln10), study.null_snr_mem / ln10
+    right.hist(null, bins=80, density=True, color="tab:gray", alpha=0.7, label="memory-free data")
+    xs = np.linspace(null.min(), max(null.max(), 2.5), 300)
+    right.plot(xs, np.exp(-0.5 * ((xs - mu) / sd) ** 2) / (sd * math.sqrt(2 * math.pi)), color="tab:orange",
+               label=rf"Normal($-\rho^2/2\ln10$, $\rho/\ln10$), $\rho = {study.null_snr_mem:.2f}$")
+    right.axvline(2.0, color="red", lw=0.8, ls=":")
+    right.set_xlabel(r"$\Delta\log_{10}\mathcal{L}$ (no memory in the data)")
+    right.set_ylabel("probability density")
+    right.set_title(f"false detections: {study.false_detection_rate:.2e} ± {study.false_detection_rate_err:.1e} "
+                    f"(closed form {study.false_detection_prediction:.2e})", fontsize=8)
+    right.legend(fontsize=7)
+    if title:
+        fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    return save(fig, path_stem)
