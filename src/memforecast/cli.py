@@ -563,6 +563,59 @@ def _run_bf_noise(args):
     return 0
 
 
+def _add_report_parser(subparsers):
+    p = subparsers.add_parser(
+        "report", help="the science-report bundle: forecasts, waterfalls, detectability maps, tables, index.md",
+        description="Run the forecasts of all models (4 and 10 years), the waterfalls and detectability maps at "
+                    "the paper's reference point, the threshold and precision tables and (with pyseobnr) the "
+                    "Bayes-factor noise study, and write them into DIR with an index.md.",
+    )
+    p.add_argument("--out", metavar="DIR", default="report", help="output directory (default ./report)")
+    p.add_argument("--grid", metavar="PATH", default=None, help="SNR grid (default: the shipped grid)")
+    p.add_argument("--catalog", metavar="DIR", help="population models (default: the shipped synthetic presets)")
+    p.add_argument("--columns", metavar="MAP", help="column map for headerless text catalogues")
+    p.add_argument("--years", type=int, nargs="+", default=[4, 10], metavar="T", help="durations (default 4 10)")
+    p.add_argument("--universes", type=int, default=1000, help="universes per model and duration (default 1000)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--bf-noise", choices=("mean", "gaussian", "paper"), default="mean",
+                   help="log10 B model of the forecasts' cumulative Bayes factor (default mean)")
+    p.add_argument("--points", type=int, nargs=2, default=[61, 36], metavar=("NX", "NY"),
+                   help="points of each map (default 61 36)")
+    p.add_argument("--realizations", type=int, default=5000, help="noise-study realisations per distance (default 5000)")
+    p.add_argument("--no-noise-study", action="store_true", help="skip the Bayes-factor noise study")
+    p.set_defaults(func=_run_report)
+
+
+def _run_report(args):
+    import time
+
+    from .catalogs import CatalogueError, default_catalog_root, load_models, parse_column_map
+    from .grid import load_grid
+    from .grid.schema import GridFileError
+    from .report.bundle import build_report
+
+    if args.universes < 1 or any(y < 1 for y in args.years):
+        raise CliError(f"--universes and --years must be >= 1, got {args.universes} and {args.years}")
+    start = time.perf_counter()
+    try:
+        columns = parse_column_map(args.columns) if args.columns else None
+        catalog = args.catalog or default_catalog_root()
+        models = load_models(catalog, columns=columns)
+        grid = load_grid(args.grid)
+    except (CatalogueError, GridFileError, FileNotFoundError) as error:
+        raise CliError(str(error)) from error
+    try:
+        index, files, timings = build_report(
+            args.out, grid, models, tuple(sorted(set(args.years))), args.universes, args.seed, args.bf_noise,
+            tuple(args.points), not args.no_noise_study, args.realizations, catalog=args.catalog,
+            progress=lambda name: print(f"report: {name} ...", flush=True))
+    except ValueError as error:
+        raise CliError(str(error)) from error
+    stages = ", ".join(f"{k} {v:.1f} s" for k, v in timings.items())
+    print(f"wrote {index} and {len(files)} files in {time.perf_counter() - start:.0f} s ({stages})")
+    return 0
+
+
 def create_parser():
     """The argument parser of ``memforecast``."""
     parser = argparse.ArgumentParser(
@@ -579,6 +632,7 @@ def create_parser():
     _add_thresholds_parser(subparsers)
     _add_waterfall_parser(subparsers)
     _add_bf_noise_parser(subparsers)
+    _add_report_parser(subparsers)
     return parser
 
 

@@ -81,6 +81,13 @@ class WaterfallMap:
             raise ValueError(f"unknown quantity {name!r}; choose one of {QUANTITIES}")
         return getattr(self, name)
 
+    def with_bf_noise(self, bf_noise):
+        """The same map with ``p_detect`` under another dispersion model (the SNRs are reused)."""
+        from dataclasses import replace
+
+        p = stats.detection_probability(self.snr_mem, self.detector_mass_msun, bf_noise)
+        return replace(self, p_detect=np.where(np.isnan(self.snr_mem), np.nan, p), bf_noise=bf_noise)
+
     def to_frame(self):
         """Long table: one row per plane point."""
         import pandas as pd
@@ -163,8 +170,7 @@ def waterfall(y_axis="q", grid=None, direct=False, n_mass=61, n_y=36, bf_noise="
             tot, mem = grid.snr(det_mass, q, fixed["chi1z"], fixed["chi2z"], distance, **angles)
         source = f"grid {grid.checksum[:12]}"
         n_outside = int(np.count_nonzero(np.isnan(tot)))
-    p = stats.detection_probability(mem, det_mass, bf_noise)
-    p = np.where(np.isnan(mem), np.nan, p)
-    return WaterfallMap(y_axis=y_axis, mass_msun=mass, y=y, snr_tot=tot, snr_mem=mem, p_detect=p,
+    empty = np.full(mem.shape, np.nan)
+    return WaterfallMap(y_axis=y_axis, mass_msun=mass, y=y, snr_tot=tot, snr_mem=mem, p_detect=empty,
                         detector_mass_msun=det_mass, distance_mpc=distance, fixed=fixed, source=source,
-                        bf_noise=bf_noise, n_outside=n_outside)
+                        bf_noise=bf_noise, n_outside=n_outside).with_bf_noise(bf_noise)

@@ -112,7 +112,7 @@ def _fmt(value):
         return "-"
     if math.isinf(value):
         return "N/A"
-    if abs(value - round(value)) < 1e-9 or abs(value) >= 100:
+    if abs(value - round(value)) < 1e-6 or abs(value) >= 100:
         return f"{value:.0f}"
     return f"{value:.1f}"
 
@@ -126,15 +126,14 @@ COLUMNS = (("n_detected", "detected (SNR_tot > 8)"), ("n_snr_mem_gt_3", "SNR_mem
            ("n_snr_mem_gt_5", "SNR_mem > 5"), ("bf_events", "N_det for log10 B > 2"))
 
 
-def text_table(frame):
-    """The paper-style population table as aligned text, one block per duration."""
-    lines = []
+def _population_blocks(frame):
+    """Per duration: caption, header and cell rows of the paper-style table, and its N/A notes."""
     for years, block in frame.groupby("years", sort=True):
         synthetic = bool(block["synthetic"].all())
         first = block.iloc[0]
-        lines.append(f"{years}-year forecast, {first['universes']} universes, seed {first['seed']}, "
-                     f"log10 B noise: {first['bf_noise']}; median [2.5 %, 97.5 %]"
-                     + ("  -- SYNTHETIC presets, not the Barausse et al. catalogues" if synthetic else ""))
+        caption = (f"{years}-year forecast, {first['universes']} universes, seed {first['seed']}, "
+                   f"log10 B noise: {first['bf_noise']}; median [2.5 %, 97.5 %]"
+                   + ("  -- SYNTHETIC presets, not the Barausse et al. catalogues" if synthetic else ""))
         header = ["SN feedback", "delays", "seeds", "model"] + [title for _, title in COLUMNS] + ["dropped"]
         body = []
         for _, row in block.iterrows():
@@ -144,15 +143,33 @@ def text_table(frame):
                 cells.append(f"{_fmt(med)} [{_fmt(lo)}, {_fmt(hi)}]")
             cells.append(f"{100 * row['dropped_fraction']:.1f} %")
             body.append(cells)
+        notes = [f"{row['model']}: {100 * row['bf_never_fraction']:.1f} % of universes never reach log10 B > 2 "
+                 "(counted as N/A)" for _, row in block[block["bf_never_fraction"] > 0].iterrows()]
+        yield caption, header, body, notes
+
+
+def text_table(frame):
+    """The paper-style population table as aligned text, one block per duration."""
+    lines = []
+    for caption, header, body, notes in _population_blocks(frame):
+        lines.append(caption)
         widths = [max(len(str(c)) for c in col) for col in zip(header, *body)]
         lines.append("  ".join(h.ljust(w) for h, w in zip(header, widths)))
         lines.append("  ".join("-" * w for w in widths))
         lines.extend("  ".join(str(c).ljust(w) for c, w in zip(cells, widths)) for cells in body)
-        never = block[block["bf_never_fraction"] > 0]
-        for _, row in never.iterrows():
-            lines.append(f"  {row['model']}: {100 * row['bf_never_fraction']:.1f} % of universes never reach "
-                         "log10 B > 2 (counted as N/A)")
+        lines.extend(f"  {note}" for note in notes)
         lines.append("")
+    return "\n".join(lines)
+
+
+def markdown_population_table(frame):
+    """The paper-style population table as Markdown, one table per duration."""
+    lines = []
+    for caption, header, body, notes in _population_blocks(frame):
+        lines += [f"**{caption.replace('  -- ', ' — ')}**", "", "| " + " | ".join(header) + " |",
+                  "|" + "---|" * len(header)]
+        lines += ["| " + " | ".join(cells) + " |" for cells in body]
+        lines += [""] + [f"- {note}" for note in notes] + [""]
     return "\n".join(lines)
 
 
