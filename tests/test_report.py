@@ -1,0 +1,129 @@
+"""Threshold tables, waterfall/detectability maps and the report bundle."""
+
+import json
+import math
+import os
+
+import numpy as np
+import pytest
+
+from memforecast import maps
+from memforecast.cli import main
+from memforecast.grid import load_grid
+from memforecast.report import tables
+from memforecast.report.bundle import named_files
+
+
+@pytest.fixture(scope="module")
+def grid():
+    return load_grid()
+
+
+def thresholds_json(capsys, model):
+    assert main(["thresholds", "--bf-noise", model, "--json"]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_paper_thresholds_reproduce_table_III(capsys):
+    out = thresholds_json(capsys, "paper")
+    assert len(out["thresholds"]) == 6
+    for row in out["thresholds"]:
+        below, above = tables.PAPER_TABLE_III[(row["mass_msun"], int(row["criterion"][0]))]
+        assert abs(row["no_detection_below"] - below) <= 0.02
+        assert abs(row["always_detected_above"] - above) <= 0.02
+
+
+def test_gaussian_thresholds_are_the_closed_form(capsys):
+    """mean +- z sd = 2 with mean = s^2 / (2 ln 10), sd = s / ln 10:  s = -+z + sqrt(z^2 + 4 ln 10)."""
+    out = thresholds_json(capsys, "gaussian")
+    for row in out["thresholds"]:
+        z = int(row["criterion"][0])
+        root = math.sqrt(z * z + 4 * math.log(10))
+        assert row["no_detection_below"] == pytest.approx(root - z, abs=1e-9)
+        assert row["always_detected_above"] == pytest.approx(root + z, abs=1e-9)
+    # the precision table: the law's values, Table IV beside, differences within the quoted 1.4 %
+    for row in out["amplitude_precision"]:
+        assert row["snr_mem_law"] == pytest.approx((2.5 / row["precision"]) ** (1 / 1.1))
+        assert abs(row["difference_percent"]) < 1.4
+    assert "rounded" in out["note"]
+
+
+def test_threshold_files_are_written(tmp_path, capsys):
+    assert main(["thresholds", "--bf-noise", "paper", "--out", str(tmp_path)]) == 0
+    for stem in ("thresholds_paper", "amplitude_precision"):
+        for ext in ("md", "tex", "csv"):
+            assert (tmp_path / f"{stem}.{ext}").stat().st_size > 100
+    assert "\\begin{tabular}" in (tmp_path / "thresholds_paper.tex").read_text()
+    assert "| 1e+06 | 1 sigma |" in capsys.readouterr().out
+
+
+def test_waterfall_scales_as_one_over_distance_and_never_extrapolates(grid):
+    near = maps.waterfall("q", grid, n_mass=9, n_y=5)
+    far = maps.waterfall("q", grid, n_mass=9, n_y=5, fixed={"distance_mpc": 4e4})
+    np.testing.assert_allclose(far.snr_mem, near.snr_mem / 4, rtol=1e-5)
+    np.testing.assert_allclose(far.snr_tot, near.snr_tot / 4, rtol=1e-5)
+    assert np.all(far.p_detect <= near.p_detect + 1e-12)  # quieter: less detectable
+    z = maps.waterfall("redshift", grid, n_mass=9, n_y=7)
+    outside = z.detector_mass_msun > 1e8 * (1 + 1e-9)
+    assert outside.any() and z.n_outside == int(outside.sum())
+    assert np.all(np.isnan(z.snr_mem[outside])) and np.all(np.isfinite(z.snr_mem[~outside]))
+    # the memory SNR falls with redshift at fixed source-frame mass 1e6 (d_L grows faster than M(1+z) helps)
+    column = z.snr_mem[:, np.argmin(abs(z.mass_msun - 1e6))]
+    assert np.all(np.diff(column[np.isfinite(column)]) < 0)
+
+
+def test_detectability_is_one_half_on_the_mean_threshold(grid):
+    wmap = maps.waterfall("q", grid, n_mass=31, n_y=9, bf_noise="gaussian")
+    for model in ("gaussian", "paper"):
+        p = wmap.with_bf_noise(model).p_detect
+        at_threshold = np.abs(wmap.snr_mem - math.sqrt(4 * math.log(10))) < 0.05
+        assert at_threshold.any()
+        np.testing.assert_allclose(p[at_threshold], 0.5, atol=0.03)
+        assert np.all(p[wmap.snr_mem > 8] > 0.99) and np.all(p[wmap.snr_mem < 1] < 0.01)
+
+
+def test_waterfall_cli_writes_figures_and_table(tmp_path, capsys):
+    assert main(["waterfall", "--y", "q", "--quantity", "p_detect", "--bf-noise", "paper", "--points", "12", "8",
+                 "--out", str(tmp_path)]) == 0
+    stem = tmp_path / "waterfall_p_detect_mass_q_paper"
+    for ext in ("png", "pdf"):
+        assert (stem.with_suffix("." + ext)).stat().st_size > 10_000
+    lines = stem.with_suffix(".csv").read_text().splitlines()
+    assert len(lines) == 1 + 12 * 8 and "p_detect_paper" in lines[0]
+    assert main(["waterfall", "--q", "0.5", "--out", str(tmp_path)]) == 2
+    assert "--q 0.5" in capsys.readouterr().err
+
+
+def test_grid_waterfall_agrees_with_the_direct_computation(grid):
+    pytest.importorskip("pyseobnr")
+    direct = maps.waterfall("q", direct=True, n_mass=3, n_y=2)
+    looked_up = maps.waterfall("q", grid, n_mass=3, n_y=2)
+    np.testing.assert_allclose(looked_up.snr_mem, direct.snr_mem, rtol=0.05)
+    np.testing.assert_allclose(looked_up.snr_tot, direct.snr_tot, rtol=0.05)
+
+
+def test_report_on_a_reduced_configuration_writes_every_file_it_names(tmp_path, capsys):
+    catalog = tmp_path / "cat"
+    from memforecast.catalogs import default_catalog_root
+    import shutil
+
+    for name in ("heavy-short-sn", "light-short-nosn"):
+        shutil.copytree(os.path.join(default_catalog_root(), name), catalog / name)
+    out = tmp_path / "report"
+    argv = ["report", "--out", str(out), "--catalog", str(catalog), "--universes", "30", "--years", "2", "3",
+            "--points", "10", "6", "--realizations", "200"]
+    try:
+        import pyseobnr  # noqa: F401
+    except ImportError:
+        argv.append("--no-noise-study")
+    assert main(argv) == 0
+    index = out / "index.md"
+    names = named_files(str(index))
+    assert len(names) >= 25
+    for name in names:
+        path = out / name
+        assert path.is_file() and path.stat().st_size > 0, name
+    text = index.read_text()
+    for needle in ("## Population forecasts", "## Waterfalls", "## Detectability maps", "## Threshold and precision",
+                   "synthetic", load_grid().checksum[:12], "seed 0"):
+        assert needle in text
