@@ -100,8 +100,9 @@ def main():
           f"{args.draws / t_sorted:.3g} draws/s (target 1e6) = {args.draws / t_sorted / direct_per_s:.3g} x direct")
     print(f"two-stage, the same {args.draws} draws in random event order: {draws_per_s:.3g} draws/s "
           f"({t_draws:.3f} s)")
-    print(f"random events, ecliptic sky: {args.events} in {t_events_ecl:.3f} s -> {args.events / t_events_ecl:.3g} "
-          f"events/s (prepare alone {args.events / t_prepare:.3g}/s)")
+    print(f"random events, two stages over all {args.events} at once (ecliptic sky): {t_events_ecl:.3f} s -> "
+          f"{args.events / t_events_ecl:.3g} events/s (prepare alone {args.events / t_prepare:.3g}/s; .snr instead "
+          "works in cache-sized blocks)")
     print(f"random events via .snr (ICRS sky, fixed rotation to ecliptic): {args.events / t_events:.3g} events/s "
           f"(target 1e5) = {args.events / t_events / direct_per_s:.3g} x direct")
     print(f"direct compute_snr: {direct_per_s:.3g} binaries/s")

@@ -221,6 +221,7 @@ def test_one_shot_blocks_agree_with_two_stage_and_count_outside(small_grid, monk
     with pytest.warns(GridRangeWarning) as full:
         tot, mem = grid.snr(*args)
     monkeypatch.setattr(interp, "PREPARE_BLOCK", 7)
+    monkeypatch.setattr(interp, "SNR_BLOCK", 7)
     with pytest.warns(GridRangeWarning) as blocked:
         tot7, mem7 = grid.snr(*args)
     assert np.array_equal(np.isnan(tot), np.isnan(tot7))

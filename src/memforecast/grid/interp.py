@@ -36,6 +36,9 @@ DEFAULT_GRID = os.path.join(os.path.dirname(__file__), "..", "..", "..", "grids"
 AXES = ("mass", "q", "chi1z", "chi2z")
 #: Events interpolated per block in :meth:`SNRGrid.prepare` (bounds its float64 scratch memory).
 PREPARE_BLOCK = 16384
+#: Events per block of the one-shot :meth:`SNRGrid.snr`: a block's prepared Gram columns (about 6 KB
+#: per event) then stay in cache between the two stages (16384 ran at 1.0e5 events/s, 1024 at 1.46e5).
+SNR_BLOCK = 1024
 
 
 class GridRangeWarning(UserWarning):
@@ -91,10 +94,11 @@ def _harmonic_tables(modes, n_iota=2049):
     return iota, p, x
 
 
-def _blocks(n):
-    """Slices of at most :data:`PREPARE_BLOCK` consecutive events covering ``range(n)``."""
-    for start in range(0, n, PREPARE_BLOCK):
-        yield slice(start, min(n, start + PREPARE_BLOCK))
+def _blocks(n, size=None):
+    """Slices of at most ``size`` (default :data:`PREPARE_BLOCK`) consecutive events covering ``range(n)``."""
+    size = size or PREPARE_BLOCK
+    for start in range(0, n, size):
+        yield slice(start, min(n, start + size))
 
 
 def mass_ratio_coordinate(q):
@@ -303,7 +307,7 @@ class SNRGrid:
         mem = np.empty(n)
         outside = {}
         # block by block: each block's prepared Gram data is used once and stays in cache
-        for part in _blocks(n):
+        for part in _blocks(n, SNR_BLOCK):
             prepared = self.prepare(*(a[part] for a in flat[:4]), warn=False)
             for axis, count in prepared.outside_by_axis().items():
                 outside[axis] = outside.get(axis, 0) + count
