@@ -257,16 +257,30 @@ def _add_forecast_parser(subparsers):
     p.set_defaults(func=_run_forecast)
 
 
+def _models_and_grid(args):
+    """Population models (``--catalog``, ``--model``, ``--columns``, ``--strict``) and the grid (``--grid``)."""
+    from .catalogs import CatalogueError, default_catalog_root, load_models, parse_column_map
+    from .grid import load_grid
+    from .grid.schema import GridFileError
+
+    try:
+        columns = parse_column_map(args.columns) if args.columns else None
+        root = args.catalog or default_catalog_root()
+        models = load_models(root, names=getattr(args, "model", None), columns=columns,
+                             strict=getattr(args, "strict", False))
+        grid = load_grid(args.grid)
+    except (CatalogueError, GridFileError, FileNotFoundError) as error:
+        raise CliError(str(error)) from error
+    return root, columns, models, grid
+
+
 def _run_forecast(args):
     import time
     import warnings
 
     from tqdm import tqdm
 
-    from .catalogs import CatalogueError, default_catalog_root, load_models, parse_column_map
     from .forecast import run_forecasts
-    from .grid import load_grid
-    from .grid.schema import GridFileError
     from .report.outputs import write_forecast
 
     for name, value, low in (("--universes", args.universes, 1), ("--orderings", args.orderings, 1)):
@@ -276,13 +290,7 @@ def _run_forecast(args):
     if bad_years:
         raise CliError(f"--years must be whole years >= 1, got {bad_years}")
     start = time.perf_counter()
-    try:
-        columns = parse_column_map(args.columns) if args.columns else None
-        root = args.catalog or default_catalog_root()
-        models = load_models(root, names=args.model, columns=columns, strict=args.strict)
-        grid = load_grid(args.grid)
-    except (CatalogueError, GridFileError, FileNotFoundError) as error:
-        raise CliError(str(error)) from error
+    root, columns, models, grid = _models_and_grid(args)
     read_time = time.perf_counter() - start
     years = sorted(set(args.years))
     total = len(models) * len(years) * args.universes
@@ -320,6 +328,10 @@ def _run_forecast(args):
             details = ", ".join(f"{k} {v}" for k, v in sorted(drops.items()))
             print(f"{r.model.name}: dropped {sum(drops.values())} of {r.model.n_read} events "
                   f"({100 * r.population.dropped_fraction:.1f} %): {details}")
+    for r in (r for r in run.results if r.summary["n_bf_spread_held"]):
+        n_held, n_det = r.summary["n_bf_spread_held"], int(r.per_universe["n_detected"].sum())
+        print(f"{r.model.name} {r.years} yr: the paper's spread k(M) was held constant outside 1e5-1e7 Msun for "
+              f"{n_held} of {n_det} detected events over the universes ({100 * n_held / n_det:.1f} %)")
     stages = ", ".join(f"{k} {v:.2f} s" for k, v in run.timings.items())
     print(f"time per stage: {stages}")
     print(f"wrote {len(paths)} files to {args.out}/ (forecast.csv, forecast.tex, forecast.json, figures)")
@@ -589,21 +601,12 @@ def _add_report_parser(subparsers):
 def _run_report(args):
     import time
 
-    from .catalogs import CatalogueError, default_catalog_root, load_models, parse_column_map
-    from .grid import load_grid
-    from .grid.schema import GridFileError
     from .report.bundle import build_report
 
     if args.universes < 1 or any(y < 1 for y in args.years):
         raise CliError(f"--universes and --years must be >= 1, got {args.universes} and {args.years}")
     start = time.perf_counter()
-    try:
-        columns = parse_column_map(args.columns) if args.columns else None
-        catalog = args.catalog or default_catalog_root()
-        models = load_models(catalog, columns=columns)
-        grid = load_grid(args.grid)
-    except (CatalogueError, GridFileError, FileNotFoundError) as error:
-        raise CliError(str(error)) from error
+    _, _, models, grid = _models_and_grid(args)
     try:
         index, files, timings = build_report(
             args.out, grid, models, tuple(sorted(set(args.years))), args.universes, args.seed, args.bf_noise,

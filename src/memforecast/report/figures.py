@@ -11,7 +11,6 @@ Synthetic presets carry "(synthetic)" in every legend and title.
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 
