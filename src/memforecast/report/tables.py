@@ -112,7 +112,7 @@ def _fmt(value):
         return "-"
     if math.isinf(value):
         return "N/A"
-    if abs(value - round(value)) < 1e-6 or abs(value) >= 100:
+    if abs(value - round(value)) < 1e-6 or abs(value) >= 10:
         return f"{value:.0f}"
     return f"{value:.1f}"
 
