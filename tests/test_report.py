@@ -19,13 +19,13 @@ def grid():
     return load_grid()
 
 
-def thresholds_json(capsys, model):
-    assert main(["thresholds", "--bf-noise", model, "--json"]) == 0
+def thresholds_json(capsys, model, tmp_path):
+    assert main(["thresholds", "--bf-noise", model, "--json", "--out", str(tmp_path)]) == 0
     return json.loads(capsys.readouterr().out)
 
 
-def test_paper_thresholds_reproduce_table_III(capsys):
-    out = thresholds_json(capsys, "paper")
+def test_paper_thresholds_reproduce_table_III(capsys, tmp_path):
+    out = thresholds_json(capsys, "paper", tmp_path)
     assert len(out["thresholds"]) == 6
     for row in out["thresholds"]:
         below, above = tables.PAPER_TABLE_III[(row["mass_msun"], int(row["criterion"][0]))]
@@ -33,9 +33,9 @@ def test_paper_thresholds_reproduce_table_III(capsys):
         assert abs(row["always_detected_above"] - above) <= 0.02
 
 
-def test_gaussian_thresholds_are_the_closed_form(capsys):
+def test_gaussian_thresholds_are_the_closed_form(capsys, tmp_path):
     """mean +- z sd = 2 with mean = s^2 / (2 ln 10), sd = s / ln 10:  s = -+z + sqrt(z^2 + 4 ln 10)."""
-    out = thresholds_json(capsys, "gaussian")
+    out = thresholds_json(capsys, "gaussian", tmp_path)
     for row in out["thresholds"]:
         z = int(row["criterion"][0])
         root = math.sqrt(z * z + 4 * math.log(10))

@@ -380,7 +380,8 @@ def _add_thresholds_parser(subparsers):
     p.add_argument("--bf-noise", choices=("paper", "gaussian"), default="paper",
                    help="spread of log10 B: the paper's measured k(M) SNR_mem, or SNR_mem / ln 10 (default paper)")
     p.add_argument("--json", action="store_true", help="print JSON instead of Markdown")
-    p.add_argument("--out", metavar="DIR", help="also write the tables as Markdown, LaTeX and CSV into DIR")
+    p.add_argument("--out", metavar="DIR", default="thresholds",
+                   help="directory for the tables as Markdown, LaTeX and CSV (default ./thresholds)")
     p.set_defaults(func=_run_thresholds)
 
 
@@ -399,10 +400,9 @@ def _run_thresholds(args):
         print("SNR_mem needed for an amplitude precision (delta_gamma = 2.5 SNR_mem^-1.1; paper's Table IV beside)\n")
         print(tables.markdown_table(precision, tables.PRECISION_FORMATS))
         print(tables.rounding_note(precision))
-    if args.out:
-        paths = tables.write_threshold_tables(args.bf_noise, args.out)
-        if not args.json:
-            print(f"\nwrote {', '.join(paths)}")
+    paths = tables.write_threshold_tables(args.bf_noise, args.out)
+    if not args.json:
+        print(f"\nwrote {', '.join(paths)}")
     return 0
 
 
