@@ -19,7 +19,7 @@ Per universe (:func:`summarise_batch`):
     Normal with that mean and ``sd = SNR_mem / ln 10`` (Gaussian noise, peaked likelihood);
 ``paper``
     Normal with that mean and ``sd = k(M) SNR_mem``, ``k`` = 0.2747, 0.3323, 0.5495 at
-    M = 1e5, 1e6, 1e7 Msun (reproducing the paper's Table III), linear in log10 M between,
+    detector-frame M = 1e5, 1e6, 1e7 Msun (reproducing the paper's Table III), linear in log10 M between,
     held constant outside (the events concerned are counted).
 
 One draw per event per universe, shared by all orderings.  Over universes
