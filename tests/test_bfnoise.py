@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from memforecast import bfnoise
-from memforecast.snr import ChannelSignals
+from memforecast.snr import ChannelSignals, inner_product
 
 
 def toy_channels(rng, n_f=400):
@@ -23,8 +23,8 @@ def test_noise_normalisation_gives_unit_variance_overlaps(rng):
     c = toy_channels(rng)
     h = c.memory
     noise = bfnoise.noise_realisations(rng, c.psd, c.weights_hz, 20000)
-    overlaps = bfnoise.weighted_inner(noise, h, c.psd, c.weights_hz)
-    norm = bfnoise.weighted_inner(h, h, c.psd, c.weights_hz)
+    overlaps = inner_product(noise, h, c.psd, c.weights_hz)
+    norm = inner_product(h, h, c.psd, c.weights_hz)
     assert np.var(overlaps) / norm == pytest.approx(1.0, abs=4 * math.sqrt(2 / 20000))
     assert abs(np.mean(overlaps)) < 4 * math.sqrt(norm / 20000)
 
@@ -35,7 +35,7 @@ def test_delta_log_likelihood_is_the_difference_of_the_two_likelihoods(rng):
 
     def log10_l(h):
         r = data - h
-        return -0.5 * bfnoise.weighted_inner(r, r, c.psd, c.weights_hz) / math.log(10)
+        return -0.5 * inner_product(r, r, c.psd, c.weights_hz) / math.log(10)
 
     direct = log10_l(c.oscillatory + c.memory) - log10_l(c.oscillatory)
     np.testing.assert_allclose(bfnoise.delta_log10_likelihood(data - c.oscillatory, c.memory, c.psd, c.weights_hz),

@@ -39,13 +39,13 @@ def test_gaussian_draws_have_the_closed_form_mean_and_spread():
     rng = np.random.default_rng(2)
     snr = np.full(200_000, 4.0)
     draws, held = stats.draw_log10_bayes_factor(snr, 1e6, "gaussian", rng)
-    assert held == 0
+    assert not held.any()
     assert draws.mean() == pytest.approx(16 / (2 * math.log(10)), abs=4 * (4 / math.log(10)) / math.sqrt(snr.size))
     assert draws.std() == pytest.approx(4 / math.log(10), rel=0.01)
     mean_only, _ = stats.draw_log10_bayes_factor(snr[:3], 1e6, "mean", rng)
     np.testing.assert_allclose(mean_only, 16 / (2 * math.log(10)))
     _, held = stats.draw_log10_bayes_factor(snr[:3], np.array([1e4, 1e6, 2e7]), "paper", rng)
-    assert held == 2
+    assert held.tolist() == [True, False, True]
     with pytest.raises(ValueError, match="unknown Bayes-factor noise model"):
         stats.log10_bayes_factor_spread(snr, 1e6, "lognormal")
 

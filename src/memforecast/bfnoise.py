@@ -28,6 +28,7 @@ import numpy as np
 from scipy.special import ndtr
 
 from .constants import LN10
+from .snr import inner_product
 
 #: SNR_mem values of the default distance series.
 DEFAULT_SNR_MEM_SERIES = (1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0)
@@ -44,15 +45,10 @@ def noise_realisations(rng, psd, weights_hz, n):
     return (draws[:, 0] + 1j * draws[:, 1]) * sigma
 
 
-def weighted_inner(a, b, psd, weights_hz):
-    """``4 Re sum w a* b / S`` over the last two axes (channels, frequencies), vectorised over the first."""
-    return 4.0 * np.sum(np.real(np.conj(a) * b) * (weights_hz / psd), axis=(-2, -1))
-
-
 def delta_log10_likelihood(residual, memory, psd, weights_hz):
     """``log10 L(h_o + h_mem) - log10 L(h_o)`` for data residuals ``d - h_o`` (module docstring)."""
-    return (weighted_inner(residual, memory, psd, weights_hz)
-            - 0.5 * weighted_inner(memory, memory, psd, weights_hz)) / LN10
+    return (inner_product(residual, memory, psd, weights_hz)
+            - 0.5 * inner_product(memory, memory, psd, weights_hz)) / LN10
 
 
 def false_detection_prediction(snr_mem, target=2.0):
@@ -162,7 +158,7 @@ def run_noise_study(channels, distance_mpc, n_realisations=5000, seed=0, snr_mem
     """
     if n_realisations < 10:
         raise ValueError(f"--realizations must be >= 10, got {n_realisations}")
-    snr_ref = math.sqrt(float(weighted_inner(channels.memory, channels.memory, channels.psd, channels.weights_hz)))
+    snr_ref = math.sqrt(float(inner_product(channels.memory, channels.memory, channels.psd, channels.weights_hz)))
     if not snr_ref > 0:
         raise ValueError("the binary has no memory signal in the band (SNR_mem = 0)")
     if distances_mpc is None:
@@ -172,7 +168,7 @@ def run_noise_study(channels, distance_mpc, n_realisations=5000, seed=0, snr_mem
         if np.any(distances <= 0):
             raise ValueError(f"distances must be > 0 Mpc, got {distances.tolist()}")
     tot = channels.oscillatory + channels.memory
-    snr_tot = math.sqrt(float(weighted_inner(tot, tot, channels.psd, channels.weights_hz)))
+    snr_tot = math.sqrt(float(inner_product(tot, tot, channels.psd, channels.weights_hz)))
     streams = np.random.SeedSequence(int(seed)).spawn(len(distances) + 1)
     samples = np.empty((len(distances), n_realisations))
     for i, d in enumerate(distances):

@@ -261,8 +261,13 @@ def noise_psd_reduced(f_hz, galactic=False, observation_years=4.0, arm_length_m=
 
 
 def inner_product(a, b, psd, weights_hz):
-    """``<a|b> = 4 Re sum_alpha sum_f w a* b / S`` for channel spectra of shape (3, F)."""
-    return 4.0 * float(np.sum(np.real(np.conj(a) * b) / psd * weights_hz))
+    """``<a|b> = 4 Re sum_alpha sum_f w a* b / S`` over the last two axes (channels, frequencies).
+
+    A float for spectra of shape (3, F); an array over the leading axes for stacks of them
+    (e.g. noise realisations of shape (n, 3, F)).
+    """
+    out = 4.0 * np.sum(np.real(np.conj(a) * b) / psd * weights_hz, axis=(-2, -1))
+    return float(out) if np.ndim(out) == 0 else out
 
 
 def channel_spectra(transfer, h_plus, h_cross):

@@ -91,17 +91,17 @@ def log10_bayes_factor_spread(snr_mem, mass_msun, model):
     Returns
     -------
     sd : ndarray
-    n_held : int
-        Events outside [1e5, 1e7] Msun under the ``paper`` model (0 otherwise).
+    held : ndarray of bool
+        Events outside [1e5, 1e7] Msun, whose ``k(M)`` was held constant (``paper`` model only).
     """
     snr_mem = np.asarray(snr_mem, dtype=float)
     if model == "mean":
-        return np.zeros_like(snr_mem), 0
+        return np.zeros_like(snr_mem), np.zeros(snr_mem.shape, dtype=bool)
     if model == "gaussian":
-        return snr_mem / LN10, 0
+        return snr_mem / LN10, np.zeros(snr_mem.shape, dtype=bool)
     if model == "paper":
         k, held = paper_spread_coefficient(np.broadcast_to(mass_msun, snr_mem.shape))
-        return k * snr_mem, int(np.count_nonzero(held))
+        return k * snr_mem, held
     raise ValueError(f"unknown Bayes-factor noise model {model!r}; choose one of {BF_NOISE_MODELS}")
 
 
@@ -111,14 +111,14 @@ def draw_log10_bayes_factor(snr_mem, mass_msun, model, rng):
     Returns
     -------
     log10_b : ndarray
-    n_held : int
+    held : ndarray of bool
         See :func:`log10_bayes_factor_spread`.
     """
     mean = log10_bayes_factor(np.asarray(snr_mem, dtype=float))
-    sd, n_held = log10_bayes_factor_spread(snr_mem, mass_msun, model)
+    sd, held = log10_bayes_factor_spread(snr_mem, mass_msun, model)
     if model == "mean":
-        return mean, n_held
-    return mean + sd * rng.standard_normal(mean.shape), n_held
+        return mean, held
+    return mean + sd * rng.standard_normal(mean.shape), held
 
 
 def detection_probability(snr_mem, mass_msun, model, target=BAYES_FACTOR_TARGET):
@@ -225,7 +225,7 @@ def summarise_batch(batch, population, bf_noise="mean", n_orderings=N_ORDERINGS)
     # cumulative Bayes factor over the detected events, universe by universe
     rng = np.random.default_rng(batch.stats_seed)
     sel = np.flatnonzero(detected)
-    log10_b, n_held = draw_log10_bayes_factor(mem[sel], population.mass_msun[batch.event[sel]], bf_noise, rng)
+    log10_b, held = draw_log10_bayes_factor(mem[sel], population.mass_msun[batch.event[sel]], bf_noise, rng)
     order = np.argsort(u[sel], kind="stable")
     values = np.ascontiguousarray(log10_b[order], dtype=np.float64)
     offsets = np.concatenate([[0], np.cumsum(np.bincount(u[sel], minlength=n))]).astype(np.int64)
@@ -233,11 +233,7 @@ def summarise_batch(batch, population, bf_noise="mean", n_orderings=N_ORDERINGS)
     bf_events = np.empty(n)
     cumulative_bayes_factor_events(offsets, values, seeds, int(n_orderings), BAYES_FACTOR_TARGET, bf_events)
     out["bf_events"] = bf_events
-    held = np.zeros(n, dtype=np.int64)
-    if n_held:
-        _, mask = paper_spread_coefficient(population.mass_msun[batch.event[sel]])
-        held = np.bincount(u[sel][mask], minlength=n).astype(np.int64)
-    out["n_bf_spread_held"] = held
+    out["n_bf_spread_held"] = per_universe_counts(u[sel], held, n)
     return out
 
 

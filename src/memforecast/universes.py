@@ -94,11 +94,8 @@ def prepare_population(model, grid):
     PopulationEvents
     """
     cats = model.years
-    z = np.concatenate([c.z for c in cats]) if cats else np.empty(0)
-    m1 = np.concatenate([c.m1 for c in cats]) if cats else np.empty(0)
-    m2 = np.concatenate([c.m2 for c in cats]) if cats else np.empty(0)
-    chi1 = np.concatenate([c.chi1z for c in cats]) if cats else np.empty(0)
-    chi2 = np.concatenate([c.chi2z for c in cats]) if cats else np.empty(0)
+    z, m1, m2, chi1, chi2 = (np.concatenate([np.empty(0)] + [getattr(c, name) for c in cats])
+                             for name in ("z", "m1", "m2", "chi1z", "chi2z"))
     file_index = np.repeat(np.arange(len(cats)), [len(c) for c in cats])
     mass = (m1 + m2) * (1.0 + z)
     q = m1 / m2

@@ -140,7 +140,8 @@ class PopulationModel:
         return sum(cat.swapped for cat in self.years)
 
 
-def _file_checksum(path):
+def file_checksum(path):
+    """SHA-256 of a file's bytes."""
     digest = hashlib.sha256()
     with open(path, "rb") as handle:
         for block in iter(lambda: handle.read(1 << 20), b""):
@@ -358,7 +359,7 @@ def read_catalogue(path, columns=None, strict=False):
     n_read = len(next(iter(raw.values()))) if raw else 0
     kept, dropped, swapped = validate_events(raw, path, strict=strict)
     return Catalogue(path=path, n_read=n_read, dropped=dropped, swapped=swapped, meta=meta,
-                     checksum=_file_checksum(path), **kept)
+                     checksum=file_checksum(path), **kept)
 
 
 def catalogue_files(directory):

@@ -18,17 +18,12 @@ No file holds a timestamp or a timing, so the same inputs and seed give the same
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 
 from .. import __version__
+from ..catalogs.readers import file_checksum
 from . import figures, tables
-
-
-def _sha256(path):
-    with open(path, "rb") as handle:
-        return hashlib.sha256(handle.read()).hexdigest()
 
 
 def run_record(run, options):
@@ -85,7 +80,7 @@ def write_forecast(run, out_dir, options):
                                                           os.path.join(out_dir, f"mem_counts_{years}yr")))
     paths.extend(figures.plot_p_max_snr_mem(run.results, os.path.join(out_dir, "p_max_snr_mem")))
     record = run_record(run, options)
-    record["outputs"] = {os.path.basename(p): _sha256(p) for p in table_files}
+    record["outputs"] = {os.path.basename(p): file_checksum(p) for p in table_files}
     record["data_checksum"] = tables.data_checksum([summary, p_max, per_universe])
     with open(out("forecast.json"), "w") as handle:
         json.dump(record, handle, indent=1, sort_keys=True, default=_json_default)
