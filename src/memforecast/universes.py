@@ -17,6 +17,7 @@ models run beside it.
 from __future__ import annotations
 
 import math
+import time
 import zlib
 from dataclasses import dataclass, field
 
@@ -221,8 +222,6 @@ def simulate(population, grid, years, n_universes=DEFAULT_UNIVERSES, seed=0, tim
     ------
     UniverseBatch
     """
-    import time
-
     if n_universes < 1:
         raise ValueError(f"n_universes must be >= 1, got {n_universes}")
     root = model_seed_sequence(seed, population.model.name, years)
