@@ -222,6 +222,34 @@ def _snr_from_grid(args, sky):
     return 0
 
 
+def _add_population_arguments(p, default_years):
+    """Catalogues, grid and universes: the arguments ``forecast`` and ``report`` share."""
+    p.add_argument("--catalog", metavar="DIR",
+                   help="a model directory of 1-year files, or a directory of model directories "
+                        "(default: the shipped synthetic presets, catalogs/)")
+    p.add_argument("--columns", metavar="MAP",
+                   help="column map for headerless text catalogues, e.g. z=0,m1=1,m2=2,a1=3,a2=4,thS1=5,thS2=6")
+    p.add_argument("--strict", action="store_true",
+                   help="refuse a catalogue with a faulty event instead of dropping and counting it")
+    p.add_argument("--grid", metavar="PATH", default=None, help="SNR grid (default: the shipped grid)")
+    p.add_argument("--years", type=int, nargs="+", default=default_years, metavar="T",
+                   help=f"mission durations in years, one forecast each (default {' '.join(map(str, default_years))})")
+    p.add_argument("--universes", type=int, default=1000, help="universes per model and duration (default 1000)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--bf-noise", choices=("mean", "gaussian", "paper"), default="mean",
+                   help="log10 B per event: its mean SNR_mem^2/(2 ln 10), or drawn with the Gaussian-noise "
+                        "spread SNR_mem/ln 10, or with the paper's mass-dependent spread (default mean)")
+
+
+def _check_population_arguments(args):
+    """Refuse fewer than one universe or a duration under one year."""
+    if args.universes < 1:
+        raise CliError(f"--universes must be >= 1, got {args.universes}")
+    bad_years = [y for y in args.years if y < 1]
+    if bad_years:
+        raise CliError(f"--years must be whole years >= 1, got {bad_years}")
+
+
 def _add_forecast_parser(subparsers):
     p = subparsers.add_parser(
         "forecast", help="population forecast: detections, loud memories, cumulative Bayes factors",
@@ -234,21 +262,7 @@ def _add_forecast_parser(subparsers):
     which.add_argument("--model", action="append", metavar="NAME",
                        help="model to forecast (a directory name under --catalog; repeat for several)")
     which.add_argument("--all", action="store_true", help="every model under --catalog (the default)")
-    p.add_argument("--catalog", metavar="DIR",
-                   help="a model directory of 1-year files, or a directory of model directories "
-                        "(default: the shipped synthetic presets, catalogs/)")
-    p.add_argument("--columns", metavar="MAP",
-                   help="column map for headerless text catalogues, e.g. z=0,m1=1,m2=2,a1=3,a2=4,thS1=5,thS2=6")
-    p.add_argument("--strict", action="store_true",
-                   help="refuse a catalogue with a faulty event instead of dropping and counting it")
-    p.add_argument("--grid", metavar="PATH", default=None, help="SNR grid (default: the shipped grid)")
-    p.add_argument("--years", type=int, nargs="+", default=[4], metavar="T",
-                   help="mission durations in years, one forecast each (default 4; e.g. --years 4 10)")
-    p.add_argument("--universes", type=int, default=1000, help="universes per model and duration (default 1000)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--bf-noise", choices=("mean", "gaussian", "paper"), default="mean",
-                   help="log10 B per event: its mean SNR_mem^2/(2 ln 10), or drawn with the Gaussian-noise "
-                        "spread SNR_mem/ln 10, or with the paper's mass-dependent spread (default mean)")
+    _add_population_arguments(p, default_years=[4])
     p.add_argument("--orderings", type=int, default=500,
                    help="random orderings of the detected events per universe (default 500)")
     p.add_argument("--out", metavar="DIR", default="forecast",
@@ -266,8 +280,7 @@ def _models_and_grid(args):
     try:
         columns = parse_column_map(args.columns) if args.columns else None
         root = args.catalog or default_catalog_root()
-        models = load_models(root, names=getattr(args, "model", None), columns=columns,
-                             strict=getattr(args, "strict", False))
+        models = load_models(root, names=getattr(args, "model", None), columns=columns, strict=args.strict)
         grid = load_grid(args.grid)
     except (CatalogueError, GridFileError, FileNotFoundError) as error:
         raise CliError(str(error)) from error
@@ -283,12 +296,9 @@ def _run_forecast(args):
     from .forecast import run_forecasts
     from .report.outputs import write_forecast
 
-    for name, value, low in (("--universes", args.universes, 1), ("--orderings", args.orderings, 1)):
-        if value < low:
-            raise CliError(f"{name} must be >= {low}, got {value}")
-    bad_years = [y for y in args.years if y < 1]
-    if bad_years:
-        raise CliError(f"--years must be whole years >= 1, got {bad_years}")
+    _check_population_arguments(args)
+    if args.orderings < 1:
+        raise CliError(f"--orderings must be >= 1, got {args.orderings}")
     start = time.perf_counter()
     root, columns, models, grid = _models_and_grid(args)
     read_time = time.perf_counter() - start
@@ -583,14 +593,7 @@ def _add_report_parser(subparsers):
                     "Bayes-factor noise study, and write them into DIR with an index.md.",
     )
     p.add_argument("--out", metavar="DIR", default="report", help="output directory (default ./report)")
-    p.add_argument("--grid", metavar="PATH", default=None, help="SNR grid (default: the shipped grid)")
-    p.add_argument("--catalog", metavar="DIR", help="population models (default: the shipped synthetic presets)")
-    p.add_argument("--columns", metavar="MAP", help="column map for headerless text catalogues")
-    p.add_argument("--years", type=int, nargs="+", default=[4, 10], metavar="T", help="durations (default 4 10)")
-    p.add_argument("--universes", type=int, default=1000, help="universes per model and duration (default 1000)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--bf-noise", choices=("mean", "gaussian", "paper"), default="mean",
-                   help="log10 B model of the forecasts' cumulative Bayes factor (default mean)")
+    _add_population_arguments(p, default_years=[4, 10])
     p.add_argument("--points", type=int, nargs=2, default=[61, 36], metavar=("NX", "NY"),
                    help="points of each map (default 61 36)")
     p.add_argument("--realizations", type=int, default=5000, help="noise-study realisations per distance (default 5000)")
@@ -603,8 +606,7 @@ def _run_report(args):
 
     from .report.bundle import build_report
 
-    if args.universes < 1 or any(y < 1 for y in args.years):
-        raise CliError(f"--universes and --years must be >= 1, got {args.universes} and {args.years}")
+    _check_population_arguments(args)
     start = time.perf_counter()
     _, _, models, grid = _models_and_grid(args)
     try:

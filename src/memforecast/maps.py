@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -70,7 +70,6 @@ class WaterfallMap:
     source: str
     bf_noise: str
     n_outside: int = 0
-    extra: dict = field(default_factory=dict)
 
     @property
     def mass_frame(self):

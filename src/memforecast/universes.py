@@ -65,10 +65,6 @@ class PopulationEvents:
     n_events: int
     outside: dict = field(default_factory=dict)
 
-    @property
-    def n_outside(self):
-        return sum(self.outside.values())
-
     def drop_summary(self):
         """``{reason: count}`` of everything dropped from the model's files (validation and grid range)."""
         summary = dict(self.model.dropped())
