@@ -812,7 +812,7 @@ def _run_report(args):
 
 
 def _add_fisher_parser(subparsers):
-    from .fisher import PARAMETERS
+    from .params import FISHER_PARAMETERS as PARAMETERS
 
     p = subparsers.add_parser(
         "fisher", help="Fisher matrix of one binary: memory-amplitude precision delta_gamma and correlations",

@@ -57,14 +57,12 @@ import numpy as np
 from . import response, strain
 from .constants import MSUN_S
 from .errors import InputError
+from .params import FISHER_PARAMETERS as PARAMETERS
 from .waveforms import DEFAULT_DT
 from .waveforms.segment import PAPER_N_CYCLES
 from .snr import (binary_signal, channel_signals, channel_spectra, fourier_transform, inner_product,
                   polarization_spectra, prepare_signal, spectrum_scale)
 
-#: Every parameter of the Fisher matrix, in its order.
-PARAMETERS = ("ln_mass", "q", "chi1z", "chi2z", "ln_distance", "cos_inclination", "phase", "psi",
-              "ecliptic_longitude", "sin_ecliptic_latitude", "time_shift", "gamma")
 #: Parameters whose derivatives need regenerated waveforms.
 INTRINSIC = ("q", "chi1z", "chi2z")
 #: The extrinsic set of the sampler comparison (intrinsic parameters, mass and sky known).

@@ -183,6 +183,13 @@ def distance_from_redshift(z):
     return _cosmology().luminosity_distance(np.asarray(z, dtype=float)).to_value(u.Mpc)
 
 
+#: Every parameter of the Fisher matrix (:mod:`memforecast.fisher`), in its order.  Kept here,
+#: with the other parameter definitions, so that the CLI can offer them without importing
+#: the waveform and response code.
+FISHER_PARAMETERS = ("ln_mass", "q", "chi1z", "chi2z", "ln_distance", "cos_inclination", "phase", "psi",
+                     "ecliptic_longitude", "sin_ecliptic_latitude", "time_shift", "gamma")
+
+
 #: Redshift range and nodes of :func:`distance_from_redshift_table` (uniform in ln(1 + z)).
 DISTANCE_TABLE_Z_MAX = 100.0
 DISTANCE_TABLE_NODES = 4097

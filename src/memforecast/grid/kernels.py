@@ -19,11 +19,12 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
+from .jit import NOALIAS
 from .layout import packed_row_start
 
 #: Draws of one event contracted together: their coefficient vectors form the columns of
 #: one (D, n_channels * DRAW_BLOCK) matrix that every packed Gram entry multiplies.
-DRAW_BLOCK = 16
+DRAW_BLOCK = 32
 
 
 class IntrinsicTables(NamedTuple):
@@ -261,7 +262,7 @@ def _atan2(y, x):
     return -a if y < 0.0 else a
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", **NOALIAS)
 def _block_geometry(tables, t_c, lon, lat, psi, start, n, lon_r, lat_r, c2, s2):
     """Reference-frame sky position and ``cos/sin(2 psi_eff)`` of draws ``start .. start + n``.
 
@@ -325,23 +326,36 @@ def sky_cell(dlon, lat0, dlat, n_lon, n_lat, lon, lat):
     return (i % n_lon, (i + 1) % n_lon, j, (1.0 - fx) * (1.0 - fy), fx * (1.0 - fy), (1.0 - fx) * fy, fx * fy)
 
 
-@numba.njit(cache=True, error_model="numpy")
-def _block_sky(tables, lon_r, lat_r, n, u_re, u_im):
-    """Bilinear lookup of the flattened sky coefficients at each draw's (lon_r, lat_r): ``u[k, b]``."""
+@numba.njit(cache=True, error_model="numpy", **NOALIAS)
+def _block_sky(tables, lon_r, lat_r, n, rows_re, rows_im, u_re, u_im):
+    """Bilinear lookup of the flattened sky coefficients at each draw's (lon_r, lat_r): ``u[k, b]``.
+
+    Each draw's four corner rows are contiguous in the table, so the weighted sum runs along
+    the rows into ``rows[b, k]`` (vectorised over k); one transpose then gives the layout
+    that the coefficient step reads along draws.
+    """
     sky_re, sky_im = tables.sky_re, tables.sky_im
     n_lon = sky_re.shape[0]
     n_lat = sky_re.shape[1]
+    n_k = sky_re.shape[2]
     for b in range(n):
         i0, i1, j, w00, w10, w01, w11 = sky_cell(tables.dlon, tables.lat0, tables.dlat, n_lon, n_lat, lon_r[b],
                                                  lat_r[b])
         a_re, b_re, c_re, d_re = sky_re[i0, j], sky_re[i1, j], sky_re[i0, j + 1], sky_re[i1, j + 1]
         a_im, b_im, c_im, d_im = sky_im[i0, j], sky_im[i1, j], sky_im[i0, j + 1], sky_im[i1, j + 1]
-        for k in range(sky_re.shape[2]):
-            u_re[k, b] = w00 * a_re[k] + w10 * b_re[k] + w01 * c_re[k] + w11 * d_re[k]
-            u_im[k, b] = w00 * a_im[k] + w10 * b_im[k] + w01 * c_im[k] + w11 * d_im[k]
+        out_re = rows_re[b]
+        out_im = rows_im[b]
+        for k in range(n_k):
+            out_re[k] = w00 * a_re[k] + w10 * b_re[k] + w01 * c_re[k] + w11 * d_re[k]
+        for k in range(n_k):
+            out_im[k] = w00 * a_im[k] + w10 * b_im[k] + w01 * c_im[k] + w11 * d_im[k]
+    for k in range(n_k):
+        for b in range(n):
+            u_re[k, b] = rows_re[b, k]
+            u_im[k, b] = rows_im[b, k]
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", **NOALIAS)
 def _block_modes(tables, inclination, phase, start, n, hp, hx, pw_re, pw_im):
     """``P_j(iota)``, ``X_j(iota)`` (linear in a fine table) into ``hp[j, b]``, ``hx[j, b]``, and
     ``e^{-i m phi'}`` (``phi' = pi/2 - phase``, m = 0 .. M by recurrence) into ``pw[m, b]``."""
@@ -366,7 +380,7 @@ def _block_modes(tables, inclination, phase, start, n, hp, hx, pw_re, pw_im):
             pw_im[m, b] = pw_re[m - 1, b] * s1p + pw_im[m - 1, b] * c1p
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", **NOALIAS)
 def _block_coefficients(group, mode_m, u_re, u_im, c2, s2, hp, hx, pw_re, pw_im, n, g_re, g_im):
     """``gamma_{jn} = e^{-i m_j phi'} (U~+_n P_j + i U~x_n X_j)`` of each draw, for each channel of a group.
 
@@ -395,7 +409,7 @@ def _block_coefficients(group, mode_m, u_re, u_im, c2, s2, hp, hx, pw_re, pw_im,
                 out_im[b] = pw_re[m, b] * a_im + pw_im[m, b] * a_re
 
 
-@numba.njit(cache=True, fastmath={"contract"}, error_model="numpy")
+@numba.njit(cache=True, fastmath={"contract"}, error_model="numpy", **NOALIAS)
 def hermitian_forms(packed, dim, memory_start, g_re, g_im, n_columns, acc_re, acc_im, total, memory):
     """``gamma^H Q gamma`` for every column of ``g`` at once, from Q's packed upper triangle.
 
@@ -491,6 +505,8 @@ def evaluate_draws(tables, prep_ae, prep_t, blocks, event, distance, inclination
     lat_r = np.empty(DRAW_BLOCK)
     c2 = np.empty(DRAW_BLOCK)
     s2 = np.empty(DRAW_BLOCK)
+    sky_rows_re = np.empty((DRAW_BLOCK, n_sky))
+    sky_rows_im = np.empty((DRAW_BLOCK, n_sky))
     u_re = np.empty((n_sky, DRAW_BLOCK))
     u_im = np.empty((n_sky, DRAW_BLOCK))
     hp = np.empty((n_modes, DRAW_BLOCK))
@@ -517,7 +533,7 @@ def evaluate_draws(tables, prep_ae, prep_t, blocks, event, distance, inclination
                 out_mem[d] = np.nan
             continue
         _block_geometry(tables, t_c, lon, lat, psi, start, n, lon_r, lat_r, c2, s2)
-        _block_sky(tables, lon_r, lat_r, n, u_re, u_im)
+        _block_sky(tables, lon_r, lat_r, n, sky_rows_re, sky_rows_im, u_re, u_im)
         _block_modes(tables, inclination, phase, start, n, hp, hx, pw_re, pw_im)
         _block_coefficients(tables.ae, tables.mode_m, u_re, u_im, c2, s2, hp, hx, pw_re, pw_im, n, g_ae_re, g_ae_im)
         _block_coefficients(tables.t, tables.mode_m, u_re, u_im, c2, s2, hp, hx, pw_re, pw_im, n, g_t_re, g_t_im)
