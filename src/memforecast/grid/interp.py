@@ -126,6 +126,10 @@ def _packed_mode_pairs(group_layout):
     return np.ascontiguousarray(np.concatenate([pairs, pairs]), dtype=np.int64)
 
 
+#: Floats per sky-table row in the lookup tables: the flattened coefficients, zero-padded.
+SKY_ROW_ALIGN = 32
+
+
 class SNRGrid:
     """A loaded SNR grid.
 
@@ -165,8 +169,12 @@ class SNRGrid:
             parts_re.append(re.reshape(re.shape[:2] + (-1,)))
             parts_im.append(im.reshape(im.shape[:2] + (-1,)))
         self.sky_ranks = (int(aux["sky_AE_re"].shape[-1]), int(aux["sky_T_re"].shape[-1]))
-        self.sky = (np.ascontiguousarray(np.concatenate(parts_re, axis=2), dtype=np.float32),
-                    np.ascontiguousarray(np.concatenate(parts_im, axis=2), dtype=np.float32))
+        # rows padded with zeros to a multiple of SKY_ROW_ALIGN, so that the lookup's loop along a
+        # row runs as whole vectors (a 30-float row is shorter than one unrolled vector step)
+        n_sky = sum(p.shape[2] for p in parts_re)
+        pad = ((0, 0), (0, 0), (0, -n_sky % SKY_ROW_ALIGN))
+        self.sky = (np.ascontiguousarray(np.pad(np.concatenate(parts_re, axis=2), pad), dtype=np.float32),
+                    np.ascontiguousarray(np.pad(np.concatenate(parts_im, axis=2), pad), dtype=np.float32))
         lon, lat = aux["sky_lon"], aux["sky_lat"]
         self.dlon = float(lon[1] - lon[0])
         self.lat0 = float(lat[0])

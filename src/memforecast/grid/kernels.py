@@ -356,18 +356,24 @@ def _block_sky(tables, lon_r, lat_r, n, rows_re, rows_im, u_re, u_im):
 
 
 @numba.njit(cache=True, error_model="numpy", **NOALIAS)
-def _block_modes(tables, inclination, phase, start, n, hp, hx, pw_re, pw_im):
+def _block_modes(tables, inclination, phase, start, n, cell, frac, hp, hx, pw_re, pw_im):
     """``P_j(iota)``, ``X_j(iota)`` (linear in a fine table) into ``hp[j, b]``, ``hx[j, b]``, and
-    ``e^{-i m phi'}`` (``phi' = pi/2 - phase``, m = 0 .. M by recurrence) into ``pw[m, b]``."""
+    ``e^{-i m phi'}`` (``phi' = pi/2 - phase``, m = 0 .. M by recurrence) into ``pw[m, b]``.
+
+    Each draw's table cell and fraction (``cell[b]``, ``frac[b]``) are found once, for all modes."""
     n_iota = tables.iota_axis.size
     diota = tables.iota_axis[1] - tables.iota_axis[0]
+    for b in range(n):
+        x = inclination[start + b] / diota
+        i = min(np.int64(math.floor(x)), n_iota - 2)
+        cell[b] = i
+        frac[b] = x - i
     for j in range(tables.mode_m.size):
         p_row = tables.harm_p[j]
         x_row = tables.harm_x[j]
         for b in range(n):
-            x = inclination[start + b] / diota
-            i = min(np.int64(math.floor(x)), n_iota - 2)
-            fr = x - i
+            i = cell[b]
+            fr = frac[b]
             hp[j, b] = (1.0 - fr) * p_row[i] + fr * p_row[i + 1]
             hx[j, b] = (1.0 - fr) * x_row[i] + fr * x_row[i + 1]
     for b in range(n):
@@ -509,6 +515,8 @@ def evaluate_draws(tables, prep_ae, prep_t, blocks, event, distance, inclination
     sky_rows_im = np.empty((DRAW_BLOCK, n_sky))
     u_re = np.empty((n_sky, DRAW_BLOCK))
     u_im = np.empty((n_sky, DRAW_BLOCK))
+    cell = np.empty(DRAW_BLOCK, dtype=np.int64)
+    frac = np.empty(DRAW_BLOCK)
     hp = np.empty((n_modes, DRAW_BLOCK))
     hx = np.empty((n_modes, DRAW_BLOCK))
     pw_re = np.empty((max_m + 1, DRAW_BLOCK))
@@ -534,7 +542,7 @@ def evaluate_draws(tables, prep_ae, prep_t, blocks, event, distance, inclination
             continue
         _block_geometry(tables, t_c, lon, lat, psi, start, n, lon_r, lat_r, c2, s2)
         _block_sky(tables, lon_r, lat_r, n, sky_rows_re, sky_rows_im, u_re, u_im)
-        _block_modes(tables, inclination, phase, start, n, hp, hx, pw_re, pw_im)
+        _block_modes(tables, inclination, phase, start, n, cell, frac, hp, hx, pw_re, pw_im)
         _block_coefficients(tables.ae, tables.mode_m, u_re, u_im, c2, s2, hp, hx, pw_re, pw_im, n, g_ae_re, g_ae_im)
         _block_coefficients(tables.t, tables.mode_m, u_re, u_im, c2, s2, hp, hx, pw_re, pw_im, n, g_t_re, g_t_im)
         sum_tot[:] = 0.0
