@@ -180,3 +180,24 @@ def test_distance_table_matches_a_precise_integral_and_astropy():
     assert np.all(table[~positive] == 0.0)
     np.testing.assert_allclose(table, distance_from_redshift(z), rtol=1e-7)
     assert distance_from_redshift_table(z.reshape(4, 11)).shape == (4, 11)
+
+
+def test_distance_nodes_cache_round_trips_and_refuses_a_damaged_file(tmp_path, monkeypatch):
+    """The cached comoving distances are astropy's, bit for bit; a damaged cache file is recomputed."""
+    import glob
+
+    from memforecast import params
+
+    monkeypatch.setenv("MEMFORECAST_CACHE", str(tmp_path))
+    computed = params.comoving_distance_nodes(use_cache=False)
+    first = params.comoving_distance_nodes()  # computes and writes the cache
+    (path,) = glob.glob(str(tmp_path / "tables" / "*.npy"))
+    assert "astropy-" in path
+    np.testing.assert_array_equal(first, computed)
+    np.testing.assert_array_equal(params.comoving_distance_nodes(), computed)  # read back
+    np.save(path, computed[:10])  # wrong length: recomputed, not used
+    np.testing.assert_array_equal(params.comoving_distance_nodes(), computed)
+    with open(path, "wb") as handle:
+        handle.write(b"not a numpy file")
+    np.testing.assert_array_equal(params.comoving_distance_nodes(), computed)
+    np.testing.assert_array_equal(np.load(path), computed)  # and rewritten

@@ -285,7 +285,7 @@ def _snr_from_grid(args, values, sky):
     from .grid.interp import GridRangeWarning
     from .params import redshift_from_distance
     from .response import equatorial_to_ecliptic
-    from .snr import log10_bayes_factor
+    from .dispersion import log10_bayes_factor
 
     _check_physics_values(args)
     grid = _resolve_grid(args.grid, args.build_missing)[1]

@@ -28,7 +28,11 @@ import numpy as np
 
 from .constants import LN10
 from .errors import InputError
-from .snr import log10_bayes_factor
+
+
+def log10_bayes_factor(snr_mem):
+    """Mean log10 Bayes factor for memory, ``SNR_mem^2 / (2 ln 10)`` (paper Sec. III C)."""
+    return np.asarray(snr_mem) ** 2 / (2.0 * LN10)
 
 #: log10 B an event (or a cumulative sum of events) must exceed to claim memory.
 BAYES_FACTOR_TARGET = 2.0

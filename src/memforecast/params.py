@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import functools
 import math
+import os
 from dataclasses import dataclass, replace
 from types import MappingProxyType
 
@@ -195,13 +196,53 @@ DISTANCE_TABLE_Z_MAX = 100.0
 DISTANCE_TABLE_NODES = 4097
 
 
+def _distance_table_nodes():
+    """The spline's nodes, uniform in ln(1 + z) on [0, ln(1 + DISTANCE_TABLE_Z_MAX)]."""
+    return np.linspace(0.0, math.log1p(DISTANCE_TABLE_Z_MAX), DISTANCE_TABLE_NODES)
+
+
+def comoving_distance_nodes(use_cache=True):
+    """astropy's Planck15 comoving distance [Mpc] at the nodes of :func:`distance_from_redshift_table`.
+
+    astropy integrates each redshift on its own (0.1 s for the nodes, and 0.7 s to import
+    astropy.cosmology), so the values are kept in ``resources.cache_dir()/tables``, in a file
+    named after the astropy version that computed them; a later run reads the same numbers
+    back (tested bit for bit) instead of importing astropy. A missing, unreadable or
+    malformed file is recomputed; a cache that cannot be written is left out.
+    """
+    from importlib.metadata import version
+
+    from .resources import cache_dir
+
+    path = os.path.join(cache_dir(), "tables", f"comoving_distance_Planck15_astropy-{version('astropy')}_"
+                        f"z{DISTANCE_TABLE_Z_MAX:g}_n{DISTANCE_TABLE_NODES}.npy")
+    if use_cache:
+        try:
+            nodes = np.load(path, allow_pickle=False)
+            if nodes.shape == (DISTANCE_TABLE_NODES,) and nodes.dtype == np.float64 and np.all(np.isfinite(nodes)):
+                return nodes
+        except (OSError, ValueError):
+            pass
+    import astropy.units as u
+
+    nodes = np.ascontiguousarray(_cosmology().comoving_distance(np.expm1(_distance_table_nodes())).to_value(u.Mpc),
+                                 dtype=np.float64)
+    if use_cache:
+        try:
+            os.makedirs(os.path.dirname(path), exist_ok=True)
+            partial = f"{path[:-len('.npy')]}.{os.getpid()}.part.npy"  # written whole, then renamed
+            np.save(partial, nodes, allow_pickle=False)
+            os.replace(partial, path)
+        except OSError:
+            pass
+    return nodes
+
+
 @functools.lru_cache(maxsize=1)
 def _comoving_distance_spline():
-    import astropy.units as u
     from scipy.interpolate import CubicSpline
 
-    x = np.linspace(0.0, math.log1p(DISTANCE_TABLE_Z_MAX), DISTANCE_TABLE_NODES)
-    return CubicSpline(x, _cosmology().comoving_distance(np.expm1(x)).to_value(u.Mpc))
+    return CubicSpline(_distance_table_nodes(), comoving_distance_nodes())
 
 
 def distance_from_redshift_table(z):

@@ -7,6 +7,10 @@ first (through :mod:`importlib.resources`, as LEGWORK finds its data), then in t
 tree, so the same code serves a wheel, an editable install and a plain checkout.  An
 environment variable, when set, overrides the lookup: ``$MEMFORECAST_GRID`` (a grid file)
 and ``$MEMFORECAST_CATALOGS`` (a catalogue directory).
+
+:func:`cache_dir` is where memforecast keeps what it makes for the user: named grids and
+registered configurations (:mod:`memforecast.grid.registry`) and tables that are slow to
+recompute (:mod:`memforecast.params`).
 """
 
 from __future__ import annotations
@@ -18,6 +22,8 @@ from importlib import resources
 SHIPPED_DIRECTORIES = ("grids", "catalogs")
 #: Package directory that holds the copies in a built wheel.
 PACKAGE_DATA_DIRECTORY = "shipped"
+#: Environment variable that overrides the user's cache directory.
+CACHE_ENV = "MEMFORECAST_CACHE"
 #: Environment variable that overrides each shipped item.
 OVERRIDES = {("grids", "default.parquet"): "MEMFORECAST_GRID", ("catalogs",): "MEMFORECAST_CATALOGS"}
 
@@ -62,3 +68,16 @@ def default_grid_path():
 def default_catalog_root():
     """The directory of the shipped synthetic presets (``$MEMFORECAST_CATALOGS`` overrides it)."""
     return shipped_path("catalogs")
+
+
+def cache_dir():
+    """The user's cache directory for grids, registered configurations and slow tables.
+
+    ``$MEMFORECAST_CACHE`` if set, else ``platformdirs.user_cache_dir("memforecast")``.
+    """
+    path = os.environ.get(CACHE_ENV)
+    if not path:
+        import platformdirs
+
+        path = platformdirs.user_cache_dir("memforecast")
+    return os.path.abspath(path)

@@ -29,7 +29,8 @@ import numba
 import numpy as np
 
 from . import noise, response, strain
-from .constants import F_MAX_HZ, F_MIN_HZ, LN10, MPC_M, MSUN_M, MSUN_S
+from .constants import F_MAX_HZ, F_MIN_HZ, MPC_M, MSUN_M, MSUN_S
+from .dispersion import log10_bayes_factor
 from .memory import memory_rate, memory_terms_used
 from .params import Binary, check_parameters, redshift_from_distance
 from .waveforms import DEFAULT_DT, DEFAULT_MODEL, generate_modes, model_modes, model_version
@@ -313,11 +314,6 @@ class SNRResult:
         out = asdict(self)
         out["terms_used"] = list(self.terms_used)
         return out
-
-
-def log10_bayes_factor(snr_mem):
-    """Mean log10 Bayes factor for memory, ``SNR_mem^2 / (2 ln 10)`` (paper Sec. III C)."""
-    return np.asarray(snr_mem) ** 2 / (2.0 * LN10)
 
 
 def spectrum_scale(mass_msun, distance_mpc):

@@ -24,11 +24,10 @@ import time
 from dataclasses import dataclass
 
 from ..errors import InputError
+from ..resources import CACHE_ENV, cache_dir  # noqa: F401  (re-exported: the registry's cache)
 from .schema import GridFileError
 from .build import GridConfig
 
-#: Environment variable that overrides the cache directory.
-CACHE_ENV = "MEMFORECAST_CACHE"
 #: A registered name: lower-case letters, digits, '-', '_' and '.'.
 NAME_PATTERN = re.compile(r"^[a-z0-9][a-z0-9._-]{0,63}$")
 
@@ -88,19 +87,6 @@ def shipped_default_path():
     from ..resources import default_grid_path
 
     return default_grid_path()
-
-
-def cache_dir():
-    """The user's cache directory for grids and registered configurations.
-
-    ``$MEMFORECAST_CACHE`` if set, else ``platformdirs.user_cache_dir("memforecast")``.
-    """
-    path = os.environ.get(CACHE_ENV)
-    if not path:
-        import platformdirs
-
-        path = platformdirs.user_cache_dir("memforecast")
-    return os.path.abspath(path)
 
 
 def _user_index_path():

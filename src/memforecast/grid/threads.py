@@ -56,11 +56,16 @@ def set_threads(n):
     """Use ``n`` threads (``None``: back to the default) for the grid lookups; returns the number set."""
     if n is not None and int(n) < 1:
         raise InputError(f"--threads must be >= 1, got {n}")
+    release_pool()
+    _state["threads"] = None if n is None else int(n)
+    return get_threads()
+
+
+def release_pool():
+    """Stop the lookup threads (they start again on the next lookup), e.g. before the process forks."""
     if _state["pool"] is not None:
         _state["pool"].shutdown()
         _state["pool"] = None
-    _state["threads"] = None if n is None else int(n)
-    return get_threads()
 
 
 def run_split(kernel, n, *args):

@@ -92,10 +92,10 @@ def write_forecast(run, out_dir, options):
     files.write_bytes("p_max_snr_mem.csv", tables.to_csv_bytes(p_max))
     tables.write_parquet(per_universe, files.path("universes.parquet"))
     table_files = list(paths)
-    for years in sorted({r.years for r in run.results}):
-        paths.extend(figures.plot_memory_count_histograms(run.results, years,
-                                                          os.path.join(out_dir, f"mem_counts_{years}yr")))
-    paths.extend(figures.plot_p_max_snr_mem(run.results, os.path.join(out_dir, "p_max_snr_mem")))
+    jobs = [(figures.plot_memory_count_histograms, run.results, years, os.path.join(out_dir, f"mem_counts_{years}yr"))
+            for years in sorted({r.years for r in run.results})]
+    jobs.append((figures.plot_p_max_snr_mem, run.results, os.path.join(out_dir, "p_max_snr_mem")))
+    paths.extend(figures.draw_figures(jobs))
     record = run_record(run, options)
     record["outputs"] = {os.path.basename(p): file_checksum(p) for p in table_files}
     record["data_checksum"] = tables.data_checksum([summary, p_max, per_universe])
