@@ -27,7 +27,7 @@ from ..dispersion import dispersion_model
 from ..forecast import run_forecasts
 from ..grid.interp import default_grid_path
 from ..params import REFERENCE_BINARY
-from . import figures, tables
+from . import figures, parallel, tables
 from .outputs import write_forecast
 
 DETECTABILITY_MODELS = ("gaussian", "paper")
@@ -168,8 +168,18 @@ def build_report(out_dir, grid, models, years=(4, 10), n_universes=1000, seed=0,
 
         stages["systematics"] = lambda: report_section(systematics, out_dir, models, years, n_universes, seed,
                                                        bf_noise, index.files, index.figure)
+    # the noise study (single-threaded waveform code) runs in a second process beside the others
+    background = {name: _start_section(index, stages[name]) for name in BACKGROUND_STAGES
+                  if name in stages and parallel.can_fork()}
+    for name in background:
+        step(f"{name} (in a second process)")
     timings, sections = {}, []
     for name, make_section in stages.items():
+        if name in background:
+            text, files, timings[name] = background[name].result()
+            index.add(*files)
+            sections.append(text)
+            continue
         step(name)
         start = time.perf_counter()
         sections.append(make_section())
@@ -178,6 +188,25 @@ def build_report(out_dir, grid, models, years=(4, 10), n_universes=1000, seed=0,
     with open(index_path, "w") as handle:
         handle.write(header(grid, models, seed, catalog) + "\n" + "\n\n".join(sections) + "\n")
     return index_path, index.unique_files(), timings
+
+
+#: Stages run in a forked process while the others run here (Linux; elsewhere in turn).
+BACKGROUND_STAGES = ("bf-noise",)
+
+
+def _start_section(index, make_section):
+    """Start ``make_section`` in a forked process; its result is (markdown, files it added, seconds).
+
+    The index's file list is the child's copy, so the files come back with the text and the
+    caller adds them when the section's turn comes: the index is the same as a serial run's.
+    """
+    def job():
+        start = time.perf_counter()
+        before = len(index.files)
+        text = make_section()
+        return text, index.files[before:], time.perf_counter() - start
+
+    return parallel.start((job,))
 
 
 def header(grid, models, seed, catalog=None):

@@ -14,14 +14,11 @@ Synthetic presets carry "(synthetic)" in every legend and title.
 from __future__ import annotations
 
 import math
-import os
-import pickle
-import sys
-import traceback
 
 import numpy as np
 
 from .. import stats
+from . import parallel
 from .tables import ordered
 
 #: Colours of the loud-memory counts, in the order of ``STATISTICS.memory``.
@@ -43,62 +40,11 @@ def _pyplot():
 def draw_figures(jobs, processes=None):
     """Run figure jobs ``(function, *args)`` (each returns its list of paths) and return all paths, in job order.
 
-    On Linux, up to ``processes`` jobs (default: the cores the lookups use) run at once, each in a
-    forked child that inherits the data (nothing is pickled but the paths). A figure is the same
-    file whichever process draws it. Elsewhere, or with one process, they run here one by one.
-    A job that fails raises :class:`RuntimeError` with the child's traceback.
+    Up to ``processes`` jobs (default: the cores the lookups use) run at once, each in a forked
+    process (:func:`memforecast.report.parallel.run_all`); a figure is the same file whichever
+    process draws it.
     """
-    from ..grid import threads
-
-    jobs = list(jobs)
-    processes = threads.get_threads() if processes is None else processes
-    if processes <= 1 or len(jobs) <= 1 or not sys.platform.startswith("linux"):
-        return [path for function, *args in jobs for path in function(*args)]
-    threads.release_pool()  # no idle lookup threads in the children
-    sys.stdout.flush()
-    sys.stderr.flush()
-    results = [None] * len(jobs)
-    running = {}
-    pending = list(enumerate(jobs))
-    while pending or running:
-        while pending and len(running) < processes:
-            number, job = pending.pop(0)
-            running[number] = _fork_job(job)
-        number = next(iter(running))
-        pid, pipe = running.pop(number)
-        with os.fdopen(pipe, "rb") as handle:
-            data = handle.read()
-        os.waitpid(pid, 0)
-        status, value = pickle.loads(data) if data else ("error", "the figure process died without a result")
-        if status != "ok":
-            for pid_left, pipe_left in running.values():
-                os.waitpid(pid_left, 0)
-                os.close(pipe_left)
-            raise RuntimeError(f"drawing {jobs[number][0].__name__} failed:\n{value}")
-        results[number] = value
-    return [path for paths in results for path in paths]
-
-
-def _fork_job(job):
-    """Start ``job`` in a forked child; return its pid and the read end of the pipe of its pickled result."""
-    read_end, write_end = os.pipe()
-    pid = os.fork()
-    if pid == 0:  # pragma: no cover - runs in the child, which leaves with os._exit
-        os.close(read_end)
-        code = 0
-        try:
-            function, *args = job
-            result = ("ok", list(function(*args)))
-        except BaseException:
-            result = ("error", traceback.format_exc())
-            code = 1
-        try:
-            with os.fdopen(write_end, "wb") as handle:
-                handle.write(pickle.dumps(result))
-        finally:
-            os._exit(code)
-    os.close(write_end)
-    return pid, read_end
+    return [path for paths in parallel.run_all(jobs, processes) for path in paths]
 
 
 def save(fig, path_stem):

@@ -1,0 +1,114 @@
+"""Running report work in forked processes, so that both cores draw figures and run studies.
+
+matplotlib draws in Python, and the noise study's waveform code is single-threaded, so one
+process keeps one core busy. :func:`start` runs a job ``(function, *args)`` in a forked
+child, which inherits the parent's data (only the result is pickled back), and
+:func:`run_all` keeps up to N such children at work. A job's result does not depend on
+the process that computed it.
+
+Forking is used on Linux only; elsewhere (macOS, where fork is unsafe with system
+frameworks, and Windows) the jobs run in the calling process, one after another.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import sys
+import traceback
+
+
+def can_fork():
+    """Whether jobs may run in forked processes here (Linux)."""
+    return sys.platform.startswith("linux") and hasattr(os, "fork")
+
+
+class Pending:
+    """A job started by :func:`start`; :meth:`result` waits for it (or runs it, without fork)."""
+
+    def __init__(self, job, pid=None, pipe=None):
+        self.job, self.pid, self.pipe = job, pid, pipe
+
+    @property
+    def name(self):
+        return getattr(self.job[0], "__name__", repr(self.job[0]))
+
+    def result(self):
+        """The job's return value; a failure in the child raises :class:`RuntimeError` with its traceback."""
+        if self.pid is None:
+            function, *args = self.job
+            return function(*args)
+        with os.fdopen(self.pipe, "rb") as handle:
+            data = handle.read()
+        os.waitpid(self.pid, 0)
+        self.pid = None
+        self.job = (_already_collected,)
+        status, value = pickle.loads(data) if data else ("error", "the process died without a result")
+        if status != "ok":
+            raise RuntimeError(f"{self.name} failed in its process:\n{value}")
+        return value
+
+
+def _already_collected():
+    raise RuntimeError("this job's result was already collected")
+
+
+def start(job, fork=True):
+    """Start ``job = (function, *args)`` in a forked child (when ``fork`` and :func:`can_fork`); return a :class:`Pending`."""
+    if not (fork and can_fork()):
+        return Pending(job)
+    from ..grid import threads
+
+    threads.release_pool()  # no idle lookup threads in the child; they restart on the next lookup
+    sys.stdout.flush()
+    sys.stderr.flush()
+    read_end, write_end = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover - runs in the child, which leaves through os._exit
+        os.close(read_end)
+        code = 0
+        try:
+            function, *args = job
+            result = ("ok", function(*args))
+        except BaseException:
+            result = ("error", traceback.format_exc())
+            code = 1
+        try:
+            with os.fdopen(write_end, "wb") as handle:
+                handle.write(pickle.dumps(result))
+            sys.stdout.flush()
+            sys.stderr.flush()
+        finally:
+            os._exit(code)
+    os.close(write_end)
+    return Pending(job, pid, read_end)
+
+
+def run_all(jobs, processes=None):
+    """Results of ``jobs`` (each ``(function, *args)``), in order, with up to ``processes`` running at once.
+
+    The default is the cores the grid lookups use. With one process, one job, or no fork,
+    the jobs run here in turn.
+    """
+    from ..grid import threads
+
+    jobs = list(jobs)
+    processes = threads.get_threads() if processes is None else processes
+    fork = processes > 1 and len(jobs) > 1 and can_fork()
+    results = [None] * len(jobs)
+    running = []
+    pending = list(enumerate(jobs))
+    try:
+        while pending or running:
+            while pending and len(running) < (processes if fork else 1):
+                number, job = pending.pop(0)
+                running.append((number, start(job, fork=fork)))
+            number, handle = running.pop(0)
+            results[number] = handle.result()
+    finally:
+        for _, handle in running:  # after a failure: collect the others, keep the first error
+            try:
+                handle.result()
+            except RuntimeError:
+                pass
+    return results
