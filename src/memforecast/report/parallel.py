@@ -41,11 +41,12 @@ class Pending:
         with os.fdopen(self.pipe, "rb") as handle:
             data = handle.read()
         os.waitpid(self.pid, 0)
+        name = self.name
         self.pid = None
         self.job = (_already_collected,)
         status, value = pickle.loads(data) if data else ("error", "the process died without a result")
         if status != "ok":
-            raise RuntimeError(f"{self.name} failed in its process:\n{value}")
+            raise RuntimeError(f"{name} failed in its process:\n{value}")
         return value
 
 

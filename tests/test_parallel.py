@@ -1,0 +1,35 @@
+"""Report jobs in forked processes: same results, in order, and failures that name their job."""
+
+import os
+
+import pytest
+
+from memforecast.report import parallel
+
+
+def _square_and_pid(x):
+    return x * x, os.getpid()
+
+
+def _fails(x):
+    raise ValueError(f"bad value {x}")
+
+
+def test_run_all_gives_results_in_job_order_like_a_serial_run():
+    jobs = [(_square_and_pid, x) for x in range(5)]
+    forked = parallel.run_all(jobs, processes=2)
+    serial = parallel.run_all(jobs, processes=1)
+    assert [r[0] for r in forked] == [r[0] for r in serial] == [x * x for x in range(5)]
+    assert all(pid == os.getpid() for _, pid in serial)
+    if parallel.can_fork():
+        assert all(pid != os.getpid() for _, pid in forked)  # really computed elsewhere
+
+
+@pytest.mark.skipif(not parallel.can_fork(), reason="fork is used on Linux only")
+def test_a_failing_child_raises_with_its_traceback():
+    with pytest.raises(RuntimeError, match=r"_fails failed in its process:(.|\n)*ValueError: bad value 3"):
+        parallel.run_all([(_square_and_pid, 1), (_fails, 3), (_square_and_pid, 2)], processes=2)
+    pending = parallel.start((_square_and_pid, 4))
+    assert pending.result()[0] == 16
+    with pytest.raises(RuntimeError, match="already collected"):
+        pending.result()
