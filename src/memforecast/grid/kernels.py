@@ -328,11 +328,11 @@ def sky_cell(dlon, lat0, dlat, n_lon, n_lat, lon, lat):
 
 @numba.njit(cache=True, error_model="numpy", **NOALIAS)
 def _block_sky(tables, lon_r, lat_r, n, rows_re, rows_im, u_re, u_im):
-    """Bilinear lookup of the flattened sky coefficients at each draw's (lon_r, lat_r): ``u[k, b]``.
+    """Bilinear lookup of the flattened sky coefficients at each draw's (lon_r, lat_r): ``u[k, b]`` (float32).
 
-    Each draw's four corner rows are contiguous in the table, so the weighted sum runs along
-    the rows into ``rows[b, k]`` (vectorised over k); one transpose then gives the layout
-    that the coefficient step reads along draws.
+    Each draw's four corner rows are contiguous in the (float32) table, so the weighted sum
+    runs along the rows into ``rows[b, k]``, vectorised over k, with the weights rounded to
+    float32; one transpose then gives the layout that the coefficient step reads along draws.
     """
     sky_re, sky_im = tables.sky_re, tables.sky_im
     n_lon = sky_re.shape[0]
@@ -341,14 +341,15 @@ def _block_sky(tables, lon_r, lat_r, n, rows_re, rows_im, u_re, u_im):
     for b in range(n):
         i0, i1, j, w00, w10, w01, w11 = sky_cell(tables.dlon, tables.lat0, tables.dlat, n_lon, n_lat, lon_r[b],
                                                  lat_r[b])
+        v00, v10, v01, v11 = np.float32(w00), np.float32(w10), np.float32(w01), np.float32(w11)
         a_re, b_re, c_re, d_re = sky_re[i0, j], sky_re[i1, j], sky_re[i0, j + 1], sky_re[i1, j + 1]
         a_im, b_im, c_im, d_im = sky_im[i0, j], sky_im[i1, j], sky_im[i0, j + 1], sky_im[i1, j + 1]
         out_re = rows_re[b]
         out_im = rows_im[b]
         for k in range(n_k):
-            out_re[k] = w00 * a_re[k] + w10 * b_re[k] + w01 * c_re[k] + w11 * d_re[k]
+            out_re[k] = v00 * a_re[k] + v10 * b_re[k] + v01 * c_re[k] + v11 * d_re[k]
         for k in range(n_k):
-            out_im[k] = w00 * a_im[k] + w10 * b_im[k] + w01 * c_im[k] + w11 * d_im[k]
+            out_im[k] = v00 * a_im[k] + v10 * b_im[k] + v01 * c_im[k] + v11 * d_im[k]
     for k in range(n_k):
         for b in range(n):
             u_re[k, b] = rows_re[b, k]
@@ -356,11 +357,17 @@ def _block_sky(tables, lon_r, lat_r, n, rows_re, rows_im, u_re, u_im):
 
 
 @numba.njit(cache=True, error_model="numpy", **NOALIAS)
-def _block_modes(tables, inclination, phase, start, n, cell, frac, hp, hx, pw_re, pw_im):
-    """``P_j(iota)``, ``X_j(iota)`` (linear in a fine table) into ``hp[j, b]``, ``hx[j, b]``, and
-    ``e^{-i m phi'}`` (``phi' = pi/2 - phase``, m = 0 .. M by recurrence) into ``pw[m, b]``.
+def _block_mode_factors(tables, inclination, phase, c2, s2, start, n, cell, frac, pw_re, pw_im, al_re, al_im,
+                        be_re, be_im):
+    """Each mode's factors of the two sky patterns, per draw: ``gamma_{jn} = alpha_j U+_n + beta_j Ux_n``.
 
-    Each draw's table cell and fraction (``cell[b]``, ``frac[b]``) are found once, for all modes."""
+    ``gamma_{jn} = e^{-i m_j phi'} (U~+_n P_j + i U~x_n X_j)`` with the sky coefficients rotated
+    by ``psi_eff`` (``U~+ = c U+ + s Ux``, ``U~x = -s U+ + c Ux``; ``c, s = cos, sin 2 psi_eff``)
+    regroups as ``alpha_j = e^{-i m_j phi'} (c P_j - i s X_j)``, ``beta_j = e^{-i m_j phi'}
+    (s P_j + i c X_j)`` (physics.md, the grid's stage 2).  ``P_j(iota)``, ``X_j(iota)`` are linear
+    in a fine table (each draw's cell found once); ``e^{-i m phi'}`` (``phi' = pi/2 - phase``)
+    comes by recurrence in ``pw[m, b]``.  Computed in float64, stored as float32.
+    """
     n_iota = tables.iota_axis.size
     diota = tables.iota_axis[1] - tables.iota_axis[0]
     for b in range(n):
@@ -368,14 +375,6 @@ def _block_modes(tables, inclination, phase, start, n, cell, frac, hp, hx, pw_re
         i = min(np.int64(math.floor(x)), n_iota - 2)
         cell[b] = i
         frac[b] = x - i
-    for j in range(tables.mode_m.size):
-        p_row = tables.harm_p[j]
-        x_row = tables.harm_x[j]
-        for b in range(n):
-            i = cell[b]
-            fr = frac[b]
-            hp[j, b] = (1.0 - fr) * p_row[i] + fr * p_row[i + 1]
-            hx[j, b] = (1.0 - fr) * x_row[i] + fr * x_row[i + 1]
     for b in range(n):
         s1p, c1p = _sincos(0.5 * math.pi - phase[start + b])
         s1p = -s1p
@@ -384,35 +383,45 @@ def _block_modes(tables, inclination, phase, start, n, cell, frac, hp, hx, pw_re
         for m in range(1, pw_re.shape[0]):
             pw_re[m, b] = pw_re[m - 1, b] * c1p - pw_im[m - 1, b] * s1p
             pw_im[m, b] = pw_re[m - 1, b] * s1p + pw_im[m - 1, b] * c1p
+    for j in range(tables.mode_m.size):
+        p_row = tables.harm_p[j]
+        x_row = tables.harm_x[j]
+        m = np.int64(tables.mode_m[j])
+        for b in range(n):
+            i = cell[b]
+            fr = frac[b]
+            hp = (1.0 - fr) * p_row[i] + fr * p_row[i + 1]
+            hx = (1.0 - fr) * x_row[i] + fr * x_row[i + 1]
+            c_p, s_x, s_p, c_x = c2[b] * hp, s2[b] * hx, s2[b] * hp, c2[b] * hx
+            pr, pi = pw_re[m, b], pw_im[m, b]
+            al_re[j, b] = pr * c_p + pi * s_x
+            al_im[j, b] = pi * c_p - pr * s_x
+            be_re[j, b] = pr * s_p - pi * c_x
+            be_im[j, b] = pi * s_p + pr * c_x
 
 
-@numba.njit(cache=True, error_model="numpy", **NOALIAS)
-def _block_coefficients(group, mode_m, u_re, u_im, c2, s2, hp, hx, pw_re, pw_im, n, g_re, g_im):
-    """``gamma_{jn} = e^{-i m_j phi'} (U~+_n P_j + i U~x_n X_j)`` of each draw, for each channel of a group.
+@numba.njit(cache=True, fastmath={"contract"}, error_model="numpy", **NOALIAS)
+def _block_coefficients(group, al_re, al_im, be_re, be_im, u_re, u_im, n, g_re, g_im):
+    """``gamma = alpha_j U+ + beta_j Ux`` (float32) of each draw, for each channel and slot of a group.
 
-    ``U~+ = c U+ + s Ux``, ``U~x = -s U+ + c Ux`` are the sky coefficients rotated by
-    ``psi_eff`` (``c, s = cos, sin 2 psi_eff``).  Channel ``c`` of draw ``b`` goes to
-    column ``c * n + b`` of ``g_re``, ``g_im`` (slots along the rows).
+    Slot ``s`` is mode ``j = slot_mode[s]`` times sky basis function ``slot_rank[s]``; ``U+``,
+    ``Ux`` of channel ``c`` are rows ``kp``, ``kp + rank`` of ``u``.  Channel ``c`` of draw ``b``
+    goes to column ``c * n + b`` of ``g_re``, ``g_im`` (slots along the rows).
     """
     rank = group.rank
     for c in range(group.n_channels):
         base = group.sky_offset + 2 * c * rank
         for s in range(group.slot_mode.size):
             j = group.slot_mode[s]
-            m = np.int64(mode_m[j])
             kp = base + group.slot_rank[s]
             kx = kp + rank
             out_re = g_re[s, c * n:(c + 1) * n]
             out_im = g_im[s, c * n:(c + 1) * n]
+            up_re, up_im, ux_re, ux_im = u_re[kp], u_im[kp], u_re[kx], u_im[kx]
+            ar, ai, br, bi = al_re[j], al_im[j], be_re[j], be_im[j]
             for b in range(n):
-                rp_re = c2[b] * u_re[kp, b] + s2[b] * u_re[kx, b]
-                rp_im = c2[b] * u_im[kp, b] + s2[b] * u_im[kx, b]
-                rx_re = -s2[b] * u_re[kp, b] + c2[b] * u_re[kx, b]
-                rx_im = -s2[b] * u_im[kp, b] + c2[b] * u_im[kx, b]
-                a_re = rp_re * hp[j, b] - rx_im * hx[j, b]
-                a_im = rp_im * hp[j, b] + rx_re * hx[j, b]
-                out_re[b] = pw_re[m, b] * a_re - pw_im[m, b] * a_im
-                out_im[b] = pw_re[m, b] * a_im + pw_im[m, b] * a_re
+                out_re[b] = ar[b] * up_re[b] - ai[b] * up_im[b] + br[b] * ux_re[b] - bi[b] * ux_im[b]
+                out_im[b] = ar[b] * up_im[b] + ai[b] * up_re[b] + br[b] * ux_im[b] + bi[b] * ux_re[b]
 
 
 @numba.njit(cache=True, fastmath={"contract"}, error_model="numpy", **NOALIAS)
@@ -476,7 +485,7 @@ def draw_blocks(event, block):
     return starts[:count + 1].copy()
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, **NOALIAS)
 def _contract_group(group, packed, g_re, g_im, n_draws, acc_re, acc_im, total, memory, out_tot, out_mem):
     """Add a group's SNR^2 (summed over its channels) of ``n_draws`` draws to ``out_tot``, ``out_mem``."""
     hermitian_forms(packed, group.slot_mode.size, group.memory_start, g_re, g_im, group.n_channels * n_draws,
@@ -487,7 +496,7 @@ def _contract_group(group, packed, g_re, g_im, n_draws, acc_re, acc_im, total, m
             out_mem[b] += memory[c * n_draws + b]
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@numba.njit(cache=True, nogil=True, error_model="numpy", **NOALIAS)
 def evaluate_draws(tables, prep_ae, prep_t, blocks, event, distance, inclination, phase, psi, lon, lat, t_c,
                    out_tot, out_mem, first, last):
     """SNR_tot and SNR_mem of each draw of prepared events (angles in rad, distance in Mpc).
@@ -511,16 +520,18 @@ def evaluate_draws(tables, prep_ae, prep_t, blocks, event, distance, inclination
     lat_r = np.empty(DRAW_BLOCK)
     c2 = np.empty(DRAW_BLOCK)
     s2 = np.empty(DRAW_BLOCK)
-    sky_rows_re = np.empty((DRAW_BLOCK, n_sky))
-    sky_rows_im = np.empty((DRAW_BLOCK, n_sky))
-    u_re = np.empty((n_sky, DRAW_BLOCK))
-    u_im = np.empty((n_sky, DRAW_BLOCK))
+    sky_rows_re = np.empty((DRAW_BLOCK, n_sky), dtype=np.float32)
+    sky_rows_im = np.empty((DRAW_BLOCK, n_sky), dtype=np.float32)
+    u_re = np.empty((n_sky, DRAW_BLOCK), dtype=np.float32)
+    u_im = np.empty((n_sky, DRAW_BLOCK), dtype=np.float32)
     cell = np.empty(DRAW_BLOCK, dtype=np.int64)
     frac = np.empty(DRAW_BLOCK)
-    hp = np.empty((n_modes, DRAW_BLOCK))
-    hx = np.empty((n_modes, DRAW_BLOCK))
     pw_re = np.empty((max_m + 1, DRAW_BLOCK))
     pw_im = np.empty((max_m + 1, DRAW_BLOCK))
+    al_re = np.empty((n_modes, DRAW_BLOCK), dtype=np.float32)
+    al_im = np.empty((n_modes, DRAW_BLOCK), dtype=np.float32)
+    be_re = np.empty((n_modes, DRAW_BLOCK), dtype=np.float32)
+    be_im = np.empty((n_modes, DRAW_BLOCK), dtype=np.float32)
     g_ae_re = np.zeros((tables.ae.slot_mode.size, width), dtype=np.float32)
     g_ae_im = np.zeros_like(g_ae_re)
     g_t_re = np.zeros((tables.t.slot_mode.size, width), dtype=np.float32)
@@ -542,9 +553,10 @@ def evaluate_draws(tables, prep_ae, prep_t, blocks, event, distance, inclination
             continue
         _block_geometry(tables, t_c, lon, lat, psi, start, n, lon_r, lat_r, c2, s2)
         _block_sky(tables, lon_r, lat_r, n, sky_rows_re, sky_rows_im, u_re, u_im)
-        _block_modes(tables, inclination, phase, start, n, cell, frac, hp, hx, pw_re, pw_im)
-        _block_coefficients(tables.ae, tables.mode_m, u_re, u_im, c2, s2, hp, hx, pw_re, pw_im, n, g_ae_re, g_ae_im)
-        _block_coefficients(tables.t, tables.mode_m, u_re, u_im, c2, s2, hp, hx, pw_re, pw_im, n, g_t_re, g_t_im)
+        _block_mode_factors(tables, inclination, phase, c2, s2, start, n, cell, frac, pw_re, pw_im, al_re, al_im,
+                            be_re, be_im)
+        _block_coefficients(tables.ae, al_re, al_im, be_re, be_im, u_re, u_im, n, g_ae_re, g_ae_im)
+        _block_coefficients(tables.t, al_re, al_im, be_re, be_im, u_re, u_im, n, g_t_re, g_t_im)
         sum_tot[:] = 0.0
         sum_mem[:] = 0.0
         _contract_group(tables.ae, prep_ae[e], g_ae_re, g_ae_im, n, acc_re, acc_im, total, memory, sum_tot, sum_mem)
