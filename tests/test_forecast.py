@@ -190,3 +190,24 @@ def test_the_systematics_table_reads_its_columns_and_caption_from_the_statistics
     caption = systematics.caption_template()
     assert "SNR_tot > 100" in caption and "SNR_mem > 3 and > 4" in caption and "log10 B > 3" in caption
     assert "> 5" not in caption
+
+
+def test_models_forecast_in_other_processes_give_the_serial_results():
+    """run_forecasts with the models in forked processes: every per-universe value and summary is
+    the serial run's, in the same order, and the progress callback sees every universe."""
+    from memforecast import parallel
+
+    models = load_models()[:4]
+    grid = load_grid()
+    serial = run_forecasts(models, grid, (4,), 60, 3, processes=1)
+    seen = []
+    forked = run_forecasts(models, grid, (4,), 60, 3, processes=2, progress=lambda n, label: seen.append(n))
+    assert [r.model.name for r in forked.results] == [r.model.name for r in serial.results]
+    for a, b in zip(serial.results, forked.results):
+        assert a.summary == b.summary
+        for key in a.per_universe:
+            np.testing.assert_array_equal(a.per_universe[key], b.per_universe[key])
+    assert sum(seen) == 60 * len(models)
+    assert all(r.population.prepared is None for r in forked.results + serial.results)
+    if parallel.can_fork():
+        assert forked.timings["evaluate"] > 0

@@ -4,7 +4,7 @@ import os
 
 import pytest
 
-from memforecast.report import parallel
+from memforecast import parallel
 
 
 def _square_and_pid(x):

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import time
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from . import stats
 from .universes import DEFAULT_UNIVERSES, prepare_population, simulate
@@ -105,7 +105,7 @@ def forecast_model(population, grid, years, n_universes=DEFAULT_UNIVERSES, seed=
 
 
 def run_forecasts(models, grid, years_list=DEFAULT_YEARS, n_universes=DEFAULT_UNIVERSES, seed=0, bf_noise="mean",
-                  n_orderings=stats.N_ORDERINGS, progress=None):
+                  n_orderings=stats.N_ORDERINGS, progress=None, processes=None):
     """Forecasts of several models and durations on one grid.
 
     Parameters
@@ -116,13 +116,22 @@ def run_forecasts(models, grid, years_list=DEFAULT_YEARS, n_universes=DEFAULT_UN
     n_universes, seed, bf_noise, n_orderings
         See :func:`forecast_model`.
     progress : callable, optional
-        ``progress(n_done, label)`` after each batch of universes.
+        ``progress(n_done, label)`` after each batch of universes (after each model when the
+        models run in other processes).
+    processes : int, optional
+        Models forecast at once, each in a forked process (:mod:`memforecast.parallel`) with
+        its share of the lookup threads; default: the lookup threads, when there are several
+        models and the platform forks. Every model's universes, draws and results are the same
+        whichever process computes them.
 
     Returns
     -------
     ForecastRun
         Results ordered model by model, duration by duration.
     """
+    from . import parallel
+    from .grid import threads
+
     years_list = tuple(int(y) for y in years_list)
     check_durations(models, years_list)
     noise = grid.meta.get("noise", {})
@@ -130,19 +139,73 @@ def run_forecasts(models, grid, years_list=DEFAULT_YEARS, n_universes=DEFAULT_UN
         if noise.get("galactic") and float(noise.get("observation_years", years)) != float(years):
             warnings.warn(f"the grid's Galactic confusion noise is for {noise['observation_years']} years of "
                           f"observation; this forecast is for {years} years", MemforecastWarning, stacklevel=2)
-    timings = {}
-    results = []
-    for model in models:
-        start = time.perf_counter()
-        population = prepare_population(model, grid)
-        timings["prepare"] = timings.get("prepare", 0.0) + time.perf_counter() - start
-        for years in years_list:
-            def step(n, label=f"{model.name} {years} yr"):
-                if progress is not None:
-                    progress(n, label)
-            results.append(forecast_model(population, grid, years, n_universes, seed, bf_noise, n_orderings,
-                                          progress=step, timings=timings))
+    processes = min(threads.get_threads() if processes is None else int(processes), len(models))
+    if processes <= 1 or not parallel.can_fork():
+        outcomes = [_model_forecasts(model, grid, years_list, n_universes, seed, bf_noise, n_orderings, progress)
+                    for model in models]
+    else:
+        _load_compiled_code(grid)
+        # largest models first, so that the last one to finish is a small one
+        order = sorted(range(len(models)), key=lambda i: -models[i].n_read)
+        share = max(1, threads.get_threads() // processes)
+        jobs = [(_model_forecasts, models[i], grid, years_list, n_universes, seed, bf_noise, n_orderings, None, share)
+                for i in order]
+
+        def done(number, outcome):
+            if progress is not None:
+                for result in outcome[0]:
+                    progress(result.n_universes, f"{result.model.name} {result.years} yr")
+
+        outcomes = [None] * len(models)
+        for i, outcome in zip(order, parallel.run_all(jobs, processes, on_result=done)):
+            outcomes[i] = outcome
+    results, timings = [], {}
+    for model_results, model_timings in outcomes:
+        results.extend(model_results)
+        for key, seconds in model_timings.items():
+            timings[key] = timings.get(key, 0.0) + seconds
     return ForecastRun(results=results, grid=grid, timings=timings)
+
+
+def _load_compiled_code(grid):
+    """Load here, once, what every forecast loads on first use: the compiled lookup and statistics
+    kernels (from numba's cache) and the distance table, so that forked processes inherit them
+    instead of each loading its own (about 0.5 s per process)."""
+    import numpy as np
+
+    from .params import distance_from_redshift_table
+
+    prepared = grid.prepare([1e6], [2.0], [0.0], [0.0], warn=False)
+    grid.locate([1e6], [2.0], [0.0], [0.0])
+    grid.evaluate(prepared, [0], 1e4, 1.0, 1.0, 1.0, 1.0, 0.3, 0.0)
+    stats.cumulative_bayes_factor_events(np.array([0, 1], dtype=np.int64), np.array([3.0]),
+                                         np.array([1], dtype=np.uint64), 1, 2.0, np.empty(1))
+    distance_from_redshift_table(np.array([1.0]))
+
+
+def _model_forecasts(model, grid, years_list, n_universes, seed, bf_noise, n_orderings, progress=None, threads=None):
+    """One model's forecasts for every duration and their stage timings: one job of :func:`run_forecasts`.
+
+    ``threads`` (in a forked process) sets that process's lookup threads. The prepared Gram
+    data is dropped from the returned populations (it is large and no later step reads it).
+    """
+    if threads is not None:
+        from .grid import set_threads
+
+        set_threads(threads)
+    timings = {}
+    start = time.perf_counter()
+    population = prepare_population(model, grid)
+    timings["prepare"] = time.perf_counter() - start
+    results = []
+    for years in years_list:
+        def step(n, label=f"{model.name} {years} yr"):
+            if progress is not None:
+                progress(n, label)
+        results.append(forecast_model(population, grid, years, n_universes, seed, bf_noise, n_orderings,
+                                      progress=step, timings=timings))
+    light = replace(population, prepared=None)
+    return [replace(r, population=light) for r in results], timings
 
 
 def shared_file_warnings(models, years_list):

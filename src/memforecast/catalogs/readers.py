@@ -720,6 +720,21 @@ def catalogue_files(directory):
     return catalogues
 
 
+#: Threads that read a model's files at once (Parquet and the decompressors release the GIL).
+READ_THREADS = 4
+
+
+def _read_each(files, columns, strict):
+    """:func:`read_catalogue` of each file, in order, several at a time; the first failing file's error is raised."""
+    if len(files) < 2:
+        return [read_catalogue(path, columns=columns, strict=strict) for path in files]
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=min(READ_THREADS, len(files)), thread_name_prefix="memforecast-read") as pool:
+        futures = [pool.submit(read_catalogue, path, columns=columns, strict=strict) for path in files]
+        return [future.result() for future in futures]
+
+
 def read_model(directory, columns=None, strict=False, name=None):
     """Read a population model: every 1-year file in ``directory``.
 
@@ -738,7 +753,7 @@ def read_model(directory, columns=None, strict=False, name=None):
     PopulationModel
     """
     files = catalogue_files(directory)
-    years = [read_catalogue(path, columns=columns, strict=strict) for path in files]
+    years = _read_each(files, columns, strict)
     meta = years[0].meta.get("preset", {}) if years[0].meta else {}
     synthetic = all(bool(cat.meta.get("synthetic")) for cat in years)
     return PopulationModel(name=name or os.path.basename(os.path.normpath(directory)), directory=directory,

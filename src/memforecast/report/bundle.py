@@ -27,7 +27,8 @@ from ..dispersion import dispersion_model
 from ..forecast import run_forecasts
 from ..grid.interp import default_grid_path
 from ..params import REFERENCE_BINARY
-from . import figures, parallel, tables
+from .. import parallel
+from . import figures, tables
 from .outputs import write_forecast
 
 DETECTABILITY_MODELS = ("gaussian", "paper")

@@ -18,7 +18,7 @@ import math
 import numpy as np
 
 from .. import stats
-from . import parallel
+from .. import parallel
 from .tables import ordered
 
 #: Colours of the loud-memory counts, in the order of ``STATISTICS.memory``.
@@ -41,10 +41,27 @@ def draw_figures(jobs, processes=None):
     """Run figure jobs ``(function, *args)`` (each returns its list of paths) and return all paths, in job order.
 
     Up to ``processes`` jobs (default: the cores the lookups use) run at once, each in a forked
-    process (:func:`memforecast.report.parallel.run_all`); a figure is the same file whichever
+    process (:func:`memforecast.parallel.run_all`); a figure is the same file whichever
     process draws it.
     """
+    jobs = list(jobs)
+    if len(jobs) > 1 and parallel.can_fork():
+        prepare_drawing()
     return [path for paths in parallel.run_all(jobs, processes) for path in paths]
+
+
+def prepare_drawing():
+    """Do once, here, what each process does before its first figure: import pyplot and the PDF
+    backend, load the fonts and build the mathtext parser (drawing a small figure with a formula
+    into memory). Forked figure processes then inherit it (about 0.4 s each)."""
+    import io
+
+    plt = _pyplot()
+    fig = plt.figure(figsize=(1, 1))
+    fig.text(0.1, 0.5, r"$\rho_\mathrm{mem} > 3$, $10^{2}$")
+    for ext in ("png", "pdf"):
+        fig.savefig(io.BytesIO(), format=ext, dpi=150 if ext == "png" else None)
+    plt.close(fig)
 
 
 def save(fig, path_stem):

@@ -1,7 +1,7 @@
-"""Running report work in forked processes, so that both cores draw figures and run studies.
+"""Running independent jobs in forked processes, so that every core does Python-level work.
 
-matplotlib draws in Python, and the noise study's waveform code is single-threaded, so one
-process keeps one core busy. :func:`start` runs a job ``(function, *args)`` in a forked
+Much of a forecast (drawing, statistics) and all of matplotlib's drawing and the noise
+study's waveform code run in Python, one core per process. :func:`start` runs a job ``(function, *args)`` in a forked
 child, which inherits the parent's data (only the result is pickled back), and
 :func:`run_all` keeps up to N such children at work. A job's result does not depend on
 the process that computed it.
@@ -58,7 +58,7 @@ def start(job, fork=True):
     """Start ``job = (function, *args)`` in a forked child (when ``fork`` and :func:`can_fork`); return a :class:`Pending`."""
     if not (fork and can_fork()):
         return Pending(job)
-    from ..grid import threads
+    from .grid import threads
 
     threads.release_pool()  # no idle lookup threads in the child; they restart on the next lookup
     sys.stdout.flush()
@@ -85,13 +85,14 @@ def start(job, fork=True):
     return Pending(job, pid, read_end)
 
 
-def run_all(jobs, processes=None):
+def run_all(jobs, processes=None, on_result=None):
     """Results of ``jobs`` (each ``(function, *args)``), in order, with up to ``processes`` running at once.
 
     The default is the cores the grid lookups use. With one process, one job, or no fork,
-    the jobs run here in turn.
+    the jobs run here in turn. ``on_result(number, result)``, if given, is called here as
+    each job's result arrives (in the order the jobs started).
     """
-    from ..grid import threads
+    from .grid import threads
 
     jobs = list(jobs)
     processes = threads.get_threads() if processes is None else processes
@@ -106,6 +107,8 @@ def run_all(jobs, processes=None):
                 running.append((number, start(job, fork=fork)))
             number, handle = running.pop(0)
             results[number] = handle.result()
+            if on_result is not None:
+                on_result(number, results[number])
     finally:
         for _, handle in running:  # after a failure: collect the others, keep the first error
             try:
