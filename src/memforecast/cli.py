@@ -472,6 +472,7 @@ def _run_forecast(args):
     from tqdm import tqdm
 
     from .forecast import run_forecasts
+    from .report.figures import prepare_drawing
     from .report.outputs import write_forecast
 
     if args.orderings < 1:
@@ -490,8 +491,9 @@ def _run_forecast(args):
         bar.update(n)
 
     try:
+        # while the models' processes work, this one sets up the figure drawing that follows
         run = run_forecasts(models, grid, years, args.universes, args.seed, args.bf_noise, args.orderings,
-                            progress=progress)
+                            progress=progress, while_waiting=prepare_drawing)
     finally:
         bar.close()
     options = _forecast_options(args, root, columns, models, years)

@@ -105,7 +105,7 @@ def forecast_model(population, grid, years, n_universes=DEFAULT_UNIVERSES, seed=
 
 
 def run_forecasts(models, grid, years_list=DEFAULT_YEARS, n_universes=DEFAULT_UNIVERSES, seed=0, bf_noise="mean",
-                  n_orderings=stats.N_ORDERINGS, progress=None, processes=None):
+                  n_orderings=stats.N_ORDERINGS, progress=None, processes=None, while_waiting=None):
     """Forecasts of several models and durations on one grid.
 
     Parameters
@@ -123,6 +123,8 @@ def run_forecasts(models, grid, years_list=DEFAULT_YEARS, n_universes=DEFAULT_UN
         its share of the lookup threads; default: the lookup threads, when there are several
         models and the platform forks. Every model's universes, draws and results are the same
         whichever process computes them.
+    while_waiting : callable, optional
+        Run here once while the models' processes work (e.g. setting up the figure drawing).
 
     Returns
     -------
@@ -157,7 +159,7 @@ def run_forecasts(models, grid, years_list=DEFAULT_YEARS, n_universes=DEFAULT_UN
                     progress(result.n_universes, f"{result.model.name} {result.years} yr")
 
         outcomes = [None] * len(models)
-        for i, outcome in zip(order, parallel.run_all(jobs, processes, on_result=done)):
+        for i, outcome in zip(order, parallel.run_all(jobs, processes, on_result=done, while_waiting=while_waiting)):
             outcomes[i] = outcome
     results, timings = [], {}
     for model_results, model_timings in outcomes:

@@ -85,12 +85,14 @@ def start(job, fork=True):
     return Pending(job, pid, read_end)
 
 
-def run_all(jobs, processes=None, on_result=None):
+def run_all(jobs, processes=None, on_result=None, while_waiting=None):
     """Results of ``jobs`` (each ``(function, *args)``), in order, with up to ``processes`` running at once.
 
     The default is the cores the grid lookups use. With one process, one job, or no fork,
     the jobs run here in turn. ``on_result(number, result)``, if given, is called here as
-    each job's result arrives (in the order the jobs started).
+    each job's result arrives (in the order the jobs started). ``while_waiting()``, if given,
+    runs here once, after the first jobs have started in their processes (work this process
+    would otherwise do later, alone).
     """
     from .grid import threads
 
@@ -105,6 +107,9 @@ def run_all(jobs, processes=None, on_result=None):
             while pending and len(running) < (processes if fork else 1):
                 number, job = pending.pop(0)
                 running.append((number, start(job, fork=fork)))
+            if fork and while_waiting is not None:
+                while_waiting()
+                while_waiting = None
             number, handle = running.pop(0)
             results[number] = handle.result()
             if on_result is not None:

@@ -13,6 +13,7 @@ Synthetic presets carry "(synthetic)" in every legend and title.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -50,6 +51,19 @@ def draw_figures(jobs, processes=None):
     return [path for paths in parallel.run_all(jobs, processes) for path in paths]
 
 
+def start_figures(jobs):
+    """Start every figure job at once, each in a forked process (Linux), and return a function that
+    waits for them and returns all their paths in job order; meanwhile this process can write
+    other files. Without fork, the jobs run when that function is called."""
+    jobs = list(jobs)
+    if len(jobs) > 1 and parallel.can_fork():
+        prepare_drawing()
+        pending = [parallel.start(job) for job in jobs]
+        return lambda: [path for handle in pending for path in handle.result()]
+    return lambda: [path for function, *args in jobs for path in function(*args)]
+
+
+@functools.lru_cache(maxsize=1)
 def prepare_drawing():
     """Do once, here, what each process does before its first figure: import pyplot and the PDF
     backend, load the fonts and build the mathtext parser (drawing a small figure with a formula

@@ -83,6 +83,12 @@ def write_forecast(run, out_dir, options):
     """
     files = OutputFiles(out_dir)
     paths = files.paths
+    years = sorted({r.years for r in run.results})
+    # the figures are drawn in other processes while the tables are written here
+    figure_jobs = [(figures.plot_memory_count_histograms, run.results, y, os.path.join(out_dir, f"mem_counts_{y}yr"))
+                   for y in years]
+    figure_jobs.append((figures.plot_p_max_snr_mem, run.results, os.path.join(out_dir, "p_max_snr_mem")))
+    figure_paths = figures.start_figures(figure_jobs)
     summary = tables.summary_frame(run.results)
     p_max = tables.p_max_frame(run.results)
     per_universe = tables.universes_frame(run.results)
@@ -91,14 +97,10 @@ def write_forecast(run, out_dir, options):
     files.write_text("forecast.tex", tables.latex_table(summary))
     files.write_bytes("p_max_snr_mem.csv", tables.to_csv_bytes(p_max))
     tables.write_parquet(per_universe, files.path("universes.parquet"))
-    table_files = list(paths)
-    jobs = [(figures.plot_memory_count_histograms, run.results, years, os.path.join(out_dir, f"mem_counts_{years}yr"))
-            for years in sorted({r.years for r in run.results})]
-    jobs.append((figures.plot_p_max_snr_mem, run.results, os.path.join(out_dir, "p_max_snr_mem")))
-    paths.extend(figures.draw_figures(jobs))
     record = run_record(run, options)
-    record["outputs"] = {os.path.basename(p): file_checksum(p) for p in table_files}
+    record["outputs"] = {os.path.basename(p): file_checksum(p) for p in paths}
     record["data_checksum"] = tables.data_checksum([summary, p_max, per_universe])
+    paths.extend(figure_paths())
     files.write_text("forecast.json", json.dumps(record, indent=1, sort_keys=True, default=_json_default) + "\n")
     return paths, tables.text_table(summary)
 
