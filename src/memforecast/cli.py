@@ -403,11 +403,26 @@ def _population_inputs(args):
         raise CliError(f"--years must be whole years >= 1, got {bad_years}")
     columns = parse_column_map(args.columns) if args.columns else None
     root = args.catalog or default_catalog_root()
-    models = load_models(root, names=getattr(args, "model", None), columns=columns, strict=args.strict)
-    years = sorted(set(args.years))
-    check_durations(models, years)
     specs = args.grid if isinstance(args.grid, list) else [args.grid]
-    args.grids = [_resolve_grid(spec, getattr(args, "build_missing", False)) for spec in specs]
+    build_missing = getattr(args, "build_missing", False)
+    # the grids load on a thread while the catalogues are read (both mostly outside the GIL); a
+    # catalogue error still comes first, as in a serial read; a grid that must be built is built after
+    grids = None
+    if not build_missing:
+        from concurrent.futures import ThreadPoolExecutor
+
+        loader = ThreadPoolExecutor(max_workers=1, thread_name_prefix="memforecast-grid-load")
+        grids = loader.submit(lambda: [_resolve_grid(spec) for spec in specs])
+        loader.shutdown(wait=False)
+    try:
+        models = load_models(root, names=getattr(args, "model", None), columns=columns, strict=args.strict)
+        years = sorted(set(args.years))
+        check_durations(models, years)
+    except BaseException:
+        if grids is not None:
+            grids.cancel() or grids.exception()  # let the loader finish before the error propagates
+        raise
+    args.grids = grids.result() if grids is not None else [_resolve_grid(spec, True) for spec in specs]
     for message in shared_file_warnings(models, years):
         _print_warning(args.command, message)
     return root, columns, models, args.grids[0][1]
@@ -472,8 +487,7 @@ def _run_forecast(args):
     from tqdm import tqdm
 
     from .forecast import run_forecasts
-    from .report.figures import prepare_drawing
-    from .report.outputs import write_forecast
+    from .report.outputs import prepare_writing, write_forecast
 
     if args.orderings < 1:
         raise CliError(f"--orderings must be >= 1, got {args.orderings}")
@@ -493,7 +507,7 @@ def _run_forecast(args):
     try:
         # while the models' processes work, this one sets up the figure drawing that follows
         run = run_forecasts(models, grid, years, args.universes, args.seed, args.bf_noise, args.orderings,
-                            progress=progress, while_waiting=prepare_drawing)
+                            progress=progress, while_waiting=prepare_writing)
     finally:
         bar.close()
     options = _forecast_options(args, root, columns, models, years)

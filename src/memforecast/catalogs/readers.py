@@ -459,7 +459,9 @@ def read_parquet_columns(path, columns=None):
     import pyarrow.parquet as pq
 
     try:
-        schema = pq.read_schema(path)
+        # one file, opened once (read_table would set up pyarrow.dataset for it)
+        parquet_file = pq.ParquetFile(path)
+        schema = parquet_file.schema_arrow
     except Exception as error:  # pyarrow raises several types for damaged files
         raise CatalogueError(f"{path}: not a readable Parquet file ({error})") from None
     names = list(schema.names)
@@ -473,7 +475,7 @@ def read_parquet_columns(path, columns=None):
                                  "store one integer or floating-point value per event (vector spins as "
                                  "chi1x chi1y chi1z)")
     try:
-        table = pq.read_table(path, columns=sorted({sources[name][1] for name in used}))
+        table = parquet_file.read(columns=sorted({sources[name][1] for name in used}))
     except Exception as error:
         raise CatalogueError(f"{path}: not a readable Parquet file ({error})") from None
     meta = {}

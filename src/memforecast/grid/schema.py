@@ -96,8 +96,8 @@ def to_arrow(columns):
 def from_arrow(table):
     """Data columns as numpy arrays from an Arrow table."""
     out = {}
-    for name in ("q", "chi1z", "chi2z", "log10_mass"):
-        out[name] = table.column(name).to_numpy().astype(np.float64)
+    for name in ("q", "chi1z", "chi2z", "log10_mass"):  # (combined first: ChunkedArray.to_numpy imports pandas)
+        out[name] = table.column(name).combine_chunks().to_numpy().astype(np.float64)
     for name, dtype in (("log_norm", np.float64), ("gram_ae", np.float32), ("gram_t", np.float32)):
         column = table.column(name).combine_chunks()
         width = column.type.list_size
@@ -146,7 +146,7 @@ def read_grid(path):
     if not os.path.isfile(path):
         raise GridFileError(f"no grid file at {path!r}")
     try:
-        table = pq.read_table(path)
+        table = pq.ParquetFile(path, pre_buffer=True).read()  # (read_table would import pandas)
     except Exception as error:  # pyarrow raises several types for broken files
         raise GridFileError(
             f"{path!r} is not a readable Parquet file ({error}); it may be truncated or corrupt: rebuild it with "

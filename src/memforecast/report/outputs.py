@@ -72,6 +72,15 @@ class OutputFiles:
             handle.write(text)
 
 
+def prepare_writing():
+    """Set up, ahead of :func:`write_forecast`, what it needs on first use: matplotlib for the figures
+    (:func:`memforecast.report.figures.prepare_drawing`) and pandas for the tables. The CLI runs it
+    while the models' processes work."""
+    import pandas  # noqa: F401
+
+    figures.prepare_drawing()
+
+
 def write_forecast(run, out_dir, options):
     """Write the tables, figures and JSON record of ``run`` into ``out_dir``.
 
