@@ -147,6 +147,17 @@ def _study_at(rng, projection, snr_ref, shape, scale, n_realisations, with_memor
     return (scale * out + (half_power if with_memory else -half_power)) / LN10
 
 
+def _one_blas_thread():
+    """A context holding BLAS to one thread (threadpoolctl), or doing nothing where it is not installed."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover - threadpoolctl comes with the waveform extras
+        import contextlib
+
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1, user_api="blas")
+
+
 def run_noise_study(channels, distance_mpc, n_realisations=5000, seed=0, snr_mem_series=DEFAULT_SNR_MEM_SERIES,
                     distances_mpc=None, progress=None):
     """Monte Carlo of Delta log10 L over noise realisations and a series of distances.
@@ -187,18 +198,31 @@ def run_noise_study(channels, distance_mpc, n_realisations=5000, seed=0, snr_mem
     streams = np.random.SeedSequence(int(seed)).spawn(len(distances) + 1)
     samples = np.empty((len(distances), n_realisations))
     projection = _memory_projection(channels)
-    for i, d in enumerate(distances):
+
+    def study(i):  # each distance has its own stream, so the distances can run on threads
         samples[i] = _study_at(np.random.default_rng(streams[i]), projection, snr_ref, channels.psd.shape,
-                               distance_mpc / d, n_realisations, True)
-        if progress is not None:
-            progress(1)
+                               distance_mpc / distances[i], n_realisations, True)
+
+    # numpy's normal generator and the projection release the GIL; BLAS is held to one thread
+    # per projection (its own threads would only spin beside ours; each output is one dot
+    # product either way, so the numbers do not change)
+    from concurrent.futures import ThreadPoolExecutor
+
+    from .grid.threads import get_threads
+
+    with _one_blas_thread(), ThreadPoolExecutor(max_workers=max(1, min(get_threads(), len(distances))),
+                                                thread_name_prefix="memforecast-bf-noise") as pool:
+        null_distance = distance_mpc * snr_ref / NULL_SNR_MEM
+        null = pool.submit(_study_at, np.random.default_rng(streams[-1]), projection, snr_ref, channels.psd.shape,
+                           distance_mpc / null_distance, n_realisations, False)
+        for _ in pool.map(study, range(len(distances))):
+            if progress is not None:
+                progress(1)
+        null = null.result()
     snr_mem = snr_ref * distance_mpc / distances
     mean, sd = samples.mean(axis=1), samples.std(axis=1, ddof=1)
     slope, slope_err = fit_through_origin(snr_mem ** 2, mean, sd / math.sqrt(n_realisations))
     coefficient, coefficient_err = fit_through_origin(snr_mem, sd, sd / math.sqrt(2.0 * (n_realisations - 1)))
-    null_distance = distance_mpc * snr_ref / NULL_SNR_MEM
-    null = _study_at(np.random.default_rng(streams[-1]), projection, snr_ref, channels.psd.shape,
-                     distance_mpc / null_distance, n_realisations, False)
     rate = float(np.mean(null > 2.0))
     predicted = false_detection_prediction(NULL_SNR_MEM)
     return NoiseStudy(distances_mpc=distances, snr_mem=snr_mem, delta_log10_l=samples, null_distance_mpc=null_distance,

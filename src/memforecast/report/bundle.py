@@ -259,6 +259,7 @@ def map_sections(index, grid, map_points):
     dblock = ["## Detectability maps", "", f"P(log10 B > 2) with log10 B ~ Normal(SNR_mem^2 / (2 ln 10), sd): {spreads}.",
               ""]
     n_x, n_y = map_points
+    jobs = []  # the figures, drawn together at the end (several processes at once)
     for y_axis in maps.Y_AXES:
         wmap = maps.waterfall(y_axis, grid=grid, n_mass=n_x, n_y=n_y, bf_noise="gaussian")
         plane = (f"detector-frame mass and q, d_L = {_number(wmap.fixed['distance_mpc'])} Mpc" if y_axis == "q"
@@ -276,12 +277,13 @@ def map_sections(index, grid, map_points):
 
         for quantity in ("snr_mem", "snr_tot"):
             stem = os.path.join(wdir, f"waterfall_{quantity}_mass_{y_axis}")
-            figures.plot_waterfall(wmap, quantity, stem)
+            jobs.append((figures.plot_waterfall, wmap, quantity, stem))
             wblock.append(index.figure(stem, f"{quantity} over {plane}", how(quantity)))
         for model in DETECTABILITY_MODELS:
             stem = os.path.join(ddir, f"waterfall_p_detect_mass_{y_axis}_{model}")
-            figures.plot_waterfall(wmap.with_bf_noise(model), "p_detect", stem)
+            jobs.append((figures.plot_waterfall, wmap.with_bf_noise(model), "p_detect", stem))
             dblock.append(index.figure(stem, f"P(log10 B > 2), {model} spread, over {plane}", how("p_detect", model)))
+    figures.draw_figures(jobs)
     return "\n".join(wblock) + "\n\n" + "\n".join(dblock)
 
 
