@@ -95,3 +95,18 @@ def test_linear_shortcut_equals_regenerated_residuals():
         residual = noise + c.memory * scale if with_memory else noise
         direct = bfnoise.delta_log10_likelihood(residual, c.memory * scale, c.psd, c.weights_hz)
         np.testing.assert_allclose(fast, direct, rtol=1e-9, atol=1e-9 * np.abs(direct).max())
+
+
+def test_study_does_not_depend_on_the_number_of_threads():
+    """The distances run on threads, each with its own stream: 1 and 2 threads give the same numbers."""
+    from memforecast.grid import set_threads
+
+    c = toy_channels(np.random.default_rng(4))
+    studies = []
+    try:
+        for threads in (1, 2):
+            set_threads(threads)
+            studies.append(bfnoise.run_noise_study(c, 1000.0, n_realisations=300, seed=11).to_dict())
+    finally:
+        set_threads(None)
+    assert studies[0] == studies[1]
