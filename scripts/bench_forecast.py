@@ -12,7 +12,9 @@ forecast with the previous stage-2 kernel (memforecast.grid.reference: one draw 
 time, one thread) in place of SNRGrid.evaluate, and a check that both give the same
 per-universe counts.  Target: under 6 s per run on this machine, >= 2.5x the previous.
 The whole process (interpreter start, imports, cache loads) adds about 1-2 s: time it
-with an external timer for that figure.
+with an external timer for that figure.  The models run in parallel processes (each with
+its share of the lookup threads), so the stage times are summed over processes: process-
+seconds, not wall time.
 """
 
 import argparse

@@ -81,6 +81,8 @@ def main():
     tot, mem = grid.evaluate(prepared, event, **extrinsic)
     ref_tot, ref_mem = reference.evaluate(grid, prepared, event, **extrinsic)
     diff = max(np.nanmax(np.abs(tot / ref_tot - 1)), np.nanmax(np.abs(mem / ref_mem - 1)))
+    loud = (ref_tot > 1) & (ref_mem > 1)
+    diff_loud = max(np.max(np.abs(tot[loud] / ref_tot[loud] - 1)), np.max(np.abs(mem[loud] / ref_mem[loud] - 1)))
     order = rng.permutation(args.draws)
     shuffled = {k: v[order] for k, v in extrinsic.items()}
     wall_random, _ = best_of(lambda: grid.evaluate(prepared, event[order], **shuffled))
@@ -108,7 +110,8 @@ def main():
     # packed Hermitian form: 4 FMA (8 flops) per stored off-diagonal entry and channel column
     form_flops = 8 * (2 * dim_ae * (dim_ae - 1) // 2 + dim_t * (dim_t - 1) // 2) + 6 * (2 * dim_ae + dim_t)
     previous_flops = 8 * (2 * dim_ae * 24 + dim_t * 16)  # full padded Q x of the previous kernel
-    pre_flops = 20 * (2 * dim_ae + dim_t) + 60 * grid.sky[0].shape[2] // 2 + 400  # gamma, sky lookup, trig
+    # coefficients (8 per slot-channel), sky lookup (8 rows x 4-term sums), mode factors, geometry
+    pre_flops = 8 * (2 * dim_ae + dim_t) + 8 * grid.sky[0].shape[2] + 20 * grid.mode_m.size + 250
     bytes_event = prepared.gram_ae[0].nbytes + prepared.gram_t[0].nbytes
     table_bytes = 16 * (grid.gram_ae.shape[-1] + grid.gram_t.shape[-1]) * 4
     one, many, previous = rates[1], rates[all_threads], rates["previous"]
@@ -119,7 +122,8 @@ def main():
     print(f"  previous kernel, 1 thread:    {previous[0]:.3g} draws/s wall, {previous[1]:.3g} per CPU-second")
     print(f"  speed-up on one thread: {one[0] / previous[0]:.2f}x wall, {one[1] / previous[1]:.2f}x CPU (target 4x); "
           f"all threads {many[0] / previous[0]:.2f}x wall")
-    print(f"  largest relative SNR difference to the previous kernel (float32 sums in another order): {diff:.2g}")
+    print(f"  largest relative SNR difference to the previous kernel (float32 preamble and sums): {diff_loud:.2g} "
+          f"where both SNRs > 1; {diff:.2g} over all draws (at SNRs far below any threshold)")
     print(f"  same draws in random event order (reordered first): {args.draws / wall_random:.3g} draws/s")
     print(f"per draw: {form_flops} flops in the Hermitian forms (the previous Q x: {previous_flops}) + ~{pre_flops} "
           f"scalar-ish flops of geometry, sky lookup and coefficients; the forms alone at the float32 peak of one "
