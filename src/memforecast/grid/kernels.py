@@ -25,6 +25,12 @@ from .layout import packed_row_start
 #: Draws of one event contracted together: their coefficient vectors form the columns of
 #: one (D, n_channels * DRAW_BLOCK) matrix that every packed Gram entry multiplies.
 DRAW_BLOCK = 32
+#: Columns of the A/E and T coefficient matrices: channel ``c`` of draw ``b`` is column
+#: ``c * DRAW_BLOCK + b``. The forms always contract every column (a partial block's last columns
+#: hold an earlier block's numbers and are not read back), so that numba compiles them for a
+#: fixed, known width (:func:`hermitian_forms` takes it as a literal).
+AE_COLUMNS = 2 * DRAW_BLOCK
+T_COLUMNS = DRAW_BLOCK
 
 
 class IntrinsicTables(NamedTuple):
@@ -406,7 +412,7 @@ def _block_coefficients(group, al_re, al_im, be_re, be_im, u_re, u_im, n, g_re, 
 
     Slot ``s`` is mode ``j = slot_mode[s]`` times sky basis function ``slot_rank[s]``; ``U+``,
     ``Ux`` of channel ``c`` are rows ``kp``, ``kp + rank`` of ``u``.  Channel ``c`` of draw ``b``
-    goes to column ``c * n + b`` of ``g_re``, ``g_im`` (slots along the rows).
+    goes to column ``c * DRAW_BLOCK + b`` of ``g_re``, ``g_im`` (slots along the rows).
     """
     rank = group.rank
     for c in range(group.n_channels):
@@ -415,8 +421,8 @@ def _block_coefficients(group, al_re, al_im, be_re, be_im, u_re, u_im, n, g_re, 
             j = group.slot_mode[s]
             kp = base + group.slot_rank[s]
             kx = kp + rank
-            out_re = g_re[s, c * n:(c + 1) * n]
-            out_im = g_im[s, c * n:(c + 1) * n]
+            out_re = g_re[s, c * DRAW_BLOCK:c * DRAW_BLOCK + n]
+            out_im = g_im[s, c * DRAW_BLOCK:c * DRAW_BLOCK + n]
             up_re, up_im, ux_re, ux_im = u_re[kp], u_im[kp], u_re[kx], u_im[kx]
             ar, ai, br, bi = al_re[j], al_im[j], be_re[j], be_im[j]
             for b in range(n):
@@ -436,8 +442,11 @@ def hermitian_forms(packed, dim, memory_start, g_re, g_im, n_columns, acc_re, ac
     the last slot down, so after row ``memory_start`` the partial sum is the
     memory-only form (memory slots are the last ones).  float32 throughout
     (rounding Q to float32 costs < 1e-7 of SNR^2); the order of every sum is
-    fixed.  ``acc_re``, ``acc_im`` are scratch of at least as many columns.
+    fixed.  ``acc_re``, ``acc_im`` are scratch of at least as many columns.  ``n_columns`` must be
+    a compile-time constant (a literal): each width gets its own machine code, with the loops
+    over columns laid out for it (1.4x faster than a run-time width).
     """
+    n_columns = numba.literally(n_columns)
     n_upper = dim * (dim + 1) // 2
     two = np.float32(2.0)
     zero = np.float32(0.0)
@@ -487,13 +496,19 @@ def draw_blocks(event, block):
 
 @numba.njit(cache=True, **NOALIAS)
 def _contract_group(group, packed, g_re, g_im, n_draws, acc_re, acc_im, total, memory, out_tot, out_mem):
-    """Add a group's SNR^2 (summed over its channels) of ``n_draws`` draws to ``out_tot``, ``out_mem``."""
-    hermitian_forms(packed, group.slot_mode.size, group.memory_start, g_re, g_im, group.n_channels * n_draws,
-                    acc_re, acc_im, total, memory)
+    """Add a group's SNR^2 (summed over its channels) of ``n_draws`` draws to ``out_tot``, ``out_mem``.
+
+    The forms run over all :data:`AE_COLUMNS` (two channels) or :data:`T_COLUMNS` (one) columns."""
+    if group.n_channels == 2:
+        hermitian_forms(packed, group.slot_mode.size, group.memory_start, g_re, g_im, AE_COLUMNS, acc_re, acc_im,
+                        total, memory)
+    else:
+        hermitian_forms(packed, group.slot_mode.size, group.memory_start, g_re, g_im, T_COLUMNS, acc_re, acc_im,
+                        total, memory)
     for c in range(group.n_channels):
         for b in range(n_draws):
-            out_tot[b] += total[c * n_draws + b]
-            out_mem[b] += memory[c * n_draws + b]
+            out_tot[b] += total[c * DRAW_BLOCK + b]
+            out_mem[b] += memory[c * DRAW_BLOCK + b]
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", **NOALIAS)
