@@ -357,7 +357,7 @@ def _block_sky(tables, lon_r, lat_r, n, rows_re, rows_im, u_re, u_im):
         for k in range(n_k):
             out_im[k] = v00 * a_im[k] + v10 * b_im[k] + v01 * c_im[k] + v11 * d_im[k]
     for k in range(n_k):
-        for b in range(n):
+        for b in range(DRAW_BLOCK):  # every column (fixed width; a partial block's extra ones are not read)
             u_re[k, b] = rows_re[b, k]
             u_im[k, b] = rows_im[b, k]
 
@@ -393,7 +393,7 @@ def _block_mode_factors(tables, inclination, phase, c2, s2, start, n, cell, frac
         p_row = tables.harm_p[j]
         x_row = tables.harm_x[j]
         m = np.int64(tables.mode_m[j])
-        for b in range(n):
+        for b in range(DRAW_BLOCK):  # every column (fixed width; a partial block's extra ones are not read)
             i = cell[b]
             fr = frac[b]
             hp = (1.0 - fr) * p_row[i] + fr * p_row[i + 1]
@@ -421,11 +421,11 @@ def _block_coefficients(group, al_re, al_im, be_re, be_im, u_re, u_im, n, g_re, 
             j = group.slot_mode[s]
             kp = base + group.slot_rank[s]
             kx = kp + rank
-            out_re = g_re[s, c * DRAW_BLOCK:c * DRAW_BLOCK + n]
-            out_im = g_im[s, c * DRAW_BLOCK:c * DRAW_BLOCK + n]
+            out_re = g_re[s, c * DRAW_BLOCK:(c + 1) * DRAW_BLOCK]
+            out_im = g_im[s, c * DRAW_BLOCK:(c + 1) * DRAW_BLOCK]
             up_re, up_im, ux_re, ux_im = u_re[kp], u_im[kp], u_re[kx], u_im[kx]
             ar, ai, br, bi = al_re[j], al_im[j], be_re[j], be_im[j]
-            for b in range(n):
+            for b in range(DRAW_BLOCK):  # every column (a fixed width vectorises better); see AE_COLUMNS
                 out_re[b] = ar[b] * up_re[b] - ai[b] * up_im[b] + br[b] * ux_re[b] - bi[b] * ux_im[b]
                 out_im[b] = ar[b] * up_im[b] + ai[b] * up_re[b] + br[b] * ux_im[b] + bi[b] * ux_re[b]
 
@@ -533,20 +533,21 @@ def evaluate_draws(tables, prep_ae, prep_t, blocks, event, distance, inclination
     width = 2 * DRAW_BLOCK
     lon_r = np.empty(DRAW_BLOCK)
     lat_r = np.empty(DRAW_BLOCK)
-    c2 = np.empty(DRAW_BLOCK)
-    s2 = np.empty(DRAW_BLOCK)
-    sky_rows_re = np.empty((DRAW_BLOCK, n_sky), dtype=np.float32)
-    sky_rows_im = np.empty((DRAW_BLOCK, n_sky), dtype=np.float32)
-    u_re = np.empty((n_sky, DRAW_BLOCK), dtype=np.float32)
-    u_im = np.empty((n_sky, DRAW_BLOCK), dtype=np.float32)
-    cell = np.empty(DRAW_BLOCK, dtype=np.int64)
-    frac = np.empty(DRAW_BLOCK)
-    pw_re = np.empty((max_m + 1, DRAW_BLOCK))
-    pw_im = np.empty((max_m + 1, DRAW_BLOCK))
-    al_re = np.empty((n_modes, DRAW_BLOCK), dtype=np.float32)
-    al_im = np.empty((n_modes, DRAW_BLOCK), dtype=np.float32)
-    be_re = np.empty((n_modes, DRAW_BLOCK), dtype=np.float32)
-    be_im = np.empty((n_modes, DRAW_BLOCK), dtype=np.float32)
+    # zeroed, because the fixed-width loops also read a partial block's unused columns
+    c2 = np.zeros(DRAW_BLOCK)
+    s2 = np.zeros(DRAW_BLOCK)
+    sky_rows_re = np.zeros((DRAW_BLOCK, n_sky), dtype=np.float32)
+    sky_rows_im = np.zeros((DRAW_BLOCK, n_sky), dtype=np.float32)
+    u_re = np.zeros((n_sky, DRAW_BLOCK), dtype=np.float32)
+    u_im = np.zeros((n_sky, DRAW_BLOCK), dtype=np.float32)
+    cell = np.zeros(DRAW_BLOCK, dtype=np.int64)
+    frac = np.zeros(DRAW_BLOCK)
+    pw_re = np.zeros((max_m + 1, DRAW_BLOCK))
+    pw_im = np.zeros((max_m + 1, DRAW_BLOCK))
+    al_re = np.zeros((n_modes, DRAW_BLOCK), dtype=np.float32)
+    al_im = np.zeros((n_modes, DRAW_BLOCK), dtype=np.float32)
+    be_re = np.zeros((n_modes, DRAW_BLOCK), dtype=np.float32)
+    be_im = np.zeros((n_modes, DRAW_BLOCK), dtype=np.float32)
     g_ae_re = np.zeros((tables.ae.slot_mode.size, width), dtype=np.float32)
     g_ae_im = np.zeros_like(g_ae_re)
     g_t_re = np.zeros((tables.t.slot_mode.size, width), dtype=np.float32)
