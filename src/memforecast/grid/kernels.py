@@ -381,14 +381,17 @@ def _block_mode_factors(tables, inclination, phase, c2, s2, start, n, cell, frac
         i = min(np.int64(math.floor(x)), n_iota - 2)
         cell[b] = i
         frac[b] = x - i
+    # e^{-i m phi'} by recurrence in m, each step vectorised over the draws (pw[1] holds e^{-i phi'})
     for b in range(n):
         s1p, c1p = _sincos(0.5 * math.pi - phase[start + b])
-        s1p = -s1p
         pw_re[0, b] = 1.0
         pw_im[0, b] = 0.0
-        for m in range(1, pw_re.shape[0]):
-            pw_re[m, b] = pw_re[m - 1, b] * c1p - pw_im[m - 1, b] * s1p
-            pw_im[m, b] = pw_re[m - 1, b] * s1p + pw_im[m - 1, b] * c1p
+        pw_re[1, b] = c1p
+        pw_im[1, b] = -s1p
+    for m in range(2, pw_re.shape[0]):
+        for b in range(n):
+            pw_re[m, b] = pw_re[m - 1, b] * pw_re[1, b] - pw_im[m - 1, b] * pw_im[1, b]
+            pw_im[m, b] = pw_re[m - 1, b] * pw_im[1, b] + pw_im[m - 1, b] * pw_re[1, b]
     for j in range(tables.mode_m.size):
         p_row = tables.harm_p[j]
         x_row = tables.harm_x[j]
@@ -542,8 +545,8 @@ def evaluate_draws(tables, prep_ae, prep_t, blocks, event, distance, inclination
     u_im = np.zeros((n_sky, DRAW_BLOCK), dtype=np.float32)
     cell = np.zeros(DRAW_BLOCK, dtype=np.int64)
     frac = np.zeros(DRAW_BLOCK)
-    pw_re = np.zeros((max_m + 1, DRAW_BLOCK))
-    pw_im = np.zeros((max_m + 1, DRAW_BLOCK))
+    pw_re = np.zeros((max(max_m, 1) + 1, DRAW_BLOCK))  # rows m = 0 .. max_m (at least 0 and 1)
+    pw_im = np.zeros((max(max_m, 1) + 1, DRAW_BLOCK))
     al_re = np.zeros((n_modes, DRAW_BLOCK), dtype=np.float32)
     al_im = np.zeros((n_modes, DRAW_BLOCK), dtype=np.float32)
     be_re = np.zeros((n_modes, DRAW_BLOCK), dtype=np.float32)
