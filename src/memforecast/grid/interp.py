@@ -189,7 +189,8 @@ class SNRGrid:
             _packed_mode_pairs(self.layouts["AE"]), _packed_mode_pairs(self.layouts["T"]))
         rank_ae, rank_t = self.sky_ranks
         self.extrinsic_tables = kernels.ExtrinsicTables(
-            self.mode_m, self.iota_axis, self.harm_p, self.harm_x, *self.sky, self.dlon, self.lat0, self.dlat,
+            self.mode_m, self.iota_axis, self.harm_p, self.harm_x, *self.sky,
+            np.ascontiguousarray(np.concatenate(self.sky, axis=2)), self.dlon, self.lat0, self.dlat,
             self.rotation_times, self.rotations, self.period,
             _group_tables(self.layouts["AE"], sky_offset=0, rank=rank_ae, n_channels=2),
             _group_tables(self.layouts["T"], sky_offset=4 * rank_ae, rank=rank_t, n_channels=1))

@@ -77,6 +77,7 @@ class ExtrinsicTables(NamedTuple):
     harm_x: np.ndarray
     sky_re: np.ndarray
     sky_im: np.ndarray
+    sky_rows: np.ndarray
     dlon: float
     lat0: float
     dlat: float
@@ -333,33 +334,31 @@ def sky_cell(dlon, lat0, dlat, n_lon, n_lat, lon, lat):
 
 
 @numba.njit(cache=True, error_model="numpy", **NOALIAS)
-def _block_sky(tables, lon_r, lat_r, n, rows_re, rows_im, u_re, u_im):
+def _block_sky(tables, lon_r, lat_r, n, rows, u_re, u_im):
     """Bilinear lookup of the flattened sky coefficients at each draw's (lon_r, lat_r): ``u[k, b]`` (float32).
 
-    Each draw's four corner rows are contiguous in the (float32) table, so the weighted sum
-    runs along the rows into ``rows[b, k]``, vectorised over k, with the weights rounded to
-    float32; one transpose then gives the layout that the coefficient step reads along draws.
+    ``tables.sky_rows[lon, lat]`` holds a node's real parts, then its imaginary parts, so each
+    draw's four corners are four contiguous rows: the weighted sum runs along them into
+    ``rows[b, :]``, vectorised, with the weights rounded to float32; one transpose then gives
+    the layout that the coefficient step reads along draws.
     """
-    sky_re, sky_im = tables.sky_re, tables.sky_im
-    n_lon = sky_re.shape[0]
-    n_lat = sky_re.shape[1]
-    n_k = sky_re.shape[2]
+    table = tables.sky_rows
+    n_lon = table.shape[0]
+    n_lat = table.shape[1]
+    width = table.shape[2]
+    n_k = width // 2
     for b in range(n):
         i0, i1, j, w00, w10, w01, w11 = sky_cell(tables.dlon, tables.lat0, tables.dlat, n_lon, n_lat, lon_r[b],
                                                  lat_r[b])
         v00, v10, v01, v11 = np.float32(w00), np.float32(w10), np.float32(w01), np.float32(w11)
-        a_re, b_re, c_re, d_re = sky_re[i0, j], sky_re[i1, j], sky_re[i0, j + 1], sky_re[i1, j + 1]
-        a_im, b_im, c_im, d_im = sky_im[i0, j], sky_im[i1, j], sky_im[i0, j + 1], sky_im[i1, j + 1]
-        out_re = rows_re[b]
-        out_im = rows_im[b]
-        for k in range(n_k):
-            out_re[k] = v00 * a_re[k] + v10 * b_re[k] + v01 * c_re[k] + v11 * d_re[k]
-        for k in range(n_k):
-            out_im[k] = v00 * a_im[k] + v10 * b_im[k] + v01 * c_im[k] + v11 * d_im[k]
+        a, c, d, e = table[i0, j], table[i1, j], table[i0, j + 1], table[i1, j + 1]
+        out = rows[b]
+        for k in range(width):
+            out[k] = v00 * a[k] + v10 * c[k] + v01 * d[k] + v11 * e[k]
     for k in range(n_k):
         for b in range(DRAW_BLOCK):  # every column (fixed width; a partial block's extra ones are not read)
-            u_re[k, b] = rows_re[b, k]
-            u_im[k, b] = rows_im[b, k]
+            u_re[k, b] = rows[b, k]
+            u_im[k, b] = rows[b, n_k + k]
 
 
 @numba.njit(cache=True, error_model="numpy", **NOALIAS)
@@ -539,8 +538,7 @@ def evaluate_draws(tables, prep_ae, prep_t, blocks, event, distance, inclination
     # zeroed, because the fixed-width loops also read a partial block's unused columns
     c2 = np.zeros(DRAW_BLOCK)
     s2 = np.zeros(DRAW_BLOCK)
-    sky_rows_re = np.zeros((DRAW_BLOCK, n_sky), dtype=np.float32)
-    sky_rows_im = np.zeros((DRAW_BLOCK, n_sky), dtype=np.float32)
+    sky_rows = np.zeros((DRAW_BLOCK, 2 * n_sky), dtype=np.float32)
     u_re = np.zeros((n_sky, DRAW_BLOCK), dtype=np.float32)
     u_im = np.zeros((n_sky, DRAW_BLOCK), dtype=np.float32)
     cell = np.zeros(DRAW_BLOCK, dtype=np.int64)
@@ -571,7 +569,7 @@ def evaluate_draws(tables, prep_ae, prep_t, blocks, event, distance, inclination
                 out_mem[d] = np.nan
             continue
         _block_geometry(tables, t_c, lon, lat, psi, start, n, lon_r, lat_r, c2, s2)
-        _block_sky(tables, lon_r, lat_r, n, sky_rows_re, sky_rows_im, u_re, u_im)
+        _block_sky(tables, lon_r, lat_r, n, sky_rows, u_re, u_im)
         _block_mode_factors(tables, inclination, phase, c2, s2, start, n, cell, frac, pw_re, pw_im, al_re, al_im,
                             be_re, be_im)
         _block_coefficients(tables.ae, al_re, al_im, be_re, be_im, u_re, u_im, n, g_ae_re, g_ae_im)
