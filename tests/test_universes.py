@@ -201,3 +201,22 @@ def test_distance_nodes_cache_round_trips_and_refuses_a_damaged_file(tmp_path, m
         handle.write(b"not a numpy file")
     np.testing.assert_array_equal(params.comoving_distance_nodes(), computed)
     np.testing.assert_array_equal(np.load(path), computed)  # and rewritten
+
+
+def test_distance_table_evaluates_scipys_spline_bit_for_bit(tmp_path, monkeypatch):
+    """The cached spline coefficients, summed as scipy's PPoly does, give CubicSpline's values exactly
+    (nodes, edges and 10^5 random redshifts), so a forecast needs no scipy import."""
+    from scipy.interpolate import CubicSpline
+
+    from memforecast import params
+
+    monkeypatch.setenv("MEMFORECAST_CACHE", str(tmp_path))
+    nodes = params._distance_table_nodes()
+    spline = CubicSpline(nodes, params.comoving_distance_nodes(use_cache=False))
+    np.testing.assert_array_equal(params.comoving_distance_spline(), spline.c)
+    np.testing.assert_array_equal(params.comoving_distance_spline(), spline.c)  # read back from the cache
+    rng = np.random.default_rng(8)
+    z = np.concatenate([rng.uniform(0, 20, 50000), 10 ** rng.uniform(-8, 2, 50000), np.expm1(nodes[:20]),
+                        np.expm1(nodes[-3:]), [0.0, params.DISTANCE_TABLE_Z_MAX]])
+    z = z[z <= params.DISTANCE_TABLE_Z_MAX]
+    np.testing.assert_array_equal(params.distance_from_redshift_table(z), (1 + z) * spline(np.log1p(z)))

@@ -201,48 +201,84 @@ def _distance_table_nodes():
     return np.linspace(0.0, math.log1p(DISTANCE_TABLE_Z_MAX), DISTANCE_TABLE_NODES)
 
 
+def _cached_table(name, shape, compute, use_cache=True):
+    """A float64 table kept in ``resources.cache_dir()/tables/NAME.npy``, computed (and stored) when the file is
+    missing, unreadable or malformed; a cache that cannot be written is left out."""
+    from .resources import cache_dir
+
+    path = os.path.join(cache_dir(), "tables", f"{name}.npy")
+    if use_cache:
+        try:
+            table = np.load(path, allow_pickle=False)
+            if table.shape == shape and table.dtype == np.float64 and np.all(np.isfinite(table)):
+                return table
+        except (OSError, ValueError):
+            pass
+    table = np.ascontiguousarray(compute(), dtype=np.float64)
+    if use_cache:
+        try:
+            os.makedirs(os.path.dirname(path), exist_ok=True)
+            partial = f"{path[:-len('.npy')]}.{os.getpid()}.part.npy"  # written whole, then renamed
+            np.save(partial, table, allow_pickle=False)
+            os.replace(partial, path)
+        except OSError:
+            pass
+    return table
+
+
+def _table_name(kind, *packages):
+    from importlib.metadata import version
+
+    made_by = "_".join(f"{p}-{version(p)}" for p in packages)
+    return f"{kind}_Planck15_{made_by}_z{DISTANCE_TABLE_Z_MAX:g}_n{DISTANCE_TABLE_NODES}"
+
+
 def comoving_distance_nodes(use_cache=True):
     """astropy's Planck15 comoving distance [Mpc] at the nodes of :func:`distance_from_redshift_table`.
 
     astropy integrates each redshift on its own (0.1 s for the nodes, and 0.7 s to import
     astropy.cosmology), so the values are kept in ``resources.cache_dir()/tables``, in a file
     named after the astropy version that computed them; a later run reads the same numbers
-    back (tested bit for bit) instead of importing astropy. A missing, unreadable or
-    malformed file is recomputed; a cache that cannot be written is left out.
+    back (tested bit for bit) instead of importing astropy.
     """
-    from importlib.metadata import version
+    def compute():
+        import astropy.units as u
 
-    from .resources import cache_dir
+        return _cosmology().comoving_distance(np.expm1(_distance_table_nodes())).to_value(u.Mpc)
 
-    path = os.path.join(cache_dir(), "tables", f"comoving_distance_Planck15_astropy-{version('astropy')}_"
-                        f"z{DISTANCE_TABLE_Z_MAX:g}_n{DISTANCE_TABLE_NODES}.npy")
-    if use_cache:
-        try:
-            nodes = np.load(path, allow_pickle=False)
-            if nodes.shape == (DISTANCE_TABLE_NODES,) and nodes.dtype == np.float64 and np.all(np.isfinite(nodes)):
-                return nodes
-        except (OSError, ValueError):
-            pass
-    import astropy.units as u
+    return _cached_table(_table_name("comoving_distance", "astropy"), (DISTANCE_TABLE_NODES,), compute, use_cache)
 
-    nodes = np.ascontiguousarray(_cosmology().comoving_distance(np.expm1(_distance_table_nodes())).to_value(u.Mpc),
-                                 dtype=np.float64)
-    if use_cache:
-        try:
-            os.makedirs(os.path.dirname(path), exist_ok=True)
-            partial = f"{path[:-len('.npy')]}.{os.getpid()}.part.npy"  # written whole, then renamed
-            np.save(partial, nodes, allow_pickle=False)
-            os.replace(partial, path)
-        except OSError:
-            pass
-    return nodes
+
+def comoving_distance_spline(use_cache=True):
+    """Coefficients ``c[k, i]`` (shape (4, nodes - 1)) of scipy's ``CubicSpline`` through
+    :func:`comoving_distance_nodes` in ``x = ln(1 + z)``: on ``[x_i, x_{i+1}]``,
+    ``D_C = c[3] + c[2] s + c[1] s^2 + c[0] s^3`` with ``s = x - x_i``.
+
+    Cached like the nodes (the file is named after the astropy and scipy versions), so that a
+    forecast needs neither package to import; :func:`distance_from_redshift_table` evaluates it
+    with the same operations as scipy's ``PPoly`` (tested bit for bit).
+    """
+    def compute():
+        from scipy.interpolate import CubicSpline
+
+        return CubicSpline(_distance_table_nodes(), comoving_distance_nodes(use_cache)).c
+
+    return _cached_table(_table_name("comoving_distance_spline", "astropy", "scipy"), (4, DISTANCE_TABLE_NODES - 1),
+                         compute, use_cache)
 
 
 @functools.lru_cache(maxsize=1)
-def _comoving_distance_spline():
-    from scipy.interpolate import CubicSpline
+def _spline():
+    return _distance_table_nodes(), comoving_distance_spline()
 
-    return CubicSpline(_distance_table_nodes(), comoving_distance_nodes())
+
+def _comoving_distance_table(x):
+    """The spline of :func:`comoving_distance_spline` at ``x = ln(1 + z)`` in [0, x_max], as scipy's PPoly sums it."""
+    nodes, c = _spline()
+    i = np.clip(np.searchsorted(nodes, x, side="right") - 1, 0, nodes.size - 2)
+    s = x - nodes[i]
+    s2 = s * s
+    return ((c[3, i] + c[2, i] * s) + c[1, i] * s2) + c[0, i] * (s2 * s)
 
 
 def distance_from_redshift_table(z):
@@ -260,7 +296,7 @@ def distance_from_redshift_table(z):
     if np.any(~np.isfinite(z)) or np.any(z < 0):
         raise InputError(f"redshifts must be finite and >= 0, got {np.min(z)!r}..{np.max(z)!r}")
     flat = z.ravel()
-    d = (1.0 + flat) * _comoving_distance_spline()(np.log1p(flat))
+    d = (1.0 + flat) * _comoving_distance_table(np.log1p(flat))
     far = flat > DISTANCE_TABLE_Z_MAX
     if np.any(far):
         d[far] = distance_from_redshift(flat[far])
