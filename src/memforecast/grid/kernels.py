@@ -369,7 +369,7 @@ def _block_mode_factors(tables, inclination, phase, c2, s2, start, n, cell, frac
     ``gamma_{jn} = e^{-i m_j phi'} (U~+_n P_j + i U~x_n X_j)`` with the sky coefficients rotated
     by ``psi_eff`` (``U~+ = c U+ + s Ux``, ``U~x = -s U+ + c Ux``; ``c, s = cos, sin 2 psi_eff``)
     regroups as ``alpha_j = e^{-i m_j phi'} (c P_j - i s X_j)``, ``beta_j = e^{-i m_j phi'}
-    (s P_j + i c X_j)`` (physics.md, the grid's stage 2).  ``P_j(iota)``, ``X_j(iota)`` are linear
+    (s P_j + i c X_j)`` (docs/grid.md, Eqs. G3 and G3').  ``P_j(iota)``, ``X_j(iota)`` are linear
     in a fine table (each draw's cell found once); ``e^{-i m phi'}`` (``phi' = pi/2 - phase``)
     comes by recurrence in ``pw[m, b]``.  Computed in float64, stored as float32.
     """
@@ -410,7 +410,7 @@ def _block_mode_factors(tables, inclination, phase, c2, s2, start, n, cell, frac
 
 @numba.njit(cache=True, fastmath={"contract"}, error_model="numpy", **NOALIAS)
 def _block_coefficients(group, al_re, al_im, be_re, be_im, u_re, u_im, n, g_re, g_im):
-    """``gamma = alpha_j U+ + beta_j Ux`` (float32) of each draw, for each channel and slot of a group.
+    """``gamma = alpha_j U+ + beta_j Ux`` (docs/grid.md, Eq. G3'; float32) of each draw, for each channel and slot.
 
     Slot ``s`` is mode ``j = slot_mode[s]`` times sky basis function ``slot_rank[s]``; ``U+``,
     ``Ux`` of channel ``c`` are rows ``kp``, ``kp + rank`` of ``u``.  Channel ``c`` of draw ``b``
