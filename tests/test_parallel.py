@@ -33,3 +33,14 @@ def test_a_failing_child_raises_with_its_traceback():
     assert pending.result()[0] == 16
     with pytest.raises(RuntimeError, match="already collected"):
         pending.result()
+
+
+def test_one_thread_keeps_every_job_in_this_process():
+    from memforecast.grid import set_threads
+
+    try:
+        set_threads(1)
+        assert not parallel.forking()
+        assert all(pid == os.getpid() for _, pid in parallel.run_all([(_square_and_pid, x) for x in range(3)]))
+    finally:
+        set_threads(None)

@@ -7,7 +7,9 @@ child, which inherits the parent's data (only the result is pickled back), and
 the process that computed it.
 
 Forking is used on Linux only; elsewhere (macOS, where fork is unsafe with system
-frameworks, and Windows) the jobs run in the calling process, one after another.
+frameworks, and Windows) the jobs run in the calling process, one after another. One
+thread (``--threads 1`` or ``MEMFORECAST_THREADS=1``) also keeps every job in the calling
+process (:func:`forking`).
 """
 
 from __future__ import annotations
@@ -21,6 +23,15 @@ import traceback
 def can_fork():
     """Whether jobs may run in forked processes here (Linux)."""
     return sys.platform.startswith("linux") and hasattr(os, "fork")
+
+
+def forking():
+    """Whether work is spread over forked processes: on Linux, unless the threads are limited to one
+    (``--threads 1``, ``MEMFORECAST_THREADS=1``, ``memforecast.grid.set_threads(1)``), which keeps
+    everything in this process."""
+    from .grid import threads
+
+    return can_fork() and threads.get_threads() > 1
 
 
 class Pending:

@@ -171,7 +171,7 @@ def build_report(out_dir, grid, models, years=(4, 10), n_universes=1000, seed=0,
                                                        bf_noise, index.files, index.figure)
     # the noise study (single-threaded waveform code) runs in a second process beside the others
     background = {name: _start_section(index, stages[name]) for name in BACKGROUND_STAGES
-                  if name in stages and parallel.can_fork()}
+                  if name in stages and parallel.forking()}
     for name in background:
         step(f"{name} (in a second process)")
     timings, sections = {}, []

@@ -46,7 +46,7 @@ def draw_figures(jobs, processes=None):
     process draws it.
     """
     jobs = list(jobs)
-    if len(jobs) > 1 and parallel.can_fork():
+    if len(jobs) > 1 and parallel.forking():
         prepare_drawing()
     return [path for paths in parallel.run_all(jobs, processes) for path in paths]
 
@@ -56,7 +56,7 @@ def start_figures(jobs):
     waits for them and returns all their paths in job order; meanwhile this process can write
     other files. Without fork, the jobs run when that function is called."""
     jobs = list(jobs)
-    if len(jobs) > 1 and parallel.can_fork():
+    if len(jobs) > 1 and parallel.forking():
         prepare_drawing()
         pending = [parallel.start(job) for job in jobs]
         return lambda: [path for handle in pending for path in handle.result()]
