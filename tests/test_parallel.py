@@ -44,3 +44,18 @@ def test_one_thread_keeps_every_job_in_this_process():
         assert all(pid == os.getpid() for _, pid in parallel.run_all([(_square_and_pid, x) for x in range(3)]))
     finally:
         set_threads(None)
+
+
+def _bad_input(x):
+    from memforecast.catalogs.readers import CatalogueError
+
+    raise CatalogueError(f"year_{x:03d}.parquet: column 'z' is missing; name it with --columns")
+
+
+@pytest.mark.skipif(not parallel.can_fork(), reason="fork is used on Linux only")
+def test_bad_input_in_a_child_reaches_the_caller_as_the_same_error():
+    """An InputError keeps its class and one-line message (the CLI prints it and exits 2)."""
+    from memforecast.catalogs.readers import CatalogueError
+
+    with pytest.raises(CatalogueError, match=r"^year_007.parquet: column 'z' is missing"):
+        parallel.run_all([(_square_and_pid, 1), (_bad_input, 7)], processes=2)

@@ -45,7 +45,12 @@ class Pending:
         return getattr(self.job[0], "__name__", repr(self.job[0]))
 
     def result(self):
-        """The job's return value; a failure in the child raises :class:`RuntimeError` with its traceback."""
+        """The job's return value.
+
+        Bad input found in the child (:class:`memforecast.errors.InputError`) is raised here as it
+        was raised there, so that its one-line message reaches the user; any other failure raises
+        :class:`RuntimeError` with the child's traceback.
+        """
         if self.pid is None:
             function, *args = self.job
             return function(*args)
@@ -55,7 +60,12 @@ class Pending:
         name = self.name
         self.pid = None
         self.job = (_already_collected,)
-        status, value = pickle.loads(data) if data else ("error", "the process died without a result")
+        try:
+            status, value = pickle.loads(data) if data else ("error", "the process died without a result")
+        except Exception as error:  # e.g. an exception class that does not unpickle
+            status, value = "error", f"its result could not be read back ({error!r})"
+        if status == "input-error":
+            raise value
         if status != "ok":
             raise RuntimeError(f"{name} failed in its process:\n{value}")
         return value
@@ -79,15 +89,24 @@ def start(job, fork=True):
     if pid == 0:  # pragma: no cover - runs in the child, which leaves through os._exit
         os.close(read_end)
         code = 0
+        from .errors import InputError
+
         try:
             function, *args = job
             result = ("ok", function(*args))
+        except InputError as error:
+            result = ("input-error", error)
+            code = 1
         except BaseException:
             result = ("error", traceback.format_exc())
             code = 1
         try:
+            try:
+                payload = pickle.dumps(result)
+            except Exception:  # an exception or result that does not pickle: send its text
+                payload = pickle.dumps(("error", traceback.format_exc() if result[0] == "ok" else repr(result[1])))
             with os.fdopen(write_end, "wb") as handle:
-                handle.write(pickle.dumps(result))
+                handle.write(payload)
             sys.stdout.flush()
             sys.stderr.flush()
         finally:
