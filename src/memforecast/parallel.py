@@ -148,6 +148,6 @@ def run_all(jobs, processes=None, on_result=None, while_waiting=None):
         for _, handle in running:  # after a failure: collect the others, keep the first error
             try:
                 handle.result()
-            except RuntimeError:
+            except Exception:
                 pass
     return results

@@ -56,11 +56,11 @@ def start_figures(jobs):
     waits for them and returns all their paths in job order; meanwhile this process can write
     other files. Without fork, the jobs run when that function is called."""
     jobs = list(jobs)
-    if len(jobs) > 1 and parallel.forking():
+    fork = len(jobs) > 1 and parallel.forking()
+    if fork:
         prepare_drawing()
-        pending = [parallel.start(job) for job in jobs]
-        return lambda: [path for handle in pending for path in handle.result()]
-    return lambda: [path for function, *args in jobs for path in function(*args)]
+    pending = [parallel.start(job, fork=fork) for job in jobs]
+    return lambda: [path for handle in pending for path in handle.result()]
 
 
 @functools.lru_cache(maxsize=1)
