@@ -409,7 +409,7 @@ def _block_mode_factors(tables, inclination, phase, c2, s2, start, n, cell, frac
 
 
 @numba.njit(cache=True, fastmath={"contract"}, error_model="numpy", **NOALIAS)
-def _block_coefficients(group, al_re, al_im, be_re, be_im, u_re, u_im, n, g_re, g_im):
+def _block_coefficients(group, al_re, al_im, be_re, be_im, u_re, u_im, g_re, g_im):
     """``gamma = alpha_j U+ + beta_j Ux`` (docs/grid.md, Eq. G3'; float32) of each draw, for each channel and slot.
 
     Slot ``s`` is mode ``j = slot_mode[s]`` times sky basis function ``slot_rank[s]``; ``U+``,
@@ -572,8 +572,8 @@ def evaluate_draws(tables, prep_ae, prep_t, blocks, event, distance, inclination
         _block_sky(tables, lon_r, lat_r, n, sky_rows, u_re, u_im)
         _block_mode_factors(tables, inclination, phase, c2, s2, start, n, cell, frac, pw_re, pw_im, al_re, al_im,
                             be_re, be_im)
-        _block_coefficients(tables.ae, al_re, al_im, be_re, be_im, u_re, u_im, n, g_ae_re, g_ae_im)
-        _block_coefficients(tables.t, al_re, al_im, be_re, be_im, u_re, u_im, n, g_t_re, g_t_im)
+        _block_coefficients(tables.ae, al_re, al_im, be_re, be_im, u_re, u_im, g_ae_re, g_ae_im)
+        _block_coefficients(tables.t, al_re, al_im, be_re, be_im, u_re, u_im, g_t_re, g_t_im)
         sum_tot[:] = 0.0
         sum_mem[:] = 0.0
         _contract_group(tables.ae, prep_ae[e], g_ae_re, g_ae_im, n, acc_re, acc_im, total, memory, sum_tot, sum_mem)

@@ -196,7 +196,8 @@ def _quadratic2(q, ar, ai, br, bi, dim, pad, mem_start, work):
 
 @numba.njit(cache=True)
 def _coefficients(group, u_re, u_im, c2, s2, hp, hx, ph_re, ph_im, g_re, g_im):
-    """``gamma`` of one draw, channel c in row c of ``g_re``, ``g_im`` (see ``kernels._group_coefficients``)."""
+    """``gamma`` of one draw, channel c in row c of ``g_re``, ``g_im``: Eq. G3 of docs/grid.md as written
+    (``kernels._block_coefficients`` uses its regrouping, G3')."""
     rank = group.rank
     for c in range(group.n_channels):
         base = group.sky_offset + 2 * c * rank
