@@ -147,17 +147,6 @@ def _study_at(rng, projection, snr_ref, shape, scale, n_realisations, with_memor
     return (scale * out + (half_power if with_memory else -half_power)) / LN10
 
 
-def _one_blas_thread():
-    """A context holding BLAS to one thread (threadpoolctl), or doing nothing where it is not installed."""
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # pragma: no cover - threadpoolctl comes with the waveform extras
-        import contextlib
-
-        return contextlib.nullcontext()
-    return threadpool_limits(limits=1, user_api="blas")
-
-
 def run_noise_study(channels, distance_mpc, n_realisations=5000, seed=0, snr_mem_series=DEFAULT_SNR_MEM_SERIES,
                     distances_mpc=None, progress=None):
     """Monte Carlo of Delta log10 L over noise realisations and a series of distances.
@@ -208,9 +197,9 @@ def run_noise_study(channels, distance_mpc, n_realisations=5000, seed=0, snr_mem
     # product either way, so the numbers do not change)
     from concurrent.futures import ThreadPoolExecutor
 
-    from .grid.threads import get_threads
+    from .grid.threads import get_threads, limited_blas_threads
 
-    with _one_blas_thread(), ThreadPoolExecutor(max_workers=max(1, min(get_threads(), len(distances))),
+    with limited_blas_threads(1, required=False), ThreadPoolExecutor(max_workers=max(1, min(get_threads(), len(distances))),
                                                 thread_name_prefix="memforecast-bf-noise") as pool:
         null_distance = distance_mpc * snr_ref / NULL_SNR_MEM
         null = pool.submit(_study_at, np.random.default_rng(streams[-1]), projection, snr_ref, channels.psd.shape,

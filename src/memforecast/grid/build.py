@@ -29,6 +29,7 @@ from ..waveforms import DEFAULT_MODEL
 from . import schema
 from .layout import make_layout, pack_hermitian
 from .sky import GROUPS
+from .threads import limited_blas_threads
 from ..errors import InputError
 
 logger = logging.getLogger(__name__)
@@ -174,9 +175,7 @@ def pinned_blas_threads():
     nanny) differed in the last bits.  Every numerical step of a build runs pinned, so the
     grid depends on its configuration only, not on the executor or the machine's cores.
     """
-    from threadpoolctl import threadpool_limits
-
-    with threadpool_limits(limits=BLAS_THREADS):
+    with limited_blas_threads(BLAS_THREADS):
         yield
 
 

@@ -12,6 +12,7 @@ The default is every core this process may use; ``NUMBA_NUM_THREADS`` or
 
 from __future__ import annotations
 
+import contextlib
 import os
 from concurrent.futures import ThreadPoolExecutor
 
@@ -66,6 +67,24 @@ def release_pool():
     if _state["pool"] is not None:
         _state["pool"].shutdown()
         _state["pool"] = None
+
+
+@contextlib.contextmanager
+def limited_blas_threads(n, required=True):
+    """Run BLAS/LAPACK (and OpenMP) on ``n`` threads inside the block (threadpoolctl).
+
+    ``required=False`` runs the block unlimited where threadpoolctl is not installed (for
+    callers whose numbers do not depend on BLAS's thread count, only their speed).
+    """
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        if required:
+            raise
+        yield
+        return
+    with threadpool_limits(limits=n):
+        yield
 
 
 def run_split(kernel, n, *args):
