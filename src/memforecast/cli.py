@@ -419,8 +419,8 @@ def _population_inputs(args):
         years = sorted(set(args.years))
         check_durations(models, years)
     except BaseException:
-        if grids is not None:
-            grids.cancel() or grids.exception()  # let the loader finish before the error propagates
+        if grids is not None and not grids.cancel():
+            grids.exception()  # the loader has started: let it finish before the error propagates
         raise
     args.grids = grids.result() if grids is not None else [_resolve_grid(spec, True) for spec in specs]
     for message in shared_file_warnings(models, years):
