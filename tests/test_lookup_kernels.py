@@ -80,6 +80,41 @@ def test_polynomial_sincos_and_atan2_match_libm():
     assert kernels._atan2(-0.0, -1.0) == math.pi  # the range is (-pi, pi]: no signed zero
 
 
+def test_vector_transpose_moves_every_tile_exactly():
+    import numba
+
+    from memforecast.grid.jit import TILE, transpose_tile
+
+    @numba.njit
+    def transpose_tiles(src, dst, tiles):
+        for t in range(tiles.shape[0]):
+            transpose_tile(src, tiles[t, 0], tiles[t, 1], dst)
+
+    rng = np.random.default_rng(4)
+    src = rng.normal(size=(3 * TILE, 5 * TILE)).astype(np.float32)
+    every = np.array([(r, c) for r in range(0, src.shape[0], TILE) for c in range(0, src.shape[1], TILE)])
+    dst = np.zeros(src.shape[::-1], dtype=np.float32)
+    transpose_tiles(src, dst, every)
+    assert np.array_equal(dst, src.T)
+    one = np.full(src.shape[::-1], -1.0, dtype=np.float32)  # one tile away from the corner: the rest untouched
+    transpose_tiles(src, one, np.array([(TILE, 2 * TILE)]))
+    expected = np.full(src.shape[::-1], -1.0, dtype=np.float32)
+    expected[2 * TILE:3 * TILE, TILE:2 * TILE] = src[TILE:2 * TILE, 2 * TILE:3 * TILE].T
+    assert np.array_equal(one, expected)
+
+
+def test_sky_cell_wraps_longitude_without_division():
+    n_lon, n_lat = 96, 49
+    dlon, lat0, dlat = 2 * math.pi / n_lon, -math.pi / 2, math.pi / (n_lat - 1)
+    for lon in (0.0, 1e-17, 0.5 * dlon, 2 * math.pi - 0.5 * dlon, np.nextafter(2 * math.pi, 0), 2 * math.pi,
+                -0.5 * dlon, 2 * math.pi + 0.5 * dlon):
+        i0, i1, j, w00, w10, w01, w11 = kernels.sky_cell(dlon, lat0, dlat, n_lon, n_lat, lon, 0.1)
+        x = lon / dlon
+        assert i0 == math.floor(x) % n_lon and i1 == (i0 + 1) % n_lon  # the periodic neighbours
+        assert math.isclose(w10 + w11, x - math.floor(x), abs_tol=1e-12)
+        assert math.isclose(w00 + w10 + w01 + w11, 1.0)
+
+
 def test_one_packed_index_for_the_kernels_and_the_tests():
     rng = np.random.default_rng(1)
     h = rng.normal(size=(7, 7)) + 1j * rng.normal(size=(7, 7))

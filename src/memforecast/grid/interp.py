@@ -29,6 +29,7 @@ from ..errors import InputError, MemforecastWarning
 from ..params import check_parameters
 from ..resources import default_grid_path
 from . import kernels, threads
+from .jit import TILE
 from .layout import GroupLayout
 from .schema import GridFileError, read_grid
 
@@ -126,8 +127,10 @@ def _packed_mode_pairs(group_layout):
     return np.ascontiguousarray(np.concatenate([pairs, pairs]), dtype=np.int64)
 
 
-#: Floats per sky-table row in the lookup tables: the flattened coefficients, zero-padded.
+#: Floats per sky-table row in the lookup tables: the flattened coefficients, zero-padded (a
+#: multiple of the transpose tile, :data:`memforecast.grid.jit.TILE`, which the lookup needs).
 SKY_ROW_ALIGN = 32
+assert SKY_ROW_ALIGN % TILE == 0
 
 
 class SNRGrid:
@@ -273,13 +276,12 @@ class SNRGrid:
         -------
         snr_tot, snr_mem : ndarray
         """
-        event, *arrays = np.broadcast_arrays(np.asarray(event, dtype=np.int64),
-                                             *(np.asarray(a, dtype=float) for a in
-                                               (distance_mpc, inclination, phase, psi, ecliptic_longitude,
-                                                ecliptic_latitude, t_c)))
-        # own, writeable, contiguous copies for the kernel (broadcast views are read-only)
-        event = np.array(event, dtype=np.int64).ravel()
-        d, iota, phi, psi_, lon, lat, tc = (np.array(a, dtype=float).ravel() for a in arrays)
+        event = np.asarray(event, dtype=np.int64)
+        values = [np.asarray(a, dtype=float) for a in
+                  (distance_mpc, inclination, phase, psi, ecliptic_longitude, ecliptic_latitude, t_c)]
+        shape = np.broadcast_shapes(event.shape, *(a.shape for a in values))
+        event = _kernel_array(event, shape)
+        d, iota, phi, psi_, lon, lat, tc = (_kernel_array(a, shape) for a in values)
         check_parameters({"distance_mpc": d, "inclination": iota})
         if event.size and (event.min() < 0 or event.max() >= prepared.status.size):
             raise InputError(f"event indices must lie in [0, {prepared.status.size}), got {event.min()}..{event.max()}")
@@ -297,7 +299,6 @@ class SNRGrid:
         if order is not None:
             out_tot[order] = tot
             out_mem[order] = mem
-        shape = arrays[0].shape
         return out_tot.reshape(shape), out_mem.reshape(shape)
 
     # -- one shot ----------------------------------------------------------
@@ -326,6 +327,18 @@ class SNRGrid:
         if outside:
             self._warn_outside(sum(outside.values()), n, outside)
         return tot.reshape(shape), mem.reshape(shape)
+
+
+def _kernel_array(values, shape):
+    """``values`` broadcast to ``shape`` as the kernels take it: flat, C-contiguous and writeable.
+
+    A view when ``values`` already is such an array (the usual case: a forecast's draws), so
+    that large inputs are not copied; otherwise (broadcast scalars, strided or read-only
+    arrays) an own copy. The kernels only read it.
+    """
+    if values.shape == shape and values.flags.c_contiguous and values.flags.writeable:
+        return values.reshape(-1)
+    return np.array(np.broadcast_to(values, shape), order="C").reshape(-1)
 
 
 @functools.lru_cache(maxsize=4)

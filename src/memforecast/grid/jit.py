@@ -1,4 +1,4 @@
-"""How the lookup kernels are compiled: the numba options they share.
+"""How the lookup kernels are compiled: the numba options they share, and one vector primitive.
 
 ``numba.njit`` cannot say that a function's array arguments never overlap, so LLVM
 must assume that every store into a scratch array may change every other array. It
@@ -14,9 +14,23 @@ lets LLVM keep values in registers and does not reorder any arithmetic.
 A kernel compiled with ``**NOALIAS`` promises that, during one call, no array it writes
 shares memory with any other array argument. Every caller in this package passes
 freshly allocated scratch and output arrays.
+
+:func:`transpose_tile` moves an 8 x 8 float32 tile from rows to columns with vector
+shuffles. numba (and LLVM's vectoriser) turn the plain loop ``dst[c, r] = src[r, c]`` into
+one scalar load and one scalar store per element; the shuffles do the same move in 8
+loads, 24 shuffles and 8 stores. It only moves values, so results are bit for bit those
+of the plain loop.
 """
 
 from __future__ import annotations
+
+from llvmlite import ir
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
+
+#: Side of the tile that :func:`transpose_tile` moves (one 256-bit vector of float32).
+TILE = 8
 
 
 def _noalias_option():
@@ -35,3 +49,54 @@ def _noalias_option():
 
 #: ``{"noalias": True}`` where numba supports it (see the module docstring), else ``{}``.
 NOALIAS = _noalias_option()
+
+
+def _shuffle(builder, first, second, mask):
+    """``shufflevector first, second, mask`` (indices 0-7 pick from ``first``, 8-15 from ``second``)."""
+    return builder.shuffle_vector(first, second, ir.Constant(ir.VectorType(ir.IntType(32), TILE), mask))
+
+
+@intrinsic
+def transpose_tile(typingctx, src, row, col, dst):
+    """``dst[col:col + 8, row:row + 8] = src[row:row + 8, col:col + 8].T`` for C-contiguous 2-D float32 arrays.
+
+    The caller keeps the tile inside both arrays (no bounds checks). Three rounds of
+    shuffles, as in the classic AVX 8 x 8 transpose: interleave pairs of rows
+    (unpacklo/unpackhi), then pairs of those (shufps), then swap 128-bit halves
+    (vperm2f128); LLVM picks the instructions.
+    """
+    fits = (isinstance(src, types.Array) and isinstance(dst, types.Array) and src.ndim == dst.ndim == 2
+            and src.dtype == dst.dtype == types.float32 and src.layout == dst.layout == "C" and dst.mutable)
+    if not fits:
+        return None
+    signature = types.void(src, types.intp, types.intp, dst)
+
+    def codegen(context, builder, sig, args):
+        source = context.make_array(sig.args[0])(context, builder, args[0])
+        target = context.make_array(sig.args[3])(context, builder, args[3])
+        r0, c0 = args[1], args[2]
+        vector = ir.VectorType(ir.FloatType(), TILE).as_pointer()
+
+        def row_pointer(array, first, offset, along):
+            width = cgutils.unpack_tuple(builder, array.shape)[1]
+            index = builder.add(builder.mul(builder.add(first, ir.Constant(first.type, offset)), width), along)
+            return builder.bitcast(builder.gep(array.data, [index]), vector)
+
+        rows = [builder.load(row_pointer(source, r0, i, c0), align=4) for i in range(TILE)]
+        pairs = []  # pairs[2k], pairs[2k + 1]: rows 2k, 2k + 1 interleaved (low and high halves of each lane)
+        for i in range(0, TILE, 2):
+            pairs.append(_shuffle(builder, rows[i], rows[i + 1], [0, 8, 1, 9, 4, 12, 5, 13]))
+            pairs.append(_shuffle(builder, rows[i], rows[i + 1], [2, 10, 3, 11, 6, 14, 7, 15]))
+        quads = [None] * TILE  # quads[g + k]: column k (lane 0) and k + 4 (lane 1) of rows g .. g + 3
+        for g in (0, 4):
+            for k, (a, b) in enumerate(((0, 0), (0, 1), (1, 0), (1, 1))):
+                mask = [0, 1, 8, 9, 4, 5, 12, 13] if b == 0 else [2, 3, 10, 11, 6, 7, 14, 15]
+                quads[g + k] = _shuffle(builder, pairs[g + a], pairs[g + a + 2], mask)
+        for k in range(4):
+            low = _shuffle(builder, quads[k], quads[k + 4], [0, 1, 2, 3, 8, 9, 10, 11])
+            high = _shuffle(builder, quads[k], quads[k + 4], [4, 5, 6, 7, 12, 13, 14, 15])
+            builder.store(low, row_pointer(target, c0, k, r0), align=4)
+            builder.store(high, row_pointer(target, c0, k + 4, r0), align=4)
+        return context.get_dummy_value()
+
+    return signature, codegen

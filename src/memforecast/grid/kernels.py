@@ -19,7 +19,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from .jit import NOALIAS
+from .jit import NOALIAS, TILE, transpose_tile
 from .layout import packed_row_start
 
 #: Draws of one event contracted together: their coefficient vectors form the columns of
@@ -269,7 +269,17 @@ def _atan2(y, x):
     return -a if y < 0.0 else a
 
 
-@numba.njit(cache=True, error_model="numpy", **NOALIAS)
+@numba.njit(cache=True, inline="always")
+def _wrap(i, n):
+    """``i % n`` for ``-n <= i < 2 n`` without an integer division (cell indices lie just around ``[0, n)``)."""
+    if i >= n:
+        return i - n
+    if i < 0:
+        return i + n
+    return i
+
+
+@numba.njit(cache=True, fastmath={"contract"}, error_model="numpy", **NOALIAS)
 def _block_geometry(tables, t_c, lon, lat, psi, start, n, lon_r, lat_r, c2, s2):
     """Reference-frame sky position and ``cos/sin(2 psi_eff)`` of draws ``start .. start + n``.
 
@@ -288,8 +298,8 @@ def _block_geometry(tables, t_c, lon, lat, psi, start, n, lon_r, lat_r, c2, s2):
         x = tm / step
         i = math.floor(x)
         f = x - i
-        i0 = np.int64(i) % n_rot
-        i1 = (i0 + 1) % n_rot
+        i0 = _wrap(np.int64(i), n_rot)
+        i1 = _wrap(i0 + 1, n_rot)
         r = rotations[i0]
         q = rotations[i1]
         sl, cl = _sincos(lon[d])
@@ -323,30 +333,33 @@ def _block_geometry(tables, t_c, lon, lat, psi, start, n, lon_r, lat_r, c2, s2):
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def sky_cell(dlon, lat0, dlat, n_lon, n_lat, lon, lat):
     """Bilinear cell of the sky table at (lon, lat) [rad]: ``i0, i1, j`` and the weights ``w00, w10, w01, w11``
-    of nodes (i0, j), (i1, j), (i0, j + 1), (i1, j + 1) (longitude periodic, latitude clamped to the poles' cell)."""
+    of nodes (i0, j), (i1, j), (i0, j + 1), (i1, j + 1) (longitude periodic, for ``-2 pi <= lon < 4 pi``;
+    latitude clamped to the poles' cell)."""
     x = lon / dlon
     i = np.int64(math.floor(x))
     fx = x - i
     y = (lat - lat0) / dlat
     j = min(max(np.int64(math.floor(y)), 0), n_lat - 2)
     fy = y - j
-    return (i % n_lon, (i + 1) % n_lon, j, (1.0 - fx) * (1.0 - fy), fx * (1.0 - fy), (1.0 - fx) * fy, fx * fy)
+    i0 = _wrap(i, n_lon)
+    return (i0, _wrap(i0 + 1, n_lon), j, (1.0 - fx) * (1.0 - fy), fx * (1.0 - fy), (1.0 - fx) * fy, fx * fy)
 
 
-@numba.njit(cache=True, error_model="numpy", **NOALIAS)
-def _block_sky(tables, lon_r, lat_r, n, rows, u_re, u_im):
+@numba.njit(cache=True, fastmath={"contract"}, error_model="numpy", **NOALIAS)
+def _block_sky(tables, lon_r, lat_r, n, rows, u):
     """Bilinear lookup of the flattened sky coefficients at each draw's (lon_r, lat_r): ``u[k, b]`` (float32).
 
     ``tables.sky_rows[lon, lat]`` holds a node's real parts, then its imaginary parts, so each
     draw's four corners are four contiguous rows: the weighted sum runs along them into
-    ``rows[b, :]``, vectorised, with the weights rounded to float32; one transpose then gives
-    the layout that the coefficient step reads along draws.
+    ``rows[b, :]``, vectorised, with the weights rounded to float32; one transpose (in 8 x 8
+    tiles of vector shuffles, :func:`~memforecast.grid.jit.transpose_tile`) then gives the
+    layout that the coefficient step reads along draws: row ``k`` of ``u`` holds coefficient
+    ``k``'s real parts, row ``n_k + k`` its imaginary parts (``n_k`` = half a table row).
     """
     table = tables.sky_rows
     n_lon = table.shape[0]
     n_lat = table.shape[1]
     width = table.shape[2]
-    n_k = width // 2
     for b in range(n):
         i0, i1, j, w00, w10, w01, w11 = sky_cell(tables.dlon, tables.lat0, tables.dlat, n_lon, n_lat, lon_r[b],
                                                  lat_r[b])
@@ -355,13 +368,12 @@ def _block_sky(tables, lon_r, lat_r, n, rows, u_re, u_im):
         out = rows[b]
         for k in range(width):
             out[k] = v00 * a[k] + v10 * c[k] + v01 * d[k] + v11 * e[k]
-    for k in range(n_k):
-        for b in range(DRAW_BLOCK):  # every column (fixed width; a partial block's extra ones are not read)
-            u_re[k, b] = rows[b, k]
-            u_im[k, b] = rows[b, n_k + k]
+    for first_draw in range(0, DRAW_BLOCK, TILE):  # every column (a partial block's extra ones are not read)
+        for first_k in range(0, width, TILE):
+            transpose_tile(rows, first_draw, first_k, u)
 
 
-@numba.njit(cache=True, error_model="numpy", **NOALIAS)
+@numba.njit(cache=True, fastmath={"contract"}, error_model="numpy", **NOALIAS)
 def _block_mode_factors(tables, inclination, phase, c2, s2, start, n, cell, frac, pw_re, pw_im, al_re, al_im,
                         be_re, be_im):
     """Each mode's factors of the two sky patterns, per draw: ``gamma_{jn} = alpha_j U+_n + beta_j Ux_n``.
@@ -409,14 +421,16 @@ def _block_mode_factors(tables, inclination, phase, c2, s2, start, n, cell, frac
 
 
 @numba.njit(cache=True, fastmath={"contract"}, error_model="numpy", **NOALIAS)
-def _block_coefficients(group, al_re, al_im, be_re, be_im, u_re, u_im, g_re, g_im):
+def _block_coefficients(group, al_re, al_im, be_re, be_im, u, g_re, g_im):
     """``gamma = alpha_j U+ + beta_j Ux`` (docs/grid.md, Eq. G3'; float32) of each draw, for each channel and slot.
 
     Slot ``s`` is mode ``j = slot_mode[s]`` times sky basis function ``slot_rank[s]``; ``U+``,
-    ``Ux`` of channel ``c`` are rows ``kp``, ``kp + rank`` of ``u``.  Channel ``c`` of draw ``b``
+    ``Ux`` of channel ``c`` are coefficients ``kp``, ``kp + rank`` of ``u`` (real parts in row ``k``,
+    imaginary parts in row ``n_k + k``, see :func:`_block_sky`).  Channel ``c`` of draw ``b``
     goes to column ``c * DRAW_BLOCK + b`` of ``g_re``, ``g_im`` (slots along the rows).
     """
     rank = group.rank
+    n_k = u.shape[0] // 2
     for c in range(group.n_channels):
         base = group.sky_offset + 2 * c * rank
         for s in range(group.slot_mode.size):
@@ -425,7 +439,7 @@ def _block_coefficients(group, al_re, al_im, be_re, be_im, u_re, u_im, g_re, g_i
             kx = kp + rank
             out_re = g_re[s, c * DRAW_BLOCK:(c + 1) * DRAW_BLOCK]
             out_im = g_im[s, c * DRAW_BLOCK:(c + 1) * DRAW_BLOCK]
-            up_re, up_im, ux_re, ux_im = u_re[kp], u_im[kp], u_re[kx], u_im[kx]
+            up_re, up_im, ux_re, ux_im = u[kp], u[n_k + kp], u[kx], u[n_k + kx]
             ar, ai, br, bi = al_re[j], al_im[j], be_re[j], be_im[j]
             for b in range(DRAW_BLOCK):  # every column (a fixed width vectorises better); see AE_COLUMNS
                 out_re[b] = ar[b] * up_re[b] - ai[b] * up_im[b] + br[b] * ux_re[b] - bi[b] * ux_im[b]
@@ -539,8 +553,7 @@ def evaluate_draws(tables, prep_ae, prep_t, blocks, event, distance, inclination
     c2 = np.zeros(DRAW_BLOCK)
     s2 = np.zeros(DRAW_BLOCK)
     sky_rows = np.zeros((DRAW_BLOCK, 2 * n_sky), dtype=np.float32)
-    u_re = np.zeros((n_sky, DRAW_BLOCK), dtype=np.float32)
-    u_im = np.zeros((n_sky, DRAW_BLOCK), dtype=np.float32)
+    u = np.zeros((2 * n_sky, DRAW_BLOCK), dtype=np.float32)
     cell = np.zeros(DRAW_BLOCK, dtype=np.int64)
     frac = np.zeros(DRAW_BLOCK)
     pw_re = np.zeros((max(max_m, 1) + 1, DRAW_BLOCK))  # rows m = 0 .. max_m (at least 0 and 1)
@@ -569,11 +582,11 @@ def evaluate_draws(tables, prep_ae, prep_t, blocks, event, distance, inclination
                 out_mem[d] = np.nan
             continue
         _block_geometry(tables, t_c, lon, lat, psi, start, n, lon_r, lat_r, c2, s2)
-        _block_sky(tables, lon_r, lat_r, n, sky_rows, u_re, u_im)
+        _block_sky(tables, lon_r, lat_r, n, sky_rows, u)
         _block_mode_factors(tables, inclination, phase, c2, s2, start, n, cell, frac, pw_re, pw_im, al_re, al_im,
                             be_re, be_im)
-        _block_coefficients(tables.ae, al_re, al_im, be_re, be_im, u_re, u_im, g_ae_re, g_ae_im)
-        _block_coefficients(tables.t, al_re, al_im, be_re, be_im, u_re, u_im, g_t_re, g_t_im)
+        _block_coefficients(tables.ae, al_re, al_im, be_re, be_im, u, g_ae_re, g_ae_im)
+        _block_coefficients(tables.t, al_re, al_im, be_re, be_im, u, g_t_re, g_t_im)
         sum_tot[:] = 0.0
         sum_mem[:] = 0.0
         _contract_group(tables.ae, prep_ae[e], g_ae_re, g_ae_im, n, acc_re, acc_im, total, memory, sum_tot, sum_mem)
