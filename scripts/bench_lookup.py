@@ -73,7 +73,7 @@ def main():
     rates = {}
     for threads in sorted({1, all_threads}):
         set_threads(threads)
-        wall, cpu = best_of(lambda: grid.evaluate(prepared, event, **extrinsic))
+        wall, cpu = best_of(lambda: grid.evaluate(prepared, event, **extrinsic), repeats=7)
         rates[threads] = (args.draws / wall, args.draws / cpu * threads)
     wall, cpu = best_of(lambda: reference.evaluate(grid, prepared, event, **extrinsic), repeats=2)
     rates["previous"] = (args.draws / wall, args.draws / cpu)

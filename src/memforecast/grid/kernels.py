@@ -19,7 +19,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from .jit import NOALIAS, TILE, transpose_tile
+from .jit import NOALIAS, TILE, prefer_wide_vectors, transpose_tile
 from .layout import packed_row_start
 
 #: Draws of one event contracted together: their coefficient vectors form the columns of
@@ -165,6 +165,7 @@ def prepare_events(tables, log_mass, log_q, chi1, chi2, out_ae, out_t, status, f
     event lies outside; its outputs are NaN.  Runs over events ``first <= i < last``
     without the GIL (threads take disjoint ranges).
     """
+    prefer_wide_vectors()
     table_ae, table_t, log_norm = tables.table_ae, tables.table_t, tables.log_norm
     pair_ae, pair_t = tables.pair_ae, tables.pair_t
     p_ae = table_ae.shape[4]
@@ -288,6 +289,7 @@ def _block_geometry(tables, t_c, lon, lat, psi, start, n, lon_r, lat_r, c2, s2):
     frame, where the sky table lives, and the polarization angle gains the angle between the
     rotated and the canonical basis (``psi_eff = psi + delta``).
     """
+    prefer_wide_vectors()
     rotations = tables.rotations
     period = tables.period
     step = tables.rot_times[1] - tables.rot_times[0]
@@ -356,6 +358,7 @@ def _block_sky(tables, lon_r, lat_r, n, rows, u):
     layout that the coefficient step reads along draws: row ``k`` of ``u`` holds coefficient
     ``k``'s real parts, row ``n_k + k`` its imaginary parts (``n_k`` = half a table row).
     """
+    prefer_wide_vectors()
     table = tables.sky_rows
     n_lon = table.shape[0]
     n_lat = table.shape[1]
@@ -385,6 +388,7 @@ def _block_mode_factors(tables, inclination, phase, c2, s2, start, n, cell, frac
     in a fine table (each draw's cell found once); ``e^{-i m phi'}`` (``phi' = pi/2 - phase``)
     comes by recurrence in ``pw[m, b]``.  Computed in float64, stored as float32.
     """
+    prefer_wide_vectors()
     n_iota = tables.iota_axis.size
     diota = tables.iota_axis[1] - tables.iota_axis[0]
     for b in range(n):
@@ -429,6 +433,7 @@ def _block_coefficients(group, al_re, al_im, be_re, be_im, u, g_re, g_im):
     imaginary parts in row ``n_k + k``, see :func:`_block_sky`).  Channel ``c`` of draw ``b``
     goes to column ``c * DRAW_BLOCK + b`` of ``g_re``, ``g_im`` (slots along the rows).
     """
+    prefer_wide_vectors()
     rank = group.rank
     n_k = u.shape[0] // 2
     for c in range(group.n_channels):
@@ -463,6 +468,7 @@ def hermitian_forms(packed, dim, memory_start, g_re, g_im, n_columns, acc_re, ac
     over columns laid out for it (1.4x faster than a run-time width).
     """
     n_columns = numba.literally(n_columns)
+    prefer_wide_vectors()
     n_upper = dim * (dim + 1) // 2
     two = np.float32(2.0)
     zero = np.float32(0.0)
@@ -515,6 +521,7 @@ def _contract_group(group, packed, g_re, g_im, n_draws, acc_re, acc_im, total, m
     """Add a group's SNR^2 (summed over its channels) of ``n_draws`` draws to ``out_tot``, ``out_mem``.
 
     The forms run over all :data:`AE_COLUMNS` (two channels) or :data:`T_COLUMNS` (one) columns."""
+    prefer_wide_vectors()
     if group.n_channels == 2:
         hermitian_forms(packed, group.slot_mode.size, group.memory_start, g_re, g_im, AE_COLUMNS, acc_re, acc_im,
                         total, memory)
@@ -541,6 +548,7 @@ def evaluate_draws(tables, prep_ae, prep_t, blocks, event, distance, inclination
     the GIL (threads take disjoint ranges); a draw's result does not depend on
     which thread computed it.
     """
+    prefer_wide_vectors()
     n_modes = tables.mode_m.size
     n_sky = tables.sky_re.shape[2]
     max_m = 0
