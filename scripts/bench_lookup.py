@@ -1,13 +1,14 @@
 #!/usr/bin/env python
 """Throughput of grid lookups, the production kernel beside the previous one, measured in one run.
 
-Usage:  python scripts/bench_lookup.py [--grid PATH] [--draws 2000000] [--events 200000] [--direct 10]
+Usage:  python scripts/bench_lookup.py [--grid PATH] [--draws 2000000] [--events 200000] [--direct 10] [--rounds 5]
 
 After JIT warm-up:
   * two-stage path: 1000 events prepared once, then random extrinsic draws grouped by
     event (as a forecast runs them): the production kernel (packed Hermitian form over
     blocks of draws) on one thread and on all threads, and the previous kernel
-    (memforecast.grid.reference, one draw at a time, single-threaded) on the same draws;
+    (memforecast.grid.reference, one draw at a time, single-threaded) on the same draws,
+    in --rounds alternating rounds (best of each, and the median for one thread);
     targets: >= 5e6 draws/s on one thread and >= 4x the previous kernel;
   * the same draws in random event order (reordered by the production path);
   * stage 1 alone (SNRGrid.prepare) and random one-shot events through SNRGrid.snr;
@@ -59,6 +60,7 @@ def main():
     parser.add_argument("--draws", type=int, default=2_000_000)
     parser.add_argument("--events", type=int, default=200_000)
     parser.add_argument("--direct", type=int, default=10, help="direct compute_snr calls for the ratio")
+    parser.add_argument("--rounds", type=int, default=5, help="rounds of (production, previous) timings")
     args = parser.parse_args()
     rng = np.random.default_rng(0)
     grid = load_grid(args.grid)
@@ -70,14 +72,17 @@ def main():
     prepared = grid.prepare(*random_intrinsic(rng, grid, 1000))
     event = np.sort(rng.integers(0, 1000, args.draws))
     extrinsic = random_extrinsic(rng, args.draws)
-    rates = {}
-    for threads in sorted({1, all_threads}):
-        set_threads(threads)
-        wall, cpu = best_of(lambda: grid.evaluate(prepared, event, **extrinsic), repeats=7)
-        rates[threads] = (args.draws / wall, args.draws / cpu * threads)
-    wall, cpu = best_of(lambda: reference.evaluate(grid, prepared, event, **extrinsic), repeats=2)
-    rates["previous"] = (args.draws / wall, args.draws / cpu)
-    set_threads(None)
+    # rounds alternate the kernels, so that a busy spell of the shared machine slows all of them
+    runs = {1: [], all_threads: [], "previous": []}
+    for _ in range(args.rounds):
+        for threads in sorted({1, all_threads}):
+            set_threads(threads)
+            runs[threads].append(best_of(lambda: grid.evaluate(prepared, event, **extrinsic), repeats=2))
+        set_threads(None)
+        runs["previous"].append(best_of(lambda: reference.evaluate(grid, prepared, event, **extrinsic), repeats=1))
+    threads_of = {1: 1, all_threads: all_threads, "previous": 1}
+    rates = {k: (args.draws / min(v)[0], args.draws / min(v)[1] * threads_of[k]) for k, v in runs.items()}
+    median_one = args.draws / sorted(wall for wall, _ in runs[1])[len(runs[1]) // 2]
     tot, mem = grid.evaluate(prepared, event, **extrinsic)
     ref_tot, ref_mem = reference.evaluate(grid, prepared, event, **extrinsic)
     diff = max(np.nanmax(np.abs(tot / ref_tot - 1)), np.nanmax(np.abs(mem / ref_mem - 1)))
@@ -117,7 +122,8 @@ def main():
     one, many, previous = rates[1], rates[all_threads], rates["previous"]
     print(f"grid {grid.describe()}")
     print(f"two-stage, 1000 prepared events, draws grouped by event, blocks of {DRAW_BLOCK} draws per event:")
-    print(f"  production kernel, 1 thread:  {one[0]:.3g} draws/s wall, {one[1]:.3g} per CPU-second (target 5e6)")
+    print(f"  production kernel, 1 thread:  {one[0]:.3g} draws/s wall, {one[1]:.3g} per CPU-second (target 5e6); "
+          f"median of {args.rounds} rounds {median_one:.3g}")
     print(f"  production kernel, {all_threads} threads: {many[0]:.3g} draws/s wall, {many[1]:.3g} per CPU-second")
     print(f"  previous kernel, 1 thread:    {previous[0]:.3g} draws/s wall, {previous[1]:.3g} per CPU-second")
     print(f"  speed-up on one thread: {one[0] / previous[0]:.2f}x wall, {one[1] / previous[1]:.2f}x CPU (target 4x); "

@@ -69,6 +69,29 @@ def test_results_do_not_depend_on_threads_or_draw_order(grid, prepared_draws):
     assert np.array_equal(shuffled[0], one[0][order], equal_nan=True)
 
 
+def test_evaluate_takes_views_copies_and_scalars_alike_and_rejects_any_bad_value(grid, prepared_draws):
+    from memforecast.errors import InputError
+
+    prepared, event, extrinsic = prepared_draws
+    plain = grid.evaluate(prepared, event, **extrinsic)
+    frozen = {k: v.copy() for k, v in extrinsic.items()}
+    for v in frozen.values():
+        v.flags.writeable = False
+    strided = {k: np.repeat(v, 2)[::2] for k, v in extrinsic.items()}
+    for other in (grid.evaluate(prepared, event, **frozen), grid.evaluate(prepared, event, **strided)):
+        assert np.array_equal(other[0], plain[0], equal_nan=True) and np.array_equal(other[1], plain[1], equal_nan=True)
+    scalar = grid.evaluate(prepared, event[:7], **{**{k: v[:7] for k, v in extrinsic.items()}, "psi": 0.3})
+    one_by_one = [grid.evaluate(prepared, event[i], **{**{k: v[i] for k, v in extrinsic.items()}, "psi": 0.3})
+                  for i in range(7)]
+    assert np.allclose(scalar[0], [t for t, _ in one_by_one], equal_nan=True, rtol=0)
+    for name, bad, message in (("distance_mpc", np.nan, "not a finite number"), ("distance_mpc", -1.0, "> 0 Mpc"),
+                               ("inclination", 3.5, r"\[0, pi\]"), ("inclination", np.inf, "not a finite")):
+        values = extrinsic[name].copy()
+        values[values.size // 2] = bad  # one bad value in the middle of a large array
+        with pytest.raises(InputError, match=message):
+            grid.evaluate(prepared, event, **{**extrinsic, name: values})
+
+
 def test_polynomial_sincos_and_atan2_match_libm():
     x = np.concatenate([np.linspace(-8, 8, 20001), [0.0, math.pi / 4, math.pi / 2, math.pi, 2 * math.pi]])
     for v in x:

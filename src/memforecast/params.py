@@ -128,6 +128,12 @@ def check_parameters(values, flags=None):
     flags = flags or {}
     for name, value in values.items():
         array = np.asarray(value, dtype=float)
+        if array.size > 1:
+            # every value is finite and in the range (an interval) if the extremes are; min and max
+            # are NaN if any value is: two fast passes instead of four, for a forecast's draws
+            extremes = np.array([array.min(), array.max()])
+            if np.all(np.isfinite(extremes)) and (name not in PARAMETER_RANGES or np.all(in_range(name, extremes))):
+                continue
         label = f"{flags[name]} {_show(value, '{:g}')}" if name in flags else f"{name}={_show(value, '{!r}')}"
         if not np.all(np.isfinite(array)):
             raise InputError(f"{label} is not a finite number")

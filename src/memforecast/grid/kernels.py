@@ -432,8 +432,9 @@ def _block_coefficients(group, al_re, al_im, be_re, be_im, u, g_re, g_im):
     ``Ux`` of channel ``c`` are coefficients ``kp``, ``kp + rank`` of ``u`` (real parts in row ``k``,
     imaginary parts in row ``n_k + k``, see :func:`_block_sky`).  Channel ``c`` of draw ``b``
     goes to column ``c * DRAW_BLOCK + b`` of ``g_re``, ``g_im`` (slots along the rows).
+    Compiled with 256-bit vectors (no :func:`~memforecast.grid.jit.prefer_wide_vectors`): its
+    eight streams of loads per store ran 2-4 ns per draw slower at 512 bits.
     """
-    prefer_wide_vectors()
     rank = group.rank
     n_k = u.shape[0] // 2
     for c in range(group.n_channels):
