@@ -103,6 +103,20 @@ def test_polynomial_sincos_and_atan2_match_libm():
     assert kernels._atan2(-0.0, -1.0) == math.pi  # the range is (-pi, pi]: no signed zero
 
 
+def test_counting_sort_order_is_the_stable_argsort_and_blocks_follow_it():
+    rng = np.random.default_rng(6)
+    for n_events, n in ((1, 50), (7, 1000), (300, 20000)):
+        event = rng.integers(0, n_events, n)
+        order = kernels.draw_order(event, n_events)
+        assert np.array_equal(order, np.argsort(event, kind="stable"))
+        blocks = kernels.draw_blocks(event, kernels.DRAW_BLOCK, order)
+        assert np.array_equal(blocks, kernels.draw_blocks(event[order], kernels.DRAW_BLOCK, None))
+        runs = np.diff(blocks)
+        assert runs.max() <= kernels.DRAW_BLOCK and runs.sum() == n
+        sorted_event = event[order]
+        assert all(np.all(sorted_event[a:b] == sorted_event[a]) for a, b in zip(blocks[:-1], blocks[1:]))
+
+
 def test_vector_transpose_moves_every_tile_exactly():
     import numba
 

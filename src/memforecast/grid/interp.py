@@ -287,18 +287,13 @@ class SNRGrid:
             raise InputError(f"event indices must lie in [0, {prepared.status.size}), got {event.min()}..{event.max()}")
         out_tot = np.empty(d.size)
         out_mem = np.empty(d.size)
-        # the kernel takes the draws grouped by event: reorder them if they are not
-        order = None if event.size < 2 or np.all(event[1:] >= event[:-1]) else np.argsort(event, kind="stable")
-        draws = (event, d, iota, phi, psi_, lon, lat, tc)
-        if order is not None:
-            draws = tuple(a[order] for a in draws)
-        tot, mem = (out_tot, out_mem) if order is None else (np.empty(d.size), np.empty(d.size))
-        blocks = kernels.draw_blocks(draws[0], kernels.DRAW_BLOCK)
+        # the kernel takes the draws grouped by event: in the order of a counting sort if they are
+        # not sorted (it gathers each block's angles and writes each result back in place)
+        grouped = event.size < 2 or bool(np.all(event[1:] >= event[:-1]))
+        order = None if grouped else kernels.draw_order(event, prepared.status.size)
+        blocks = kernels.draw_blocks(event, kernels.DRAW_BLOCK, order)
         threads.run_split(kernels.evaluate_draws, blocks.size - 1, self.extrinsic_tables, prepared.gram_ae,
-                          prepared.gram_t, blocks, *draws, tot, mem)
-        if order is not None:
-            out_tot[order] = tot
-            out_mem[order] = mem
+                          prepared.gram_t, blocks, order, event, d, iota, phi, psi_, lon, lat, tc, out_tot, out_mem)
         return out_tot.reshape(shape), out_mem.reshape(shape)
 
     # -- one shot ----------------------------------------------------------

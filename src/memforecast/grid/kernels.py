@@ -501,18 +501,47 @@ def hermitian_forms(packed, dim, memory_start, g_re, g_im, n_columns, acc_re, ac
 
 
 @numba.njit(cache=True)
-def draw_blocks(event, block):
-    """Start of each run of at most ``block`` consecutive draws of one event (draws grouped by event)."""
+def draw_order(event, n_events):
+    """The draws grouped by event: a stable counting sort of ``event`` (values in ``[0, n_events)``).
+
+    Returns the permutation ``order`` with ``event[order]`` non-decreasing and, within one
+    event, the draws in their given order: what ``np.argsort(event, kind="stable")`` gives,
+    in O(n + n_events) instead of a comparison sort.
+    """
+    start = np.zeros(n_events + 1, dtype=np.int64)
+    for d in range(event.size):
+        start[event[d] + 1] += 1
+    for e in range(n_events):
+        start[e + 1] += start[e]
+    order = np.empty(event.size, dtype=np.int64)
+    for d in range(event.size):
+        e = event[d]
+        order[start[e]] = d
+        start[e] += 1
+    return order
+
+
+@numba.njit(cache=True)
+def draw_blocks(event, block, order):
+    """Start of each run of at most ``block`` consecutive draws of one event.
+
+    The draws are taken in the order ``order`` (:func:`draw_order`), or as they are if
+    ``order`` is None (then they must be grouped by event); a run's positions index that
+    sequence.
+    """
     n = event.size
     starts = np.empty(n + 1, dtype=np.int64)
     count = 0
     run = 0
-    for d in range(n):
-        if d == 0 or event[d] != event[d - 1] or run == block:
-            starts[count] = d
+    previous = -1
+    for p in range(n):
+        e = event[p] if order is None else event[order[p]]
+        if p == 0 or e != previous or run == block:
+            starts[count] = p
             count += 1
             run = 0
         run += 1
+        previous = e
     starts[count] = n
     return starts[:count + 1].copy()
 
@@ -536,11 +565,14 @@ def _contract_group(group, packed, g_re, g_im, n_draws, acc_re, acc_im, total, m
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", **NOALIAS)
-def evaluate_draws(tables, prep_ae, prep_t, blocks, event, distance, inclination, phase, psi, lon, lat, t_c,
+def evaluate_draws(tables, prep_ae, prep_t, blocks, order, event, distance, inclination, phase, psi, lon, lat, t_c,
                    out_tot, out_mem, first, last):
     """SNR_tot and SNR_mem of each draw of prepared events (angles in rad, distance in Mpc).
 
-    Draws must be grouped by event; ``blocks`` (:func:`draw_blocks`) cuts them into
+    The draws are taken grouped by event: in the order ``order`` (:func:`draw_order`; each
+    block's angles are then gathered into scratch and its results written back to their
+    draws' places), or as they come if ``order`` is None (numba compiles that case without
+    the indirection).  ``blocks`` (:func:`draw_blocks`) cuts that sequence into
     runs of at most :data:`DRAW_BLOCK` draws of one event.  Per run, the draws' geometry,
     sky coefficients and mode factors are computed side by side (vectorised over the
     draws), then their coefficient vectors ``gamma`` (one per channel and draw) are the
@@ -581,18 +613,33 @@ def evaluate_draws(tables, prep_ae, prep_t, blocks, event, distance, inclination
     memory = np.empty(width, dtype=np.float32)
     sum_tot = np.empty(DRAW_BLOCK)
     sum_mem = np.empty(DRAW_BLOCK)
+    gathered = np.zeros((6, DRAW_BLOCK))  # a block's t_c, lon, lat, psi, inclination, phase (with ``order``)
     for k in range(first, last):
         start, stop = blocks[k], blocks[k + 1]
         n = stop - start
-        e = event[start]
+        e = event[start] if order is None else event[order[start]]
         if math.isnan(prep_ae[e, 0]):
-            for d in range(start, stop):
+            for p in range(start, stop):
+                d = p if order is None else order[p]
                 out_tot[d] = np.nan
                 out_mem[d] = np.nan
             continue
-        _block_geometry(tables, t_c, lon, lat, psi, start, n, lon_r, lat_r, c2, s2)
+        if order is None:
+            b_t_c, b_lon, b_lat, b_psi, b_iota, b_phase, b_start = t_c, lon, lat, psi, inclination, phase, start
+        else:
+            for b in range(n):
+                d = order[start + b]
+                gathered[0, b] = t_c[d]
+                gathered[1, b] = lon[d]
+                gathered[2, b] = lat[d]
+                gathered[3, b] = psi[d]
+                gathered[4, b] = inclination[d]
+                gathered[5, b] = phase[d]
+            b_t_c, b_lon, b_lat, b_psi, b_iota, b_phase, b_start = (gathered[0], gathered[1], gathered[2], gathered[3],
+                                                                     gathered[4], gathered[5], 0)
+        _block_geometry(tables, b_t_c, b_lon, b_lat, b_psi, b_start, n, lon_r, lat_r, c2, s2)
         _block_sky(tables, lon_r, lat_r, n, sky_rows, u)
-        _block_mode_factors(tables, inclination, phase, c2, s2, start, n, cell, frac, pw_re, pw_im, al_re, al_im,
+        _block_mode_factors(tables, b_iota, b_phase, c2, s2, b_start, n, cell, frac, pw_re, pw_im, al_re, al_im,
                             be_re, be_im)
         _block_coefficients(tables.ae, al_re, al_im, be_re, be_im, u, g_ae_re, g_ae_im)
         _block_coefficients(tables.t, al_re, al_im, be_re, be_im, u, g_t_re, g_t_im)
@@ -601,7 +648,7 @@ def evaluate_draws(tables, prep_ae, prep_t, blocks, event, distance, inclination
         _contract_group(tables.ae, prep_ae[e], g_ae_re, g_ae_im, n, acc_re, acc_im, total, memory, sum_tot, sum_mem)
         _contract_group(tables.t, prep_t[e], g_t_re, g_t_im, n, acc_re, acc_im, total, memory, sum_tot, sum_mem)
         for b in range(n):
-            d = start + b
+            d = start + b if order is None else order[start + b]
             inv_d2 = 1.0 / (distance[d] * distance[d])
             out_tot[d] = math.sqrt(max(sum_tot[b], 0.0) * inv_d2)
             out_mem[d] = math.sqrt(max(sum_mem[b], 0.0) * inv_d2)
