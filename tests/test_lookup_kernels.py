@@ -85,7 +85,10 @@ def test_evaluate_takes_views_copies_and_scalars_alike_and_rejects_any_bad_value
                   for i in range(7)]
     assert np.allclose(scalar[0], [t for t, _ in one_by_one], equal_nan=True, rtol=0)
     for name, bad, message in (("distance_mpc", np.nan, "not a finite number"), ("distance_mpc", -1.0, "> 0 Mpc"),
-                               ("inclination", 3.5, r"\[0, pi\]"), ("inclination", np.inf, "not a finite")):
+                               ("inclination", 3.5, r"\[0, pi\]"), ("inclination", np.inf, "not a finite"),
+                               ("ecliptic_latitude", 1.6, r"\[-pi/2, pi/2\]"), ("phase", np.nan, "phase=.*not a finite"),
+                               ("psi", -np.inf, "psi=.*not a finite"), ("ecliptic_longitude", np.nan, "longitude"),
+                               ("t_c", np.inf, "t_c=.*not a finite")):
         values = extrinsic[name].copy()
         values[values.size // 2] = bad  # one bad value in the middle of a large array
         with pytest.raises(InputError, match=message):
@@ -138,6 +141,12 @@ def test_vector_transpose_moves_every_tile_exactly():
     expected = np.full(src.shape[::-1], -1.0, dtype=np.float32)
     expected[2 * TILE:3 * TILE, TILE:2 * TILE] = src[TILE:2 * TILE, 2 * TILE:3 * TILE].T
     assert np.array_equal(one, expected)
+
+
+def test_cell_wrap_is_the_modulo_for_every_index():
+    for n in (1, 7, 96, 4096):
+        for i in list(range(-3 * n, 3 * n)) + [-2**63, 2**63 - 1, -2**40, 2**40]:
+            assert kernels._wrap(i, n) == i % n
 
 
 def test_sky_cell_wraps_longitude_without_division():

@@ -128,18 +128,29 @@ def check_parameters(values, flags=None):
     flags = flags or {}
     for name, value in values.items():
         array = np.asarray(value, dtype=float)
-        if array.size > 1:
-            # every value is finite and in the range (an interval) if the extremes are; min and max
-            # are NaN if any value is: two fast passes instead of four, for a forecast's draws
-            extremes = np.array([array.min(), array.max()])
-            if np.all(np.isfinite(extremes)) and (name not in PARAMETER_RANGES or np.all(in_range(name, extremes))):
-                continue
+        if array.size > 1 and _all_finite_and_in_range(name, array):
+            continue
         label = f"{flags[name]} {_show(value, '{:g}')}" if name in flags else f"{name}={_show(value, '{!r}')}"
         if not np.all(np.isfinite(array)):
             raise InputError(f"{label} is not a finite number")
         if name in PARAMETER_RANGES and not np.all(in_range(name, array)):
             fix = PARAMETER_RANGES[name][-1]
             raise InputError(f"{label} {fix}" + ("" if array.ndim == 0 else " for every value"))
+
+
+def _all_finite_and_in_range(name, array):
+    """A fast sufficient test for a large array (one or two passes; False sends it to the full checks).
+
+    Every value lies in a parameter's range (an interval) if the extremes do, and min and max
+    are NaN if any value is. A parameter that only needs to be finite passes if its sum is
+    finite: a NaN or an infinity makes the sum NaN or infinite (and so does an overflowing sum
+    of finite values, which the full check then passes).
+    """
+    with np.errstate(over="ignore", invalid="ignore"):
+        if name in PARAMETER_RANGES:
+            extremes = np.array([array.min(), array.max()])
+            return bool(np.all(np.isfinite(extremes)) and np.all(in_range(name, extremes)))
+        return bool(np.isfinite(array.sum()))
 
 
 def _show(value, form):

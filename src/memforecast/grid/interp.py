@@ -275,6 +275,12 @@ class SNRGrid:
         Returns
         -------
         snr_tot, snr_mem : ndarray
+
+        Raises
+        ------
+        InputError
+            For a distance <= 0, an inclination outside [0, pi], a latitude outside
+            [-pi/2, pi/2], any non-finite value, or an event index outside ``prepared``.
         """
         event = np.asarray(event, dtype=np.int64)
         values = [np.asarray(a, dtype=float) for a in
@@ -282,7 +288,9 @@ class SNRGrid:
         shape = np.broadcast_shapes(event.shape, *(a.shape for a in values))
         event = _kernel_array(event, shape)
         d, iota, phi, psi_, lon, lat, tc = (_kernel_array(a, shape) for a in values)
-        check_parameters({"distance_mpc": d, "inclination": iota})
+        # every angle, too: a NaN would otherwise come out as a NaN SNR, unannounced
+        check_parameters({"distance_mpc": d, "inclination": iota, "ecliptic_latitude": lat, "phase": phi, "psi": psi_,
+                          "ecliptic_longitude": lon, "t_c": tc})
         if event.size and (event.min() < 0 or event.max() >= prepared.status.size):
             raise InputError(f"event indices must lie in [0, {prepared.status.size}), got {event.min()}..{event.max()}")
         out_tot = np.empty(d.size)

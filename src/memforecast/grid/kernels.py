@@ -272,11 +272,17 @@ def _atan2(y, x):
 
 @numba.njit(cache=True, inline="always")
 def _wrap(i, n):
-    """``i % n`` for ``-n <= i < 2 n`` without an integer division (cell indices lie just around ``[0, n)``)."""
+    """``i % n``, without an integer division when ``-n <= i < 2 n`` (cell indices lie just around ``[0, n)``).
+
+    Any other ``i`` (a huge or non-finite coordinate converted to an integer) takes the
+    division, so that an index is always inside the table.
+    """
     if i >= n:
-        return i - n
+        i -= n
+        return i if i < n else i % n
     if i < 0:
-        return i + n
+        i += n
+        return i if i >= 0 else i % n
     return i
 
 
@@ -335,8 +341,8 @@ def _block_geometry(tables, t_c, lon, lat, psi, start, n, lon_r, lat_r, c2, s2):
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def sky_cell(dlon, lat0, dlat, n_lon, n_lat, lon, lat):
     """Bilinear cell of the sky table at (lon, lat) [rad]: ``i0, i1, j`` and the weights ``w00, w10, w01, w11``
-    of nodes (i0, j), (i1, j), (i0, j + 1), (i1, j + 1) (longitude periodic, for ``-2 pi <= lon < 4 pi``;
-    latitude clamped to the poles' cell)."""
+    of nodes (i0, j), (i1, j), (i0, j + 1), (i1, j + 1) (longitude periodic, latitude clamped to the
+    poles' cell)."""
     x = lon / dlon
     i = np.int64(math.floor(x))
     fx = x - i
@@ -393,7 +399,7 @@ def _block_mode_factors(tables, inclination, phase, c2, s2, start, n, cell, frac
     diota = tables.iota_axis[1] - tables.iota_axis[0]
     for b in range(n):
         x = inclination[start + b] / diota
-        i = min(np.int64(math.floor(x)), n_iota - 2)
+        i = min(max(np.int64(math.floor(x)), 0), n_iota - 2)
         cell[b] = i
         frac[b] = x - i
     # e^{-i m phi'} by recurrence in m, each step vectorised over the draws (pw[1] holds e^{-i phi'})
