@@ -10,7 +10,7 @@ After JIT warm-up:
     (memforecast.grid.reference, one draw at a time, single-threaded) on the same draws,
     in --rounds alternating rounds (best of each, and the median for one thread);
     targets: >= 5e6 draws/s on one thread and >= 4x the previous kernel;
-  * the same draws in random event order (reordered by the production path);
+  * the same draws in random event order (grouped by the production path), on all threads;
   * stage 1 alone (SNRGrid.prepare) and random one-shot events through SNRGrid.snr;
   * direct compute_snr (SEOBNRv5HM, new waveform each time) for the ratios (--direct 0 skips it).
 It prints the flops and bytes per draw and per event, the rates they allow, and the
@@ -130,7 +130,8 @@ def main():
           f"all threads {many[0] / previous[0]:.2f}x wall")
     print(f"  largest relative SNR difference to the previous kernel (float32 preamble and sums): {diff_loud:.2g} "
           f"where both SNRs > 1; {diff:.2g} over all draws (at SNRs far below any threshold)")
-    print(f"  same draws in random event order (reordered first): {args.draws / wall_random:.3g} draws/s")
+    print(f"  same draws in random event order (grouped by a counting sort), {all_threads} threads: "
+          f"{args.draws / wall_random:.3g} draws/s")
     print(f"per draw: {form_flops} flops in the Hermitian forms (the previous Q x: {previous_flops}) + ~{pre_flops} "
           f"scalar-ish flops of geometry, sky lookup and coefficients; the forms alone at the float32 peak of one "
           f"core ({CORE_PEAK_FLOPS / 1e9:.0f} GFlop/s) allow {CORE_PEAK_FLOPS / form_flops:.3g} draws/s; achieved "
