@@ -89,10 +89,27 @@ def test_evaluate_takes_views_copies_and_scalars_alike_and_rejects_any_bad_value
                                ("ecliptic_latitude", 1.6, r"\[-pi/2, pi/2\]"), ("phase", np.nan, "phase=.*not a finite"),
                                ("psi", -np.inf, "psi=.*not a finite"), ("ecliptic_longitude", np.nan, "longitude"),
                                ("t_c", np.inf, "t_c=.*not a finite")):
-        values = extrinsic[name].copy()
-        values[values.size // 2] = bad  # one bad value in the middle of a large array
-        with pytest.raises(InputError, match=message):
-            grid.evaluate(prepared, event, **{**extrinsic, name: values})
+        outside = np.flatnonzero(prepared.status[event] != 0)  # a draw of an event outside the grid: checked too
+        for where in (event.size // 2, outside[outside.size // 2], event.size - 1):
+            values = extrinsic[name].copy()
+            values[where] = bad  # one bad value in a large array
+            with pytest.raises(InputError, match=message):
+                grid.evaluate(prepared, event, **{**extrinsic, name: values})
+            order = np.random.default_rng(9).permutation(event.size)  # and in draws out of event order
+            with pytest.raises(InputError, match=message):
+                grid.evaluate(prepared, event[order], **{k: v[order] for k, v in {**extrinsic, name: values}.items()})
+
+
+def test_closed_bounds_are_the_parameter_ranges():
+    from memforecast.params import FINITE_PARAMETERS, PARAMETER_RANGES, closed_bounds, in_range
+
+    for name in list(PARAMETER_RANGES) + list(FINITE_PARAMETERS):
+        low, high = closed_bounds(name)
+        with np.errstate(over="ignore"):  # one float past the largest finite one is inf
+            beyond = (np.nextafter(low, -np.inf), np.nextafter(high, np.inf))
+        for x in (low, high, *beyond, 0.0, 1.0, -1.0, 3.2, 1e300, np.nan, np.inf, -np.inf):
+            allowed = bool(np.isfinite(x)) and (name not in PARAMETER_RANGES or bool(in_range(name, x)))
+            assert (low <= x <= high) == allowed, (name, x)
 
 
 def test_polynomial_sincos_and_atan2_match_libm():

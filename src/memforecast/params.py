@@ -113,6 +113,22 @@ def in_range(name, value):
     return above & below
 
 
+def closed_bounds(name):
+    """``(low, high)`` with ``low <= x <= high`` exactly when ``x`` is finite and allowed for ``name``.
+
+    The range of :data:`PARAMETER_RANGES` with its open ends moved in by one float (``> 0``
+    becomes ``>= 5e-324``), or the finite floats for :data:`FINITE_PARAMETERS`: one pair of
+    comparisons that compiled code can apply (NaN fails both).
+    """
+    biggest = float(np.finfo(float).max)
+    if name not in PARAMETER_RANGES:
+        return -biggest, biggest
+    low, high, low_closed, high_closed, _ = PARAMETER_RANGES[name]
+    low = low if low_closed else float(np.nextafter(low, math.inf))
+    high = high if high_closed else float(np.nextafter(high, -math.inf))
+    return max(low, -biggest), min(high, biggest)
+
+
 def check_parameters(values, flags=None):
     """Raise :class:`~memforecast.errors.InputError` for the first value out of its range.
 

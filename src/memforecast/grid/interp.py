@@ -26,7 +26,7 @@ import numpy as np
 
 from .. import strain
 from ..errors import InputError, MemforecastWarning
-from ..params import check_parameters
+from ..params import check_parameters, closed_bounds
 from ..resources import default_grid_path
 from . import kernels, threads
 from .jit import TILE
@@ -288,9 +288,6 @@ class SNRGrid:
         shape = np.broadcast_shapes(event.shape, *(a.shape for a in values))
         event = _kernel_array(event, shape)
         d, iota, phi, psi_, lon, lat, tc = (_kernel_array(a, shape) for a in values)
-        # every angle, too: a NaN would otherwise come out as a NaN SNR, unannounced
-        check_parameters({"distance_mpc": d, "inclination": iota, "ecliptic_latitude": lat, "phase": phi, "psi": psi_,
-                          "ecliptic_longitude": lon, "t_c": tc})
         if event.size and (event.min() < 0 or event.max() >= prepared.status.size):
             raise InputError(f"event indices must lie in [0, {prepared.status.size}), got {event.min()}..{event.max()}")
         out_tot = np.empty(d.size)
@@ -300,8 +297,14 @@ class SNRGrid:
         grouped = event.size < 2 or bool(np.all(event[1:] >= event[:-1]))
         order = None if grouped else kernels.draw_order(event, prepared.status.size)
         blocks = kernels.draw_blocks(event, kernels.DRAW_BLOCK, order)
-        threads.run_split(kernels.evaluate_draws, blocks.size - 1, self.extrinsic_tables, prepared.gram_ae,
-                          prepared.gram_t, blocks, order, event, d, iota, phi, psi_, lon, lat, tc, out_tot, out_mem)
+        invalid = sum(threads.run_split(kernels.evaluate_draws, blocks.size - 1, self.extrinsic_tables,
+                                        prepared.gram_ae, prepared.gram_t, blocks, order, event, d, iota, phi, psi_,
+                                        lon, lat, tc, _DRAW_BOUNDS, out_tot, out_mem))
+        if invalid:
+            # the kernel counted the draws with an input outside its range (or NaN) as it read them
+            # (a NaN would otherwise come out as a NaN SNR, unannounced); check_parameters names the first
+            check_parameters(dict(zip(_DRAW_INPUTS, (d, iota, phi, psi_, lon, lat, tc))))
+            raise InputError(f"{invalid} draws have an input outside its range")  # pragma: no cover
         return out_tot.reshape(shape), out_mem.reshape(shape)
 
     # -- one shot ----------------------------------------------------------
@@ -330,6 +333,11 @@ class SNRGrid:
         if outside:
             self._warn_outside(sum(outside.values()), n, outside)
         return tot.reshape(shape), mem.reshape(shape)
+
+
+#: The kernel's inputs per draw, in its order, and their allowed closed intervals (params.closed_bounds).
+_DRAW_INPUTS = ("distance_mpc", "inclination", "phase", "psi", "ecliptic_longitude", "ecliptic_latitude", "t_c")
+_DRAW_BOUNDS = np.array([closed_bounds(name) for name in _DRAW_INPUTS])
 
 
 def _kernel_array(values, shape):

@@ -570,16 +570,36 @@ def _contract_group(group, packed, g_re, g_im, n_draws, acc_re, acc_im, total, m
             out_mem[b] += memory[c * DRAW_BLOCK + b]
 
 
+@numba.njit(cache=True, inline="always")
+def _outside(bounds, d, distance, inclination, phase, psi, lon, lat, t_c):
+    """1 if an input of draw ``d`` lies outside its closed interval ``bounds[p]`` (or is NaN), else 0.
+
+    Written without short-circuits (``&`` of comparisons), so that the loop around it vectorises."""
+    inside = ((bounds[0, 0] <= distance[d]) & (distance[d] <= bounds[0, 1])
+              & (bounds[1, 0] <= inclination[d]) & (inclination[d] <= bounds[1, 1])
+              & (bounds[2, 0] <= phase[d]) & (phase[d] <= bounds[2, 1])
+              & (bounds[3, 0] <= psi[d]) & (psi[d] <= bounds[3, 1])
+              & (bounds[4, 0] <= lon[d]) & (lon[d] <= bounds[4, 1])
+              & (bounds[5, 0] <= lat[d]) & (lat[d] <= bounds[5, 1])
+              & (bounds[6, 0] <= t_c[d]) & (t_c[d] <= bounds[6, 1]))
+    return np.int64(1) - np.int64(inside)
+
+
 @numba.njit(cache=True, nogil=True, error_model="numpy", **NOALIAS)
 def evaluate_draws(tables, prep_ae, prep_t, blocks, order, event, distance, inclination, phase, psi, lon, lat, t_c,
-                   out_tot, out_mem, first, last):
+                   bounds, out_tot, out_mem, first, last):
     """SNR_tot and SNR_mem of each draw of prepared events (angles in rad, distance in Mpc).
 
     The draws are taken grouped by event: in the order ``order`` (:func:`draw_order`; each
     block's angles are then gathered into scratch and its results written back to their
     draws' places), or as they come if ``order`` is None (numba compiles that case without
     the indirection).  ``blocks`` (:func:`draw_blocks`) cuts that sequence into
-    runs of at most :data:`DRAW_BLOCK` draws of one event.  Per run, the draws' geometry,
+    runs of at most :data:`DRAW_BLOCK` draws of one event.  ``bounds[p] = (low, high)`` is the
+    allowed closed interval of input ``p`` (distance, inclination, phase, psi, lon, lat, t_c;
+    :func:`memforecast.params.closed_bounds`): the kernel returns how many of its draws have an
+    input outside (or NaN), checked as it reads them, so that the caller can reject them without
+    a pass of its own (those draws' results are meaningless, but every table index stays inside
+    its table).  Per run, the draws' geometry,
     sky coefficients and mode factors are computed side by side (vectorised over the
     draws), then their coefficient vectors ``gamma`` (one per channel and draw) are the
     columns of one matrix that the event's packed Gram matrices contract in one pass
@@ -620,6 +640,7 @@ def evaluate_draws(tables, prep_ae, prep_t, blocks, order, event, distance, incl
     sum_tot = np.empty(DRAW_BLOCK)
     sum_mem = np.empty(DRAW_BLOCK)
     gathered = np.zeros((6, DRAW_BLOCK))  # a block's t_c, lon, lat, psi, inclination, phase (with ``order``)
+    invalid = 0
     for k in range(first, last):
         start, stop = blocks[k], blocks[k + 1]
         n = stop - start
@@ -627,6 +648,7 @@ def evaluate_draws(tables, prep_ae, prep_t, blocks, order, event, distance, incl
         if math.isnan(prep_ae[e, 0]):
             for p in range(start, stop):
                 d = p if order is None else order[p]
+                invalid += _outside(bounds, d, distance, inclination, phase, psi, lon, lat, t_c)
                 out_tot[d] = np.nan
                 out_mem[d] = np.nan
             continue
@@ -655,6 +677,8 @@ def evaluate_draws(tables, prep_ae, prep_t, blocks, order, event, distance, incl
         _contract_group(tables.t, prep_t[e], g_t_re, g_t_im, n, acc_re, acc_im, total, memory, sum_tot, sum_mem)
         for b in range(n):
             d = start + b if order is None else order[start + b]
+            invalid += _outside(bounds, d, distance, inclination, phase, psi, lon, lat, t_c)
             inv_d2 = 1.0 / (distance[d] * distance[d])
             out_tot[d] = math.sqrt(max(sum_tot[b], 0.0) * inv_d2)
             out_mem[d] = math.sqrt(max(sum_mem[b], 0.0) * inv_d2)
+    return invalid

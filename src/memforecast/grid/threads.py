@@ -88,17 +88,18 @@ def limited_blas_threads(n, required=True):
 
 
 def run_split(kernel, n, *args):
-    """``kernel(*args, first, last)`` over contiguous ranges covering ``range(n)``, one per thread."""
+    """``kernel(*args, first, last)`` over contiguous ranges covering ``range(n)``, one per thread.
+
+    Returns the kernel's return values, one per range, in order.
+    """
     threads = min(get_threads(), max(1, n // MIN_ITEMS_PER_THREAD))
     if threads <= 1:
-        kernel(*args, 0, n)
-        return
+        return [kernel(*args, 0, n)]
     if _state["pool"] is None or _state["pool"]._max_workers < threads:
         if _state["pool"] is not None:
             _state["pool"].shutdown()
         _state["pool"] = ThreadPoolExecutor(max_workers=get_threads(), thread_name_prefix="memforecast-grid")
     bounds = [n * i // threads for i in range(threads + 1)]
     futures = [_state["pool"].submit(kernel, *args, bounds[i], bounds[i + 1]) for i in range(1, threads)]
-    kernel(*args, bounds[0], bounds[1])
-    for future in futures:
-        future.result()
+    first = kernel(*args, bounds[0], bounds[1])
+    return [first] + [future.result() for future in futures]
