@@ -93,8 +93,9 @@ def test_evaluate_takes_views_copies_and_scalars_alike_and_rejects_any_bad_value
         for where in (event.size // 2, outside[outside.size // 2], event.size - 1):
             values = extrinsic[name].copy()
             values[where] = bad  # one bad value in a large array
-            with pytest.raises(InputError, match=message):
+            with pytest.raises(InputError, match=message) as caught:
                 grid.evaluate(prepared, event, **{**extrinsic, name: values})
+            assert f"element {where} = " in str(caught.value)  # the message points at the value
             order = np.random.default_rng(9).permutation(event.size)  # and in draws out of event order
             with pytest.raises(InputError, match=message):
                 grid.evaluate(prepared, event[order], **{k: v[order] for k, v in {**extrinsic, name: values}.items()})

@@ -147,11 +147,13 @@ def check_parameters(values, flags=None):
         if array.size > 1 and _all_finite_and_in_range(name, array):
             continue
         label = f"{flags[name]} {_show(value, '{:g}')}" if name in flags else f"{name}={_show(value, '{!r}')}"
-        if not np.all(np.isfinite(array)):
-            raise InputError(f"{label} is not a finite number")
-        if name in PARAMETER_RANGES and not np.all(in_range(name, array)):
+        finite = np.isfinite(array)
+        if not np.all(finite):
+            raise InputError(f"{label} is not a finite number{_first_bad(array, finite)}")
+        inside = in_range(name, array) if name in PARAMETER_RANGES else finite
+        if not np.all(inside):
             fix = PARAMETER_RANGES[name][-1]
-            raise InputError(f"{label} {fix}" + ("" if array.ndim == 0 else " for every value"))
+            raise InputError(f"{label} {fix}" + ("" if array.ndim == 0 else f" for every value{_first_bad(array, inside)}"))
 
 
 def _all_finite_and_in_range(name, array):
@@ -167,6 +169,15 @@ def _all_finite_and_in_range(name, array):
             extremes = np.array([array.min(), array.max()])
             return bool(np.all(np.isfinite(extremes)) and np.all(in_range(name, extremes)))
         return bool(np.isfinite(array.sum()))
+
+
+def _first_bad(array, good):
+    """`` (first bad value: element i = v)`` for an array, nothing for a scalar."""
+    if array.ndim == 0:
+        return ""
+    index = tuple(int(i) for i in np.unravel_index(int(np.argmin(good)), array.shape))
+    where = index[0] if len(index) == 1 else index
+    return f" (first bad value: element {where} = {float(array[index])!r})"
 
 
 def _show(value, form):
