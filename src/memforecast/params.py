@@ -144,31 +144,16 @@ def check_parameters(values, flags=None):
     flags = flags or {}
     for name, value in values.items():
         array = np.asarray(value, dtype=float)
-        if array.size > 1 and _all_finite_and_in_range(name, array):
-            continue
         label = f"{flags[name]} {_show(value, '{:g}')}" if name in flags else f"{name}={_show(value, '{!r}')}"
         finite = np.isfinite(array)
         if not np.all(finite):
             raise InputError(f"{label} is not a finite number{_first_bad(array, finite)}")
-        inside = in_range(name, array) if name in PARAMETER_RANGES else finite
-        if not np.all(inside):
-            fix = PARAMETER_RANGES[name][-1]
-            raise InputError(f"{label} {fix}" + ("" if array.ndim == 0 else f" for every value{_first_bad(array, inside)}"))
-
-
-def _all_finite_and_in_range(name, array):
-    """A fast sufficient test for a large array (one or two passes; False sends it to the full checks).
-
-    Every value lies in a parameter's range (an interval) if the extremes do, and min and max
-    are NaN if any value is. A parameter that only needs to be finite passes if its sum is
-    finite: a NaN or an infinity makes the sum NaN or infinite (and so does an overflowing sum
-    of finite values, which the full check then passes).
-    """
-    with np.errstate(over="ignore", invalid="ignore"):
         if name in PARAMETER_RANGES:
-            extremes = np.array([array.min(), array.max()])
-            return bool(np.all(np.isfinite(extremes)) and np.all(in_range(name, extremes)))
-        return bool(np.isfinite(array.sum()))
+            inside = in_range(name, array)
+            if not np.all(inside):
+                fix = PARAMETER_RANGES[name][-1]
+                raise InputError(f"{label} {fix}"
+                                 + ("" if array.ndim == 0 else f" for every value{_first_bad(array, inside)}"))
 
 
 def _first_bad(array, good):

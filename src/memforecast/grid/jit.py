@@ -17,8 +17,8 @@ freshly allocated scratch and output arrays.
 
 LLVM's x86 tuning for AVX-512 server cores prefers 256-bit vectors (``prefer-256-bit``: on
 the first AVX-512 chips the wide units lowered the clock). On this machine's cores the
-kernels' preamble (float64 geometry and mode factors, float32 sky rows and coefficients)
-runs ~10 % faster with 512-bit vectors. :func:`prefer_wide_vectors`, called first in a
+kernels' preamble (float64 geometry and mode factors, the float32 sky rows) runs ~10 %
+faster with 512-bit vectors; the coefficient step does not, and does not ask for them. :func:`prefer_wide_vectors`, called first in a
 kernel, gives that one function LLVM's attributes ``"prefer-vector-width"="512"`` and
 ``"min-legal-vector-width"="512"`` (what ``clang -mprefer-vector-width=512`` sets), and
 nothing else in the process changes. Vector width does not change arithmetic here: every
