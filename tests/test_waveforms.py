@@ -35,6 +35,26 @@ def test_segment_convention(model):
     assert all(m > 0 for _, m in modes)
 
 
+@needs("pyseobnr")
+def test_segment_start_is_n_cycles_before_the_interpolated_peak():
+    """The 10 cycles are counted from the peak itself (t = 0, between samples), not from a sample.
+
+    Counted from the first sample at or after the peak, the start moved by up to one sample's
+    phase (~0.27 rad, ~2.6 M) as the parameters moved; the start must lie exactly
+    2 pi n_cycles of (2,2) phase before the phase interpolated at t = 0, and move smoothly with q.
+    """
+    starts = []
+    for q in (2.0, 2.02, 2.04, 2.06, 2.08):
+        times, modes, (t_start, _) = generate_modes("SEOBNRv5HM", q, 0.3, -0.2, taper=False, return_taper=True)
+        phase = np.unwrap(np.angle(modes[(2, 2)]))
+        cycles = (np.interp(0.0, times, phase) - np.interp(t_start, times, phase)) / (2 * math.pi)
+        assert abs(abs(cycles) - 10.0) < 2e-4
+        starts.append(t_start)
+    # the start drifts by ~0.65 M per 0.02 in q; a jump by a sample (0.5 M) would show in the steps
+    steps = np.diff(starts)
+    assert np.ptp(steps) < 0.2 * np.abs(steps).mean()
+
+
 @both_backends
 def test_22_selection_and_n_cycles():
     times, modes = generate_modes("SEOBNRv5HM", 1.5, 0.4, 0.4, modes="22", n_cycles=20, taper=False)

@@ -47,11 +47,28 @@ def peak_time(times, h22):
     return float(times[i] + shift * (times[i + 1] - times[i]))
 
 
+def _phase_from_peak(times, h22):
+    """``|phi22(t) - phi22(0)|`` for the samples up to the peak, with ``phi22(0)`` interpolated.
+
+    The (2,2) phase at the peak (t = 0, between two samples) is linearly
+    interpolated on the unwrapped phase (``np.interp``), so that the reference
+    of the cycle count moves smoothly with the parameters instead of jumping
+    by a sample (dt) when the peak crosses one.
+
+    Returns
+    -------
+    before : ndarray
+        The distances in phase [rad] of the samples ``times <= 0`` from the peak.
+    """
+    phase = np.unwrap(np.angle(h22))
+    phase_at_peak = float(np.interp(0.0, times, phase))
+    n_before = int(np.searchsorted(times, 0.0, side="right"))
+    return np.abs(phase[:n_before] - phase_at_peak)
+
+
 def cycles_before_peak(times, h22):
     """Number of (2,2) cycles between ``times[0]`` and the peak (t = 0)."""
-    phase = np.unwrap(np.angle(h22))
-    i_peak = int(np.searchsorted(times, 0.0))
-    return abs(phase[i_peak] - phase[0]) / (2.0 * math.pi)
+    return float(_phase_from_peak(times, h22)[0]) / (2.0 * math.pi)
 
 
 def segment_start(times, h22, n_cycles):
@@ -62,9 +79,7 @@ def segment_start(times, h22, n_cycles):
     InputError
         If the waveform holds fewer cycles than asked for.
     """
-    phase = np.unwrap(np.angle(h22))
-    i_peak = int(np.searchsorted(times, 0.0))
-    before = np.abs(phase[: i_peak + 1] - phase[i_peak])
+    before = _phase_from_peak(times, h22)
     target = 2.0 * math.pi * n_cycles
     if before[0] < target:
         raise InputError(
