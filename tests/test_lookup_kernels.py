@@ -234,3 +234,52 @@ def test_one_shot_pass_gives_the_two_stage_bits_on_the_default_grid(grid):
     assert np.array_equal(tot, ref_tot, equal_nan=True) and np.array_equal(mem, ref_mem, equal_nan=True)
     with pytest.raises(__import__("memforecast").errors.InputError, match="inclination"):
         grid.snr(*args[:5], np.full(n, 4.0), *args[6:])
+
+
+def _lagrange(axis, x, cubic):
+    """Nodes and weights of the interpolation along one axis (2 linear, up to 4 Lagrange nodes)."""
+    i = int(np.clip(np.searchsorted(axis, x, side="right") - 1, 0, axis.size - 2))
+    if not cubic:
+        f = (x - axis[i]) / (axis[i + 1] - axis[i])
+        return [i, i + 1], [1.0 - f, f]
+    nodes = list(range(max(i - 1, 0), min(i + 2, axis.size - 1) + 1))
+    weights = [np.prod([(x - axis[b]) / (axis[a] - axis[b]) for b in nodes if b != a]) for a in nodes]
+    return nodes, weights
+
+
+def test_stage_one_interpolation_against_a_direct_tensor_product(grid):
+    """prepare_events against a plain tensor-product interpolation written out here: the normalised
+    matrices multilinear, each mode's log power cubic in log10 M and, for the memory and the even-m
+    modes, cubic along -ln(eta), u1, u2 too; the odd-m modes multilinear there. Cubic weights
+    reproduce a cubic exactly, so the test also checks that the kernel uses all the nodes it should."""
+    import itertools
+
+    tables = grid.intrinsic_tables
+    axes = (tables.ax_q, tables.ax_c1, tables.ax_c2, tables.ax_mass)
+    cubic = np.asarray(tables.cubic_norm, dtype=bool)
+    assert cubic.tolist() == [m % 2 == 0 for _, m in grid.layouts["AE"].modes]
+    rng = np.random.default_rng(5)
+    n = 25
+    mass, q = 10 ** rng.uniform(grid.log10_mass[0], grid.log10_mass[-1], n), rng.uniform(1, grid.q[-1], n)
+    chi1, chi2 = rng.uniform(-0.99, 0.99, n), rng.uniform(-0.99, 0.99, n)
+    prepared = grid.prepare(mass, q, chi1, chi2)
+    coordinates = grid._coordinates(mass, q, chi1, chi2)
+    for e in range(n):
+        x = (coordinates[1][e], coordinates[2][e], coordinates[3][e], coordinates[0][e])
+        log_norm = np.zeros(cubic.size)
+        for flag in (True, False):
+            stencils = [_lagrange(axes[k], x[k], flag or k == 3) for k in range(4)]
+            for combo in itertools.product(*(zip(*s) for s in stencils)):
+                index = tuple(c[0] for c in combo)
+                log_norm[cubic == flag] += np.prod([c[1] for c in combo]) * tables.log_norm[index][cubic == flag]
+        matrices = [np.zeros(t.shape[-1]) for t in (tables.table_ae, tables.table_t)]
+        for combo in itertools.product(*(zip(*_lagrange(axes[k], x[k], False)) for k in range(4))):
+            index = tuple(c[0] for c in combo)
+            w = np.prod([c[1] for c in combo])
+            matrices[0] += w * tables.table_ae[index]
+            matrices[1] += w * tables.table_t[index]
+        amplitude = np.exp(0.5 * log_norm)
+        for got, matrix, pairs in ((prepared.gram_ae[e], matrices[0], tables.pair_ae),
+                                   (prepared.gram_t[e], matrices[1], tables.pair_t)):
+            expected = matrix * amplitude[pairs[:, 0]] * amplitude[pairs[:, 1]]
+            assert np.allclose(got, expected, rtol=2e-6, atol=1e-7 * np.abs(expected).max())

@@ -104,6 +104,18 @@ def spin_coordinate(chi):
     return np.ascontiguousarray(-np.log1p(-np.where(chi < 1.0, chi, np.nan)))
 
 
+def cubic_norm_modes(modes):
+    """Which modes' log powers are interpolated cubically along every axis (int8, 1 = cubic).
+
+    The memory (m = 0) and the even-m modes: their powers never vanish, and their logs are
+    smooth in all four coordinates.  The odd-m modes vanish at q = 1 with equal spins (their
+    amplitude goes as ``delta = (q - 1)/(q + 1)`` and the spin difference), where the log
+    has no smooth extension and a cubic would overshoot; they stay multilinear along
+    (-ln eta, u1, u2), cubic only in mass (docs/grid.md §5).
+    """
+    return np.array([1 if m % 2 == 0 else 0 for _, m in modes], dtype=np.int8)
+
+
 def _group_tables(group_layout, sky_offset, rank, n_channels):
     """:class:`kernels.GroupTables` of a channel group whose sky coefficients start at ``sky_offset``."""
     return kernels.GroupTables(group_layout.slot_mode.astype(np.int64), group_layout.slot_rank.astype(np.int64),
@@ -180,7 +192,8 @@ class SNRGrid:
         self.intrinsic_tables = kernels.IntrinsicTables(
             self.log10_mass, mass_ratio_coordinate(self.q), spin_coordinate(self.chi1z),
             spin_coordinate(self.chi2z), self.gram_ae, self.gram_t, self.log_norm,
-            _packed_mode_pairs(self.layouts["AE"]), _packed_mode_pairs(self.layouts["T"]))
+            _packed_mode_pairs(self.layouts["AE"]), _packed_mode_pairs(self.layouts["T"]),
+            cubic_norm_modes(modes))
         rank_ae, rank_t = self.sky_ranks
         self.extrinsic_tables = kernels.ExtrinsicTables(
             self.mode_m, self.iota_axis, self.harm_p, self.harm_x, *self.sky,

@@ -38,7 +38,8 @@ class IntrinsicTables(NamedTuple):
 
     ``table_ae``, ``table_t`` have shape (n_q, n_c1, n_c2, n_mass, P) (packed, normalised
     Gram matrices), ``log_norm`` (n_q, n_c1, n_c2, n_mass, n_modes); ``pair_*[k]`` is
-    the mode pair (a, b) of packed entry k.
+    the mode pair (a, b) of packed entry k; ``cubic_norm[j]`` is 1 where mode j's log power
+    is interpolated cubically along every axis (see :func:`prepare_events`), 0 where only in mass.
     """
 
     ax_mass: np.ndarray
@@ -50,6 +51,7 @@ class IntrinsicTables(NamedTuple):
     log_norm: np.ndarray
     pair_ae: np.ndarray
     pair_t: np.ndarray
+    cubic_norm: np.ndarray
 
 
 class GroupTables(NamedTuple):
@@ -154,10 +156,15 @@ def grid_status(tables, log_mass, log_q, chi1, chi2, status, first, last):
 def prepare_events(tables, log_mass, log_q, chi1, chi2, out_ae, out_t, status, first, last):
     """Interpolate the packed Gram tables for each event, then restore each mode's power.
 
-    The normalised matrices are interpolated multilinearly; the per-mode log
-    powers ``log_norm`` multilinearly in (-ln eta, u1, u2) and with a cubic
-    (4-node Lagrange) in log10 M, where they rise steeply as the signal
-    enters the band.  Entry ``k`` of a packed matrix then gets
+    The normalised matrices are interpolated multilinearly.  The per-mode log
+    powers ``log_norm`` are interpolated with a cubic (4-node Lagrange,
+    :func:`_cubic_weights`) in log10 M, where they rise steeply as the signal
+    enters the band; those of the modes flagged in ``tables.cubic_norm`` (the
+    memory and the even-m modes, which never vanish) with a 4-node Lagrange
+    cubic along (-ln eta, u1, u2) too (a tensor product of up to 4^4 nodes),
+    the others (odd m, which vanish at q = 1 with equal spins, where the log
+    power has no smooth extension) multilinearly along those three axes
+    (docs/grid.md §5).  Entry ``k`` of a packed matrix then gets
     ``sqrt(N_a N_b)`` for its pair of modes ``pair[k] = (a, b)``.
     Sums run in float64 in a fixed order; the outputs ``out_ae``, ``out_t``
     (packed, any float dtype) are rounded once.  ``status[i]`` is 0 inside the
@@ -182,6 +189,13 @@ def _prepare_range(tables, log_mass, log_q, chi1, chi2, out_ae, out_t, status, f
     amplitude = np.empty(n_modes)
     mass_index = np.empty(4, dtype=np.int64)
     mass_weight = np.empty(4)
+    q_index = np.empty(4, dtype=np.int64)
+    q_weight = np.empty(4)
+    c1_index = np.empty(4, dtype=np.int64)
+    c1_weight = np.empty(4)
+    c2_index = np.empty(4, dtype=np.int64)
+    c2_weight = np.empty(4)
+    cubic_norm = tables.cubic_norm
     dst_ae = np.empty(p_ae)
     dst_t = np.empty(p_t)
     for e in range(first, last):
@@ -196,6 +210,19 @@ def _prepare_range(tables, log_mass, log_q, chi1, chi2, out_ae, out_t, status, f
         dst_t[:] = 0.0
         norm[:] = 0.0
         n_mass = _cubic_weights(tables.ax_mass, im, log_mass[e], mass_index, mass_weight)
+        n_q = _cubic_weights(tables.ax_q, iq, log_q[e], q_index, q_weight)
+        n_c1 = _cubic_weights(tables.ax_c1, i1, chi1[e], c1_index, c1_weight)
+        n_c2 = _cubic_weights(tables.ax_c2, i2, chi2[e], c2_index, c2_weight)
+        for tq in range(n_q):
+            for t1 in range(n_c1):
+                for t2 in range(n_c2):
+                    w3 = q_weight[tq] * c1_weight[t1] * c2_weight[t2]
+                    a, b, c = q_index[tq], c1_index[t1], c2_index[t2]
+                    for t in range(n_mass):
+                        wm = w3 * mass_weight[t]
+                        for j in range(n_modes):
+                            if cubic_norm[j]:
+                                norm[j] += wm * log_norm[a, b, c, mass_index[t], j]
         for corner in range(8):
             dq = (corner >> 0) & 1
             d1 = (corner >> 1) & 1
@@ -207,7 +234,8 @@ def _prepare_range(tables, log_mass, log_q, chi1, chi2, out_ae, out_t, status, f
             for t in range(n_mass):
                 wm = w * mass_weight[t]
                 for j in range(n_modes):
-                    norm[j] += wm * log_norm[a, b, c, mass_index[t], j]
+                    if not cubic_norm[j]:
+                        norm[j] += wm * log_norm[a, b, c, mass_index[t], j]
             for dm in range(2):
                 wl = w * (fm if dm else 1.0 - fm)
                 if wl == 0.0:
