@@ -139,11 +139,12 @@ def test_mass_derivative_matches_finite_difference(prepared):
 
 
 def test_numerical_derivatives_stable_under_step_halving(reference_fisher):
-    """Halving the q and spin steps moves delta_gamma by < 1 % and the derivatives by < 20 %.
+    """Halving the q and spin steps moves their derivatives by < 20 % and delta_gamma by < 1 %.
 
-    The derivatives' residual change is SEOBNRv5HM's own noise under small parameter changes
-    (about 1e-3 of the signal); it lies mostly along the time and phase directions and in the
-    nearly degenerate chi1z - chi2z combination, which is why delta_gamma hardly moves.
+    The derivatives' change (found: 2.7 % q, 4.9 % chi1z, 12 % chi2z) is SEOBNRv5HM's own jitter
+    under small parameter changes (~1e-3 of the signal, ~0.04 M in the phase 10 cycles before the
+    peak); it grows as the step shrinks and lies mostly along the time and phase directions and the
+    nearly degenerate chi1z - chi2z combination, which the marginalisation absorbs.
     """
     check = reference_fisher.step_check
     for name in fisher.INTRINSIC:
@@ -151,6 +152,41 @@ def test_numerical_derivatives_stable_under_step_halving(reference_fisher):
     assert check["sigma"]["gamma"] < 1e-2
     for name in ("ln_distance", "cos_inclination", "psi", "sin_ecliptic_latitude"):
         assert check["sigma"][name] < 0.05, (name, check["sigma"][name])
+
+
+def test_marginalised_errors_stable_under_step_halving_at_reference(reference_fisher):
+    """With the segment start interpolated, halving the steps moves delta_gamma by < 0.1 % and the rest by < 2 %.
+
+    Found (docs/fisher.md, Validation): delta_gamma 0.015 %, the errors of ln_mass, q and the spins
+    0.2 - 0.5 %, of every other parameter but time_shift <= 0.63 %.  With the start counted from
+    the first sample after the peak (jumping by ~2.6 M as q or a spin moved) they were 0.22 %
+    and 1.7 - 60 % (chi1z 60 %, chi2z 53 %, ln_mass 8.5 %).  time_shift's error, set by the
+    jittering peak time of the regenerated waveforms, still moves by ~10 %.
+    """
+    changes = reference_fisher.step_check["sigma"]
+    assert changes["gamma"] < 1e-3
+    for name, change in changes.items():
+        if name != "time_shift":
+            assert change < 0.02, (name, change)
+
+
+@pytest.mark.slow
+@direct
+def test_marginalised_errors_stable_under_step_halving_near_reference():
+    """Around the reference point the step-halving change of delta_gamma stays < 0.1 % at every point,
+    and the median of the largest change of the ln_mass, q and spin errors < 10 %.
+
+    Found at these seven points: delta_gamma <= 0.04 % (with the old, sample-snapped segment start up
+    to 0.38 %); the largest intrinsic change per point 0.5 - 13 %, median 5 % (old: 12 - 60 %, median 28 %).
+    """
+    largest = []
+    for q, chi1z, chi2z in ((1.5, 0.4, 0.4), (1.51, 0.4, 0.4), (1.5, 0.41, 0.4), (1.5, 0.4, 0.41),
+                            (1.53, 0.43, 0.37), (1.47, 0.38, 0.42), (1.5, 0.45, 0.35)):
+        r = fisher.fisher_matrix(1e6, q, chi1z, chi2z, 1e4, math.pi / 3, 1.0, 0.0, ra=0.74, dec=0.29)
+        changes = r.step_check["sigma"]
+        assert changes["gamma"] < 1e-3, ((q, chi1z, chi2z), changes["gamma"])
+        largest.append(max(changes[p] for p in ("ln_mass", "q", "chi1z", "chi2z")))
+    assert np.median(largest) < 0.1, largest
 
 
 @direct
