@@ -21,6 +21,7 @@ import numpy as np
 
 from . import __version__
 from .errors import InputError, MemforecastWarning
+from .noise import DEFAULT_GALACTIC_CONVENTION, GALACTIC_CONVENTIONS
 from .params import REFERENCE_BINARY
 from .staging import INTERRUPTED_STATUS
 from .waveforms import DEFAULT_MODEL
@@ -36,8 +37,9 @@ BINARY_FLAGS = {"mass_msun": "--mass", "q": "--q", "chi1z": "--chi1", "chi2z": "
 #: Physics options of ``snr`` and ``bf-noise`` (attribute, flag, default of the direct computation).
 PHYSICS_OPTIONS = (("waveform", "--waveform", DEFAULT_MODEL), ("modes", "--modes", "all"),
                    ("memory_terms", "--memory-terms", "all"), ("tdi", "--tdi", "2.0"),
-                   ("galactic", "--galactic", False), ("years", "--years", 4.0), ("n_cycles", "--n-cycles", 10.0),
-                   ("f_start", "--f-start", None))
+                   ("galactic", "--galactic", False), ("years", "--years", 4.0),
+                   ("galactic_convention", "--galactic-convention", DEFAULT_GALACTIC_CONVENTION),
+                   ("n_cycles", "--n-cycles", 10.0), ("f_start", "--f-start", None))
 #: The binary flags and the sky flags of ``waterfall`` (keyword: flag).
 BINARY_SKY_FLAGS = {**BINARY_FLAGS, "ra": "--ra", "dec": "--dec"}
 
@@ -74,8 +76,15 @@ def _add_binary_arguments(p):
     p.add_argument("--memory-terms", help="'all' five balance-law terms (default) or '22' (first term)")
     p.add_argument("--galactic", action="store_true", default=None, help="add the Galactic confusion noise")
     p.add_argument("--years", type=float, help="observation time for the confusion noise [yr] (default 4)")
+    _add_galactic_convention_argument(p)
     p.add_argument("--n-cycles", type=float, help="(2,2) cycles before the peak in the segment (default 10)")
     p.add_argument("--f-start", type=float, default=None, help="start a longer inspiral at this (2,2) frequency [Hz]")
+
+
+def _add_galactic_convention_argument(p):
+    p.add_argument("--galactic-convention", choices=tuple(GALACTIC_CONVENTIONS), default=None,
+                   help=f"what the Galactic fit is a term of (with --galactic; default {DEFAULT_GALACTIC_CONVENTION}: "
+                        "the LISA TN's 6-link sensitivity; one-channel: half the foreground, docs/galactic.md)")
 
 
 def _add_snr_parser(subparsers):
@@ -111,6 +120,7 @@ def _add_build_grid_parser(subparsers):
     p.add_argument("--memory-terms", help="'all' or '22'")
     p.add_argument("--galactic", action="store_true", default=None, help="include the Galactic confusion noise")
     p.add_argument("--years", type=float, default=None, help="observation time of the confusion noise [yr]")
+    _add_galactic_convention_argument(p)
     p.add_argument("--mass-points", type=int, metavar="N",
                    help="N points evenly spaced in log10 M over the configuration's mass range")
     p.add_argument("--q-points", type=int, metavar="N", help="N log-spaced points over the configuration's q range")
@@ -130,7 +140,8 @@ def _grid_config(args):
     except InputError as error:
         raise CliError(f"--config {args.config}: {error}") from error
     overrides = {"waveform": args.waveform, "modes": args.modes, "memory_terms": args.memory_terms,
-                 "galactic": args.galactic, "observation_years": args.years}
+                 "galactic": args.galactic, "observation_years": args.years,
+                 "galactic_convention": args.galactic_convention}
     for key, value in overrides.items():
         if value is not None:
             setattr(config, key, value)
@@ -212,7 +223,7 @@ def _run_snr(args):
     result = compute_snr(
         **values, model=options["waveform"], modes=options["modes"], memory_terms=options["memory_terms"],
         tdi=options["tdi"], galactic=options["galactic"], observation_years=options["years"],
-        mass_frame="source" if args.source_frame else "detector", n_cycles=options["n_cycles"],
+        galactic_convention=options["galactic_convention"], mass_frame="source" if args.source_frame else "detector", n_cycles=options["n_cycles"],
         f_start_hz=options["f_start"], **sky,
     )
     if args.json:
@@ -253,7 +264,10 @@ def grid_contradictions(args, meta):
     list of str
         One ``"--option VALUE, but the grid has ..."`` line per contradicting option (empty when none).
     """
+    from .grid.interp import galactic_convention
+
     waveform, noise = meta["waveform"], meta["noise"]
+    convention = galactic_convention(meta)  # a file without the field: the one-channel projection it was built with
     n_cycles = meta.get("build", {}).get("config", {}).get("n_cycles")
     has = {"waveform": (waveform["model"], "model"), "modes": (waveform["modes"], "modes"),
            "memory_terms": (waveform["memory_terms"], "memory terms"), "tdi": (str(noise["tdi"]), "TDI"),
@@ -270,6 +284,14 @@ def grid_contradictions(args, meta):
                 found.append(f"--years {given:g} sets the Galactic confusion noise, but the grid has none (galactic=False)")
             elif float(given) != float(noise["observation_years"]):
                 found.append(f"--years {given:g}, but the grid's confusion noise is for {noise['observation_years']:g} years")
+        elif name == "galactic_convention":
+            if not noise["galactic"]:
+                found.append(f"--galactic-convention {given} sets the Galactic confusion noise, but the grid has none "
+                             "(galactic=False)")
+            elif given != convention:
+                found.append(f"--galactic-convention {given}, but the grid's confusion noise is in the {convention} "
+                             "convention" + (" (a grid file without the field: built before it was recorded)"
+                                             if "galactic_convention" not in noise else ""))
         elif name == "tdi" and str(given) != has["tdi"][0]:
             found.append(f"--tdi {given}, but the grid has TDI {has['tdi'][0]}")
         elif name == "n_cycles" and (n_cycles is None or float(given) != float(n_cycles)):
@@ -891,7 +913,8 @@ def _run_bf_noise(args):
         **values, model=options["waveform"], modes=options["modes"], memory_terms=options["memory_terms"],
         mass_frame="source" if args.source_frame else "detector", n_cycles=options["n_cycles"],
         f_start_hz=options["f_start"], **sky)
-    channels = channel_signals(signal, binary, options["galactic"], options["years"])
+    channels = channel_signals(signal, binary, options["galactic"], options["years"],
+                               galactic_convention=options["galactic_convention"])
     n_distances = len(args.distances) if args.distances else len(DEFAULT_SNR_MEM_SERIES)
     bar = tqdm(total=n_distances, unit="distance", desc="bf-noise", dynamic_ncols=True, disable=args.json)
     try:
@@ -1019,7 +1042,8 @@ def _run_fisher(args):
     if options["f_start"] is not None:
         raise CliError("--f-start: the Fisher matrix uses the paper's n-cycle segment (--n-cycles); drop --f-start")
     r = fisher_matrix(**values, fix=args.fix, memory=not args.no_memory, galactic=options["galactic"],
-                      observation_years=options["years"], model=options["waveform"], modes=options["modes"],
+                      observation_years=options["years"], galactic_convention=options["galactic_convention"],
+                      model=options["waveform"], modes=options["modes"],
                       memory_terms=options["memory_terms"], mass_frame="source" if args.source_frame else "detector",
                       n_cycles=options["n_cycles"], **sky)
     law = float(amplitude_precision(r.snr_mem))

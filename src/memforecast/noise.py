@@ -45,7 +45,55 @@ from .response import (
 __all__ = [
     "CHANNELS", "TDI_GENERATIONS", "check_channel", "check_tdi", "common_tdi_factor",
     "single_link_noises", "arm_phase", "reduced_psd", "psd", "galactic_strain_psd", "galactic_psd",
+    "GALACTIC_CONVENTIONS", "DEFAULT_GALACTIC_CONVENTION", "LEGACY_GALACTIC_CONVENTION",
+    "check_galactic_convention", "galactic_channel_factor",
 ]
+
+#: What the Galactic fit :func:`galactic_strain_psd` is a term of, and so how it enters a channel
+#: (docs/galactic.md): ``{name: (factor k, the sensitivity S_n the fit is read as a term of)}``.
+#: A term ``S_gal`` of a sky-averaged sensitivity ``S_n = S_alpha / (k R_alpha)`` enters channel
+#: ``alpha`` as ``k R_alpha S_gal`` (the same factor as the instrumental noise), ``R_alpha`` the
+#: channel's sky- and polarisation-averaged response (:func:`memforecast.response.sky_averaged_response`).
+#:
+#: ``"tn-6link"``: the LISA technical note (LISA-LCST-SGS-TN-001, arXiv:2108.01167) adds its fit
+#: (Eq. 85-86) to its 6-link sky-averaged sensitivity (Eq. 42-43; its SciRD form, Eq. 114, carries
+#: 10/3): ``S_n = S_A / (2 R_A)``, so ``k = 2`` and ``P_gal,A = 7.2 x^2 sin^2 x S_gal`` (TDI 1.5, low f).
+#: ``"one-channel"``: the fit read as a term of the one-channel (20/3) sensitivity ``S_A / R_A``:
+#: ``k = 1``, ``3.6 x^2 sin^2 x S_gal``; what memforecast used before (grid files without a
+#: ``galactic_convention`` were built with it).
+GALACTIC_CONVENTIONS = {
+    "tn-6link": (2.0, "the TN's 6-link sensitivity S_n = S_A / (2 R_A) (10/3 normalisation)"),
+    "one-channel": (1.0, "a one-channel sensitivity S_n = S_A / R_A (20/3 normalisation)"),
+}
+#: The convention of new computations and grids.
+DEFAULT_GALACTIC_CONVENTION = "tn-6link"
+#: The convention of grid files written before the convention was recorded (they were built with it).
+LEGACY_GALACTIC_CONVENTION = "one-channel"
+
+
+def check_galactic_convention(convention):
+    """Return ``convention`` if it is one of :data:`GALACTIC_CONVENTIONS`, else raise :class:`InputError`."""
+    if convention not in GALACTIC_CONVENTIONS:
+        raise InputError(f"unknown Galactic convention {convention!r}; use one of "
+                         f"{', '.join(map(repr, GALACTIC_CONVENTIONS))} (docs/galactic.md)")
+    return convention
+
+
+def galactic_channel_factor(convention=DEFAULT_GALACTIC_CONVENTION):
+    """The factor ``k`` of a convention: the Galactic PSD of channel alpha is ``k R_alpha S_gal``.
+
+    Parameters
+    ----------
+    convention : {"tn-6link", "one-channel"}
+        See :data:`GALACTIC_CONVENTIONS`.
+
+    Returns
+    -------
+    float
+        2 for ``"tn-6link"`` (the fit is a term of ``S_n = S_alpha / (2 R_alpha)``), 1 for
+        ``"one-channel"`` (a term of ``S_alpha / R_alpha``).
+    """
+    return GALACTIC_CONVENTIONS[check_galactic_convention(convention)][0]
 
 
 
@@ -109,7 +157,8 @@ def reduced_psd(f_hz, channel, arm_length_m=LISA_ARM_LENGTH_M):
     return 8.0 * half * (4.0 * s_pm * half + s_op)
 
 
-def psd(f_hz, channel, tdi="2.0", galactic=False, observation_years=4.0, arm_length_m=LISA_ARM_LENGTH_M):
+def psd(f_hz, channel, tdi="2.0", galactic=False, observation_years=4.0, arm_length_m=LISA_ARM_LENGTH_M,
+        galactic_convention=DEFAULT_GALACTIC_CONVENTION):
     """One-sided noise PSD of a TDI channel (SciRD model), fractional frequency.
 
     Parameters
@@ -126,6 +175,8 @@ def psd(f_hz, channel, tdi="2.0", galactic=False, observation_years=4.0, arm_len
         Observation time entering the confusion-noise fit (only with ``galactic``).
     arm_length_m : float
         Arm length [m].
+    galactic_convention : {"tn-6link", "one-channel"}
+        What the fit is a term of (:data:`GALACTIC_CONVENTIONS`; only with ``galactic``).
 
     Returns
     -------
@@ -134,18 +185,22 @@ def psd(f_hz, channel, tdi="2.0", galactic=False, observation_years=4.0, arm_len
     """
     total = reduced_psd(f_hz, channel, arm_length_m)
     if galactic:
-        total = total + galactic_psd(f_hz, channel, observation_years, arm_length_m, reduced=True)
+        total = total + galactic_psd(f_hz, channel, observation_years, arm_length_m, reduced=True,
+                                     convention=galactic_convention)
     return total * common_tdi_factor(f_hz, tdi, arm_length_m)
 
 
 def galactic_strain_psd(f_hz, observation_years=4.0):
-    """Strain PSD of the Galactic confusion foreground, in sky-averaged sensitivity units.
+    """The Galactic confusion-noise fit of the LISA technical note, a term of its sensitivity [1/Hz].
 
-    Karnesis et al. (2021), arXiv:2103.14598: their fit
-    as a function of the observation time ``T`` (docs/physics.md §7)::
+    LISA-LCST-SGS-TN-001 (Babak, Hewitson & Petiteau 2021, arXiv:2108.01167), Eq. 85-86,
+    as a function of the observation time ``T`` (docs/galactic.md, docs/physics.md §7)::
 
         S_gal = 0.5 * 1.14e-44 f^(-7/3) exp(-(f/f1)^1.8) (1 + tanh((fk - f)/0.31e-3))
         log10 f1 = -0.25 log10 T - 2.70,   log10 fk = -0.27 log10 T - 2.47
+
+    (A = 1.14e-44, alpha = 1.8, f2 = 0.31 mHz, a1 = -0.25, b1 = -2.70, ak = -0.27, bk = -2.47;
+    not a row of Karnesis et al. 2021, Table 1).
 
     Parameters
     ----------
@@ -157,20 +212,16 @@ def galactic_strain_psd(f_hz, observation_years=4.0):
     Returns
     -------
     ndarray
-        Strain PSD [1/Hz].
+        ``S_gal`` [1/Hz], in the units of a sky-averaged strain sensitivity.
 
     Notes
     -----
-    Convention (docs/galactic.md).  The fit is a term of the sky-averaged strain
-    sensitivity ``S_n``: the LISA data-challenge tools and lisaanalysistools, where it
-    is implemented, add it directly to ``S_n = (20/3) (4 S_acc + S_oms) T(f)^2 / L^2``
-    (``AnalyticNoise.sensitivity``, ``LISASens.get_Sn``).  ``20/3 = 1 / (3/20)``:
-    ``S_n`` is a channel's noise divided by its sky- and polarisation-*averaged*
-    response ``<(F+^2 + Fx^2) / 2>`` (3/20 for a 60-degree Michelson at low
-    frequency).  A term ``S_gal`` of ``S_n`` is therefore ``S_gal`` times that same
-    averaged response in the channel (:func:`galactic_psd`); for an isotropic,
-    unpolarised background it is the total one-sided strain PSD, both polarisations
-    together (each carries ``S_gal / 2``; Allen & Romano 1999, Eq. 2.13).
+    The fit is a term of a sky-averaged sensitivity ``S_n``, not by itself a channel's PSD:
+    which ``S_n`` fixes how it enters a channel (:data:`GALACTIC_CONVENTIONS`,
+    :func:`galactic_psd`).  The TN adds it, as it is, to its 6-link (10/3) sensitivity
+    ``S_n = S_A / (2 R_A)`` (pycbc ``pycbc/psd/analytical_space.py``, 39db77cb, l.1141, 1260,
+    1483, 1625, which follows the TN equation by equation), so that a physical isotropic
+    background of total strain PSD ``2 S_gal`` gives the same channel PSD.
     """
     f = _check_frequency(f_hz)
     if not observation_years > 0:
@@ -181,36 +232,53 @@ def galactic_strain_psd(f_hz, observation_years=4.0):
     return 0.5 * 1.14e-44 * f ** (-7.0 / 3.0) * np.exp(-((f / f1) ** 1.8)) * (1.0 + np.tanh((fk - f) / 0.31e-3))
 
 
-def galactic_psd(f_hz, channel, observation_years=4.0, arm_length_m=LISA_ARM_LENGTH_M, reduced=False, tdi="2.0"):
-    """Galactic confusion noise in a TDI channel [1/Hz].
+def galactic_psd(f_hz, channel, observation_years=4.0, arm_length_m=LISA_ARM_LENGTH_M, reduced=False, tdi="2.0",
+                 convention=DEFAULT_GALACTIC_CONVENTION):
+    """Galactic confusion noise in a TDI channel [1/Hz]: ``k R_alpha(f) S_gal(f)``.
 
-    An isotropic, unpolarised stochastic strain background of total one-sided
-    PSD ``S_gal`` (:func:`galactic_strain_psd`, both polarisations together)
-    appears in a channel with PSD ``S_gal(f) R(f)``, where ``R`` is the channel's
-    response averaged over sky and polarisation, ``<|T_+|^2 + |T_x|^2> / 2``
-    (:func:`memforecast.response.sky_averaged_response`).  For TDI 1.5 A and E at
-    low frequency ``R = 1.5 * 16 x^2 sin^2 x * 3/20 = 3.6 x^2 sin^2 x``; for T it
-    is suppressed as ``x^6``, so its foreground is negligible.
+    ``S_gal`` is the TN fit (:func:`galactic_strain_psd`), a term of a sky-averaged
+    sensitivity ``S_n = S_alpha / (k R_alpha)``; added to ``S_n``, it enters channel ``alpha``
+    with the factor of the instrumental noise, ``S_alpha / S_n = k R_alpha``
+    (:data:`GALACTIC_CONVENTIONS`; :func:`galactic_channel_factor` is the one source of ``k``):
 
-    Checked against a simulated background (lisagwresponse's
-    ``StochasticBackground`` and pytdi on the same static orbits,
-    :func:`memforecast.validation.stochastic_projection_check`,
-    ``scripts/validate_galactic.py``): measured / projected = 1 within the
-    statistical errors from 1e-4 to 1e-2 Hz.  lisaanalysistools'
-    ``A1TDISens.stochastic_transform`` uses ``6 x^2 sin^2 x`` (5/3 of the response
-    its own 20/3 sensitivity implies) and the polarisation-summed ``3/10`` gives
-    ``7.2 x^2 sin^2 x`` (a background whose *each* polarisation has PSD
-    ``S_gal``); see docs/galactic.md.
+    - ``"tn-6link"`` (default), ``k = 2``: the TN's 6-link sensitivity (TN Eq. 42-43, 85-86);
+      TDI 1.5 A and E at low frequency ``2 * 1.5 * 16 x^2 sin^2 x * 3/20 = 7.2 x^2 sin^2 x``;
+    - ``"one-channel"``, ``k = 1``: a one-channel (20/3) sensitivity, ``3.6 x^2 sin^2 x``.
+
+    ``R_alpha = <(|T_alpha,+|^2 + |T_alpha,x|^2) / 2>_sky``
+    (:func:`memforecast.response.sky_averaged_response`) is how an isotropic, unpolarised
+    background of total strain PSD ``S_h`` appears in the channel: this projection is checked
+    against a simulated background (lisagwresponse's ``StochasticBackground`` and pytdi on the
+    same static orbits, :func:`memforecast.validation.stochastic_projection_check`,
+    ``scripts/validate_galactic.py``); the convention says that ``S_h = k S_gal``.  For T the
+    response is suppressed as ``x^6``, so its foreground is negligible.  TDI 2.0 multiplies
+    signal and noise alike by ``4 sin^2 2x``.  See docs/galactic.md.
 
     Parameters
     ----------
+    f_hz : array_like
+        Frequency [Hz].
+    channel : {"A", "E", "T"}
+    observation_years : float
+        Observation time of the fit [yr].
+    arm_length_m : float
+        Arm length [m].
     reduced : bool
         Return it divided by :func:`common_tdi_factor` (to add to
         :func:`reduced_psd`); otherwise for the generation ``tdi``.
+    tdi : {"2.0", "1.5"}
+    convention : {"tn-6link", "one-channel"}
+        What the fit is a term of (:data:`GALACTIC_CONVENTIONS`).
+
+    Returns
+    -------
+    ndarray
+        PSD [1/Hz].
     """
     check_channel(channel)
+    factor = galactic_channel_factor(convention)
     response = sky_averaged_response(f_hz, channel, arm_length_m=arm_length_m, reduced=True)
-    out = galactic_strain_psd(f_hz, observation_years) * response
+    out = factor * galactic_strain_psd(f_hz, observation_years) * response
     if not reduced:
         out = out * common_tdi_factor(f_hz, tdi, arm_length_m)
     return out

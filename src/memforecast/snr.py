@@ -251,14 +251,20 @@ def fourier_transform(series, times, grid):
     return values[..., order]
 
 
-def noise_psd_reduced(f_hz, galactic=False, observation_years=4.0, arm_length_m=None):
-    """Reduced PSDs of A, E, T, shape (3, F) (see :func:`memforecast.noise.reduced_psd`)."""
+def noise_psd_reduced(f_hz, galactic=False, observation_years=4.0, arm_length_m=None, galactic_convention=None):
+    """Reduced PSDs of A, E, T, shape (3, F) (see :func:`memforecast.noise.reduced_psd`).
+
+    With ``galactic``, plus the Galactic confusion noise of ``observation_years`` in the
+    ``galactic_convention`` (:data:`memforecast.noise.GALACTIC_CONVENTIONS`; None: the default,
+    :data:`memforecast.noise.DEFAULT_GALACTIC_CONVENTION`).
+    """
     arm = arm_length_m or noise.LISA_ARM_LENGTH_M
+    convention = noise.DEFAULT_GALACTIC_CONVENTION if galactic_convention is None else galactic_convention
     out = np.empty((3, len(f_hz)))
     for i, channel in enumerate(response.CHANNELS):
         out[i] = noise.reduced_psd(f_hz, channel, arm)
         if galactic:
-            out[i] += noise.galactic_psd(f_hz, channel, observation_years, arm, reduced=True)
+            out[i] += noise.galactic_psd(f_hz, channel, observation_years, arm, reduced=True, convention=convention)
     return out
 
 
@@ -293,6 +299,10 @@ class SNRResult:
         From ``d_L`` (Planck15).
     model, modes, memory_terms, tdi : str
     terms_used : tuple of str
+    galactic : bool
+    galactic_convention : str or None
+        What the Galactic fit was read as a term of (:data:`memforecast.noise.GALACTIC_CONVENTIONS`);
+        None without the foreground.
     """
 
     snr_tot: float
@@ -308,6 +318,7 @@ class SNRResult:
     terms_used: tuple
     tdi: str
     galactic: bool
+    galactic_convention: str = None
 
     def to_dict(self):
         """Plain-JSON dictionary."""
@@ -376,14 +387,14 @@ class ChannelSignals:
 
 
 def channel_signals(signal, binary, galactic=False, observation_years=4.0, constellation=None, orbits=None,
-                    f_min_hz=F_MIN_HZ, f_max_hz=F_MAX_HZ):
+                    f_min_hz=F_MIN_HZ, f_max_hz=F_MAX_HZ, galactic_convention=None):
     """Oscillatory and memory spectra in the TDI channels, with their PSDs (the inputs of every inner product)."""
     grid = frequency_grid(signal.times.size, signal.dt, binary.mass_msun, f_min_hz, f_max_hz)
     if constellation is None:
         constellation = response.constellation_at(binary.t_c, orbits)
     k, u, v = response.sky_basis(binary.ecliptic_longitude, binary.ecliptic_latitude)
     transfer = response.tdi_transfer(grid.f_hz, k, u, v, constellation)
-    psd = noise_psd_reduced(grid.f_hz, galactic, observation_years, constellation.arm_length_m)
+    psd = noise_psd_reduced(grid.f_hz, galactic, observation_years, constellation.arm_length_m, galactic_convention)
     h_plus, h_cross, m_plus, m_cross = polarization_spectra(signal, binary, grid)
     osc = channel_spectra(transfer, h_plus, h_cross)
     mem = channel_spectra(transfer, m_plus, m_cross)
@@ -391,7 +402,7 @@ def channel_signals(signal, binary, galactic=False, observation_years=4.0, const
 
 
 def snr_of_signal(signal, binary, tdi="2.0", galactic=False, observation_years=4.0,
-                  constellation=None, orbits=None, f_min_hz=F_MIN_HZ, f_max_hz=F_MAX_HZ):
+                  constellation=None, orbits=None, f_min_hz=F_MIN_HZ, f_max_hz=F_MAX_HZ, galactic_convention=None):
     """SNR_tot, SNR_mem and SNR_osc of a prepared signal for one binary.
 
     ``tdi`` only labels the result: TDI 1.5 and 2.0 give identical SNRs for
@@ -404,7 +415,8 @@ def snr_of_signal(signal, binary, tdi="2.0", galactic=False, observation_years=4
         ``(snr_tot, snr_mem, snr_osc)``.
     """
     noise.check_tdi(tdi)
-    c = channel_signals(signal, binary, galactic, observation_years, constellation, orbits, f_min_hz, f_max_hz)
+    c = channel_signals(signal, binary, galactic, observation_years, constellation, orbits, f_min_hz, f_max_hz,
+                        galactic_convention)
     snr_mem = math.sqrt(inner_product(c.memory, c.memory, c.psd, c.weights_hz))
     snr_osc = math.sqrt(inner_product(c.oscillatory, c.oscillatory, c.psd, c.weights_hz))
     tot = c.oscillatory + c.memory
@@ -466,8 +478,8 @@ def binary_signal(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, 
 
 def compute_snr(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi, ra=None, dec=None,
                 ecliptic_longitude=None, ecliptic_latitude=None, t_c=0.0, *, tdi="2.0", galactic=False,
-                observation_years=4.0, f_min_hz=F_MIN_HZ, f_max_hz=F_MAX_HZ, orbits=None, constellation=None,
-                **waveform):
+                observation_years=4.0, galactic_convention=None, f_min_hz=F_MIN_HZ, f_max_hz=F_MAX_HZ, orbits=None,
+                constellation=None, **waveform):
     """SNR_tot, SNR_mem and the mean log10 Bayes factor of one binary.
 
     Parameters
@@ -489,6 +501,9 @@ def compute_snr(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, ps
     tdi : {"2.0", "1.5"}
     galactic : bool
         Add the Galactic confusion noise for ``observation_years``.
+    galactic_convention : {"tn-6link", "one-channel"}, optional
+        What the Galactic fit is a term of (:data:`memforecast.noise.GALACTIC_CONVENTIONS`;
+        default :data:`memforecast.noise.DEFAULT_GALACTIC_CONVENTION`).
     f_min_hz, f_max_hz : float
         Band of the inner product [Hz].
     orbits : lisaorbits.Orbits, optional
@@ -507,14 +522,17 @@ def compute_snr(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, ps
         mass_msun=mass_msun, q=q, chi1z=chi1z, chi2z=chi2z, distance_mpc=distance_mpc, inclination=inclination,
         phase=phase, psi=psi, ra=ra, dec=dec, ecliptic_longitude=ecliptic_longitude,
         ecliptic_latitude=ecliptic_latitude, t_c=t_c, **waveform)
+    convention = noise.check_galactic_convention(
+        noise.DEFAULT_GALACTIC_CONVENTION if galactic_convention is None else galactic_convention)
     snr_tot, snr_mem, snr_osc = snr_of_signal(
         signal, binary, tdi=tdi, galactic=galactic, observation_years=observation_years,
         constellation=constellation, orbits=orbits, f_min_hz=f_min_hz, f_max_hz=f_max_hz,
+        galactic_convention=convention,
     )
     return SNRResult(
         snr_tot=snr_tot, snr_mem=snr_mem, snr_osc=snr_osc,
         log10_bayes_factor=float(log10_bayes_factor(snr_mem)),
         mass_msun=binary.mass_msun, redshift=redshift, model=signal.model, model_version=model_version(signal.model),
         modes=signal.mode_set, memory_terms=signal.memory_terms, terms_used=signal.terms_used, tdi=str(tdi),
-        galactic=bool(galactic),
+        galactic=bool(galactic), galactic_convention=convention if galactic else None,
     )

@@ -32,6 +32,7 @@ from .layout import make_layout, pack_hermitian
 from .sky import GROUPS
 from .threads import limited_blas_threads
 from ..errors import InputError
+from ..noise import DEFAULT_GALACTIC_CONVENTION, LEGACY_GALACTIC_CONVENTION, check_galactic_convention
 
 logger = logging.getLogger(__name__)
 
@@ -71,6 +72,10 @@ class GridConfig:
         Segment: (2,2) cycles before the peak (the paper's convention).
     galactic : bool
         Include the Galactic confusion noise (for ``observation_years``).
+    galactic_convention : {"tn-6link", "one-channel"}
+        What the Galactic fit is a term of (:data:`memforecast.noise.GALACTIC_CONVENTIONS`;
+        docs/galactic.md).  Part of the content only with ``galactic``: :meth:`to_dict` leaves it
+        out otherwise, so grids without the foreground keep their configuration and digest.
     observation_years : float
     tdi : str
         "2.0" or "1.5" (label only: identical SNRs for a static equal-arm constellation).
@@ -91,6 +96,7 @@ class GridConfig:
     dt: float = 0.5
     n_cycles: float = 10.0
     galactic: bool = False
+    galactic_convention: str = DEFAULT_GALACTIC_CONVENTION
     observation_years: float = 4.0
     tdi: str = "2.0"
     f_min_hz: float = 1e-4
@@ -122,8 +128,27 @@ class GridConfig:
             raise InputError(f"unknown grid configuration key(s) {unknown}; known keys: {sorted(known)}")
         return cls(**data)
 
+    @classmethod
+    def from_stored(cls, data):
+        """The configuration recorded in a grid file's metadata (``meta["build"]["config"]``).
+
+        A file with the Galactic noise but no ``galactic_convention`` was written before the
+        convention was recorded, and was built with the one-channel projection
+        (:data:`memforecast.noise.LEGACY_GALACTIC_CONVENTION`): it is read as that.
+        """
+        data = dict(data)
+        if data.get("galactic") and "galactic_convention" not in data:
+            data["galactic_convention"] = LEGACY_GALACTIC_CONVENTION
+        return cls.from_dict(data)
+
+    def __post_init__(self):
+        check_galactic_convention(self.galactic_convention)
+
     def to_dict(self):
-        return dataclasses.asdict(self)
+        out = dataclasses.asdict(self)
+        if not self.galactic:
+            del out["galactic_convention"]  # no foreground: the convention changes nothing
+        return out
 
     def digest(self):
         """Short hash of the configuration (parts of another configuration are never reused)."""
@@ -197,7 +222,7 @@ def compute_node(config, basis, iq, i1, i2):
     layouts = config.layouts()
     masses = 10.0 ** log_mass
     grams = gram_tables(signal, masses, basis, layouts, config.galactic, config.observation_years,
-                        config.f_min_hz, config.f_max_hz)
+                        config.f_min_hz, config.f_max_hz, galactic_convention=config.galactic_convention)
     ae = grams["AE"]
     # each mode's own power (first-rank diagonal in A/E) carries the steep dependence on
     # mass and spin; it is interpolated in log, the normalised matrices linearly
@@ -424,7 +449,8 @@ def merge_parts(config, out, parts_dir, n_chunks, factorization, layouts):
                      "memory_terms_used": terms_used, "dt_M": config.dt},
         "segment": f"{config.n_cycles:g} (2,2) cycles before peak to end of ringdown, Planck taper over one cycle",
         "noise": {"model": "SciRD analytic (OMS 15 pm/rtHz, acceleration 3 fm/s^2/rtHz)", "tdi": config.tdi,
-                  "galactic": config.galactic, "observation_years": config.observation_years},
+                  "galactic": config.galactic, "observation_years": config.observation_years,
+                  **({"galactic_convention": config.galactic_convention} if config.galactic else {})},
         "band_hz": [config.f_min_hz, config.f_max_hz],
         # interpolation is the reader's (memforecast.grid.interp), not the file's
         "axes": {

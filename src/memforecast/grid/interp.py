@@ -26,6 +26,7 @@ import numpy as np
 
 from .. import strain
 from ..errors import InputError, MemforecastWarning
+from ..noise import LEGACY_GALACTIC_CONVENTION
 from ..params import check_parameters, closed_bounds
 from ..resources import default_grid_path
 from . import kernels, threads
@@ -84,6 +85,28 @@ def _harmonic_tables(modes, n_iota=2049):
         p[j] = 0.5 * ((-1) ** l * a_neg + a_pos)
         x[j] = 0.5 * ((-1) ** l * a_neg - a_pos)
     return iota, p, x
+
+
+def galactic_convention(meta):
+    """What a grid's Galactic fit was read as a term of (:data:`memforecast.noise.GALACTIC_CONVENTIONS`).
+
+    Parameters
+    ----------
+    meta : dict
+        The grid's metadata.
+
+    Returns
+    -------
+    str or None
+        ``meta["noise"]["galactic_convention"]``; None for a grid without the foreground.  A
+        file with the foreground but without the field was written before the convention was
+        recorded, with the one-channel projection: it is read as
+        :data:`memforecast.noise.LEGACY_GALACTIC_CONVENTION` (``"one-channel"``).
+    """
+    noise = meta["noise"]
+    if not noise.get("galactic"):
+        return None
+    return noise.get("galactic_convention", LEGACY_GALACTIC_CONVENTION)
 
 
 def mass_ratio_coordinate(q):
@@ -189,6 +212,11 @@ class SNRGrid:
             _group_tables(self.layouts["AE"], sky_offset=0, rank=rank_ae, n_channels=2),
             _group_tables(self.layouts["T"], sky_offset=4 * rank_ae, rank=rank_t, n_channels=1))
 
+    @property
+    def galactic_convention(self):
+        """The grid's Galactic convention (:func:`galactic_convention`), None without the foreground."""
+        return galactic_convention(self.meta)
+
     # -- ranges ------------------------------------------------------------
     @property
     def mass_range_msun(self):
@@ -198,8 +226,10 @@ class SNRGrid:
         """One line: model, modes, noise and ranges."""
         w, n = self.meta["waveform"], self.meta["noise"]
         lo, hi = self.mass_range_msun
+        galactic = f"galactic={n['galactic']}" + (f" ({self.galactic_convention}, {n['observation_years']:g} yr)"
+                                                  if n["galactic"] else "")
         return (f"{w['model']} {w['version']} modes={w['modes']} memory={w['memory_terms']} TDI {n['tdi']} "
-                f"galactic={n['galactic']} M=[{lo:.3g}, {hi:.3g}] Msun q=[{self.q[0]:g}, {self.q[-1]:g}] "
+                f"{galactic} M=[{lo:.3g}, {hi:.3g}] Msun q=[{self.q[0]:g}, {self.q[-1]:g}] "
                 f"chi=[{self.chi1z[0]:g}, {self.chi1z[-1]:g}] checksum {self.checksum[:12]}")
 
     # -- stage 1 -----------------------------------------------------------

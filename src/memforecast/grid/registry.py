@@ -34,10 +34,16 @@ NAME_PATTERN = re.compile(r"^[a-z0-9][a-z0-9._-]{0,63}$")
 #: The built-in names: (description, overrides of the default configuration).
 BUILTIN = {
     "default": ("the shipped grid: SEOBNRv5HM, all modes, five memory terms, instrumental noise only", {}),
-    "galactic-4yr": ("default + Galactic confusion noise after 4 years (Karnesis et al. 2021 fit)",
-                     {"galactic": True, "observation_years": 4.0}),
-    "galactic-10yr": ("default + Galactic confusion noise after 10 years (Karnesis et al. 2021 fit)",
-                      {"galactic": True, "observation_years": 10.0}),
+    "galactic-4yr": ("default + Galactic confusion noise after 4 years (LISA TN fit, a term of its 6-link "
+                     "sensitivity: 7.2 x^2 sin^2 x S_gal in TDI 1.5 A)",
+                     {"galactic": True, "observation_years": 4.0, "galactic_convention": "tn-6link"}),
+    "galactic-10yr": ("default + Galactic confusion noise after 10 years (LISA TN fit, a term of its 6-link "
+                      "sensitivity: 7.2 x^2 sin^2 x S_gal in TDI 1.5 A)",
+                      {"galactic": True, "observation_years": 10.0, "galactic_convention": "tn-6link"}),
+    "galactic-4yr-onechannel": ("galactic-4yr with the fit read as a term of a one-channel (20/3) sensitivity: "
+                                "3.6 x^2 sin^2 x S_gal in TDI 1.5 A, half the foreground (memforecast's "
+                                "earlier convention; a systematic, docs/galactic.md)",
+                                {"galactic": True, "observation_years": 4.0, "galactic_convention": "one-channel"}),
     "modes-22": ("SEOBNRv5HM (2,2) mode and the first memory term: the paper's parameter-estimation convention",
                  {"modes": "22", "memory_terms": "22"}),
     "phenomthm": ("IMRPhenomTHM: its modes (no (3,2), (4,3)) and the three memory terms they give",
@@ -168,6 +174,16 @@ def _stored_meta(path):
         return None
 
 
+def _stored_config(meta):
+    """The configuration a grid file was built from, as :meth:`GridConfig.to_dict` (older files' missing
+    fields read as what they were built with: :meth:`GridConfig.from_stored`), or None if unreadable."""
+    stored = (meta.get("build") or {}).get("config")
+    try:
+        return GridConfig.from_stored(stored).to_dict()
+    except (InputError, TypeError, ValueError, AttributeError):
+        return stored
+
+
 def _verified_index_path():
     return os.path.join(cache_dir(), "grids", "verified.json")
 
@@ -255,8 +271,7 @@ def status(entry, verify=False):
         out["state"] = "unreadable"
         return out
     out["checksum"] = meta.get("data_checksum")
-    stored = (meta.get("build") or {}).get("config")
-    out["state"] = "built" if stored == entry.config.to_dict() else "stale"
+    out["state"] = "built" if _stored_config(meta) == entry.config.to_dict() else "stale"
     if out["state"] == "built" and verify:
         ok, out["error"] = verify_file(path)
         out["state"] = "built" if ok else "damaged"

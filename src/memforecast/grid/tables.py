@@ -79,7 +79,7 @@ def mode_spectra(signal, grid, mass_msun):
 
 
 def gram_tables(signal, masses_msun, basis, layouts, galactic=False, observation_years=4.0,
-                f_min_hz=None, f_max_hz=None):
+                f_min_hz=None, f_max_hz=None, galactic_convention=None):
     """Gram matrices of one binary at each mass, per channel group.
 
     Parameters
@@ -90,6 +90,8 @@ def gram_tables(signal, masses_msun, basis, layouts, galactic=False, observation
     basis : memforecast.grid.sky.FrequencyBasis
     layouts : dict
         ``{"AE": GroupLayout, "T": GroupLayout}``.
+    galactic, observation_years, galactic_convention
+        The Galactic confusion noise (:func:`memforecast.snr.noise_psd_reduced`).
 
     Returns
     -------
@@ -105,7 +107,7 @@ def gram_tables(signal, masses_msun, basis, layouts, galactic=False, observation
     for mass in np.atleast_1d(masses_msun):
         grid = frequency_grid(signal.times.size, signal.dt, float(mass), **kwargs)
         spectra = mode_spectra(signal, grid, float(mass))
-        psd = noise_psd_reduced(grid.f_hz, galactic, observation_years)
+        psd = noise_psd_reduced(grid.f_hz, galactic, observation_years, galactic_convention=galactic_convention)
         for group, channels in GROUPS.items():
             layout = layouts[group]
             v = basis.basis_at(group, grid.f_hz, max(layout.ranks))
