@@ -77,6 +77,31 @@ def test_snr_grid_refuses_options_it_cannot_honour(capsys, option, needle):
     assert main(BASE + ["--grid", "--waveform", "SEOBNRv5HM", "--modes", "all", "--tdi", "2.0"]) == 0
 
 
+def test_galactic_convention_contradictions_are_named():
+    """--galactic-convention against a grid's metadata: none, the other one, or a file without the field
+    (read as the one-channel projection it was built with)."""
+    import argparse
+
+    from memforecast.cli import grid_contradictions
+
+    meta = {"waveform": {"model": "SEOBNRv5HM", "modes": "all", "memory_terms": "all"},
+            "noise": {"tdi": "2.0", "galactic": True, "observation_years": 4.0, "galactic_convention": "tn-6link"},
+            "build": {"config": {"n_cycles": 10.0}}}
+
+    def found(meta, convention):
+        return grid_contradictions(argparse.Namespace(galactic_convention=convention), meta)
+
+    assert found(meta, "tn-6link") == []
+    assert found(meta, "one-channel") == [
+        "--galactic-convention one-channel, but the grid's confusion noise is in the tn-6link convention"]
+    old = {**meta, "noise": {k: v for k, v in meta["noise"].items() if k != "galactic_convention"}}
+    assert found(old, "one-channel") == []
+    assert "tn-6link, but the grid's confusion noise is in the one-channel convention (a grid file without the " \
+           "field" in found(old, "tn-6link")[0]
+    none = {**meta, "noise": {"tdi": "2.0", "galactic": False, "observation_years": 4.0}}
+    assert "sets the Galactic confusion noise, but the grid has none" in found(none, "one-channel")[0]
+
+
 def test_no_command_prints_help(capsys):
     assert main([]) == 0
     assert "snr" in capsys.readouterr().out

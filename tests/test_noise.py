@@ -81,7 +81,7 @@ def test_galactic_strain_psd_fit_behaviour():
     # longer observation resolves more binaries: the foreground shrinks
     assert np.all(s4 <= s1 * (1 + 1e-12))
     assert s4[-1] < 1e-3 * s4[0]
-    # the knee f_k moves down with T as 10^(-0.27 log10 T - 2.47) (Karnesis et al. 2021, Table 1):
+    # the knee f_k moves down with T as 10^(-0.27 log10 T - 2.47) (LISA TN, arXiv:2108.01167, Eq. 85-86):
     # at f = f_k the tanh factor is exactly 1, a width 0.31 mHz below it 1 + tanh(1), and the
     # smooth part is 0.5 * 1.14e-44 f^(-7/3) exp(-(f/f1)^1.8), log10 f1 = -0.25 log10 T - 2.70
     for years in (1.0, 4.0, 10.0):
@@ -114,14 +114,134 @@ def test_common_tdi_factor_is_the_squared_modulus_of_the_complex_one():
         response.full_tdi_factor(f, "3")
 
 
-def test_galactic_projection_convention_at_low_frequency():
-    """S_A,gal = 3.6 x^2 sin^2 x S_gal at low f: the sky- and polarisation-averaged response (the
-    20/3 sensitivity normalisation), neither lisaanalysistools' 6 nor the polarisation-summed 7.2."""
+def independent_sky_averaged_responses(f, n_theta=48, n_phi=96):
+    """Reduced R_X, R_A, R_E, R_T = <(|T+|^2 + |Tx|^2)/2> over the sky, computed here from the link
+    model alone (docs/physics.md §5) on a Gauss-Legendre x uniform grid (not memforecast's Fibonacci table)."""
+    f = np.asarray(f, dtype=float)[:, None, None]
+    mu, w_mu = np.polynomial.legendre.leggauss(n_theta)
+    phi = (np.arange(n_phi) + 0.5) * 2 * np.pi / n_phi
+    mu, phi = np.meshgrid(mu, phi, indexing="ij")
+    weights = (w_mu[:, None] / 2 / n_phi) * np.ones_like(phi)
+    s = np.sqrt(1 - mu**2)
+    k = np.stack([s * np.cos(phi), s * np.sin(phi), mu], axis=-1)  # propagation directions
+    u = np.stack([mu * np.cos(phi), mu * np.sin(phi), -s], axis=-1)
+    v = np.stack([-np.sin(phi), np.cos(phi), np.zeros_like(phi)], axis=-1)
+    angles = 2 * np.pi * np.arange(3) / 3
+    x_sc = L / math.sqrt(3) * np.stack([np.cos(angles), np.sin(angles), np.zeros(3)], axis=-1)
+    delay = np.exp(-2j * np.pi * f * L / C)
+
+    def link(r, e, pol):  # y_re: received at r, emitted at e
+        n = (x_sc[r] - x_sc[e]) / L
+        nu, nv, kn = u @ n, v @ n, k @ n
+        xi = nu**2 - nv**2 if pol == "+" else 2 * nu * nv
+        phase = np.exp(-1j * np.pi * f * (L + k @ (x_sc[r] + x_sc[e])) / C)
+        return xi * (-1j * np.pi * f * L / C) * np.sinc(f * L * (1 - kn) / C) * phase
+
+    def michelson(i, pol):  # reduced X_i: (y_ij + D y_ji) - (y_ik + D y_ki), j, k the next and previous
+        j, kk = (i + 2) % 3, (i + 1) % 3
+        return (link(i, j, pol) + delay * link(j, i, pol)) - (link(i, kk, pol) + delay * link(kk, i, pol))
+
+    out = {}
+    for pol in "+x":
+        x, y, z = (michelson(i, pol) for i in range(3))
+        channels = {"X": x, "A": (z - x) / math.sqrt(2), "E": (x - 2 * y + z) / math.sqrt(6),
+                    "T": (x + y + z) / math.sqrt(3)}
+        for name, value in channels.items():
+            out[name] = out.get(name, 0) + 0.5 * np.sum(weights * np.abs(value) ** 2, axis=(1, 2))
+    return out
+
+
+def tn_six_link_sensitivity(f, r_x_reduced):
+    """The TN's semi-analytic 6-link sky-averaged sensitivity (Eq. 42-43, as pycbc
+    ``sensitivity_curve_lisa_semi_analytical`` writes it): (S_oms + S_acc (3 + cos 2x)) / (x^2 <F+^2>) / 2,
+    with <F+^2> = R_X / (16 x^2 sin^2 x), i.e. the reduced R_X / (4 x^2)."""
+    f = np.asarray(f, dtype=float)
+    x = 2 * np.pi * f * L / C
+    acc = (3e-15) ** 2 * (1 + (0.4e-3 / f) ** 2) * (1 + (f / 8e-3) ** 4) / (2 * np.pi * f * C) ** 2
+    oms = (15e-12) ** 2 * (1 + (2e-3 / f) ** 4) * (2 * np.pi * f / C) ** 2
+    fplus_sq = r_x_reduced / (4 * x**2)
+    return (oms + acc * (3 + np.cos(2 * x))) / (x**2 * fplus_sq) / 2
+
+
+FREQUENCIES = np.geomspace(2e-5, 2.4e-2, 37)  # below the first TDI 2.0 zero, 0.030 Hz
+
+
+def test_independent_sky_average_is_the_tn_response():
+    """The test's own average: <F+^2> -> 3/20 at low f (TN Eq. 39-40), and memforecast's table agrees."""
+    from memforecast import response
+
+    r = independent_sky_averaged_responses(FREQUENCIES)
+    x = 2 * np.pi * FREQUENCIES * L / C
+    assert np.allclose((r["X"] / (4 * x**2))[:3], 3 / 20, rtol=1e-4)
+    assert np.allclose((r["A"] / r["X"])[:3], 1.5, rtol=1e-4)  # A and E share X's power: R_A = R_X - R_XY
+    for channel in noise.CHANNELS:
+        mine = response.sky_averaged_response(FREQUENCIES, channel)
+        assert np.allclose(mine, r[channel], rtol=3e-3), channel
+
+
+@pytest.mark.parametrize("tdi", ["1.5", "2.0"])
+@pytest.mark.parametrize("channel", ["A", "E", "T"])
+def test_galactic_psd_is_self_consistent_with_the_sensitivity_the_fit_is_added_to(channel, tdi):
+    """Issue 22: in every channel, P_gal / S_gal = S_instr / S_n, S_n the sensitivity the TN adds its fit to.
+
+    S_n is the 6-link sky-averaged sensitivity, S_alpha / (2 R_alpha) seen through channel alpha, with
+    R_alpha this test's own sky average and S_alpha the closed forms above.  For A and E it is the TN's
+    Eq. 42-43 (built from X) wherever the foreground lives (to O(x^2): 0.2 % at 5 mHz), and it tends to
+    the SciRD form (10/3)(S_oms + 4 S_acc)/x^2 (TN Eq. 114) at low f.  The one-channel convention
+    (3.6, the fit read as a term of S_alpha / R_alpha) fails this by a factor 2.
+    """
+    f = FREQUENCIES
+    r = independent_sky_averaged_responses(f)
+    closed = closed_form_t if channel == "T" else closed_form_a
+    s_instr = np.array([closed(fi, tdi) for fi in f])
+    common = noise.common_tdi_factor(f, tdi)
+    s_n = s_instr / (2 * r[channel] * common)
+    s_gal = noise.galactic_strain_psd(f)
+    assert np.all(s_gal[f < 5e-3] > 0)
+    # P_gal = S_gal S_instr / S_n, written as a product (S_gal underflows to 0 above ~20 mHz)
+    assert np.allclose(noise.galactic_psd(f, channel, tdi=tdi), s_gal * s_instr / s_n, rtol=3e-3, atol=0)
+    # ... and the same in the total PSD that weighs the inner products
+    total = noise.psd(f, channel, tdi=tdi, galactic=True)
+    assert np.allclose(total, noise.psd(f, channel, tdi=tdi) + s_gal * s_instr / s_n, rtol=3e-3, atol=0)
+    one_channel = noise.galactic_psd(f, channel, tdi=tdi, convention="one-channel")
+    assert not np.allclose(one_channel[f < 5e-3], (s_gal * s_instr / s_n)[f < 5e-3], rtol=0.3, atol=0)
+    if channel != "T":
+        tn = tn_six_link_sensitivity(f, r["X"])
+        band = f <= 5e-3
+        assert np.allclose(s_n[band], tn[band], rtol=3e-3)
+        x = 2 * np.pi * f * L / C
+        acc = (3e-15) ** 2 * (1 + (0.4e-3 / f) ** 2) / (2 * np.pi * f * C) ** 2
+        oms = (15e-12) ** 2 * (1 + (2e-3 / f) ** 4) * (2 * np.pi * f / C) ** 2
+        assert np.allclose((s_n / ((10 / 3) * (oms + 4 * acc) / x**2))[:3], 1.0, rtol=1e-3)
+
+
+@pytest.mark.parametrize("tdi", ["1.5", "2.0"])
+def test_one_channel_convention_is_exactly_half(tdi):
+    f = np.geomspace(1e-5, 0.02, 200)
+    for channel in noise.CHANNELS:
+        for years in (1.0, 4.0, 10.0):
+            tn = noise.galactic_psd(f, channel, years, tdi=tdi, convention="tn-6link")
+            one = noise.galactic_psd(f, channel, years, tdi=tdi, convention="one-channel")
+            assert np.array_equal(one * 2, tn)
+            assert np.array_equal(noise.galactic_psd(f, channel, years, tdi=tdi), tn)  # the default
+    assert noise.galactic_channel_factor("tn-6link") == 2 * noise.galactic_channel_factor("one-channel")
+
+
+def test_galactic_projection_at_low_frequency_tn_and_one_channel():
+    """TDI 1.5 A and E at low f: 7.2 x^2 sin^2 x S_gal in the TN convention (default), 3.6 in the one-channel one."""
     f = np.array([1e-4, 2e-4])
     x = 2 * np.pi * f * 2.5e9 / 299792458.0
-    coefficient = noise.galactic_psd(f, "A", tdi="1.5") / (x**2 * np.sin(x) ** 2 * noise.galactic_strain_psd(f))
-    assert np.allclose(coefficient, 3.6, rtol=2e-3)
-    assert np.allclose(noise.galactic_psd(f, "E", tdi="1.5"), noise.galactic_psd(f, "A", tdi="1.5"), rtol=1e-3)
+    for convention, value in (("tn-6link", 7.2), ("one-channel", 3.6)):
+        for channel in ("A", "E"):
+            psd = noise.galactic_psd(f, channel, tdi="1.5", convention=convention)
+            assert np.allclose(psd / (x**2 * np.sin(x) ** 2 * noise.galactic_strain_psd(f)), value, rtol=2e-3)
+
+
+def test_unknown_galactic_convention_names_the_known_ones():
+    with pytest.raises(ValueError, match="unknown Galactic convention '20/3'.*'tn-6link', 'one-channel'"):
+        noise.galactic_psd(1e-3, "A", convention="20/3")
+    with pytest.raises(ValueError, match="unknown Galactic convention"):
+        noise.psd(1e-3, "A", galactic=True, galactic_convention="six")
 
 
 @pytest.mark.slow

@@ -52,7 +52,8 @@ def forecast(catalog, out, *extra):
 
 
 def test_builtin_names_describe_their_assumptions(empty_cache):
-    assert registry.names()[:5] == ["default", "galactic-4yr", "galactic-10yr", "modes-22", "phenomthm"]
+    assert registry.names()[:6] == ["default", "galactic-4yr", "galactic-10yr", "galactic-4yr-onechannel", "modes-22",
+                                    "phenomthm"]
     for name in registry.names():
         entry = registry.get(name)
         assert entry.description and "\n" not in entry.description
@@ -65,6 +66,37 @@ def test_builtin_names_describe_their_assumptions(empty_cache):
     assert state["state"] == "built" and os.path.samefile(state["path"], registry.shipped_default_path())
     with pytest.raises(InputError, match="unknown grid name 'nope'.*galactic-4yr"):
         registry.get("nope")
+
+
+def test_galactic_grids_name_their_convention(empty_cache):
+    """galactic-4yr / -10yr are the TN convention; galactic-4yr-onechannel differs from galactic-4yr in it alone;
+    a grid without the foreground carries no convention (the shipped default keeps its configuration)."""
+    from memforecast.grid.build import GridConfig
+
+    tn, one = registry.get("galactic-4yr").config, registry.get("galactic-4yr-onechannel").config
+    assert tn.galactic_convention == registry.get("galactic-10yr").config.galactic_convention == "tn-6link"
+    assert one.galactic_convention == "one-channel"
+    assert {k: v for k, v in tn.to_dict().items() if v != one.to_dict()[k]} == {"galactic_convention": "tn-6link"}
+    assert tn.digest() != one.digest()
+    assert "galactic_convention" not in GridConfig().to_dict()
+    assert "TN" in registry.get("galactic-4yr").description and "Karnesis" not in registry.get("galactic-4yr").description
+    with pytest.raises(InputError, match="unknown Galactic convention 'six'"):
+        GridConfig(galactic=True, galactic_convention="six")
+
+
+def test_a_galactic_file_without_the_convention_is_read_as_one_channel(empty_cache):
+    """Files written before the convention was recorded were built with the one-channel projection:
+    their stored configuration matches galactic-4yr-onechannel, not galactic-4yr (which they are stale for)."""
+    from memforecast.grid.interp import galactic_convention
+
+    old = registry.get("galactic-4yr").config.to_dict()
+    del old["galactic_convention"]
+    meta = {"build": {"config": old}, "noise": {"galactic": True, "observation_years": 4.0, "tdi": "2.0"}}
+    assert registry._stored_config(meta) == registry.get("galactic-4yr-onechannel").config.to_dict()
+    assert registry._stored_config(meta) != registry.get("galactic-4yr").config.to_dict()
+    assert galactic_convention(meta) == "one-channel"
+    assert galactic_convention({"noise": {**meta["noise"], "galactic_convention": "tn-6link"}}) == "tn-6link"
+    assert galactic_convention({"noise": {"galactic": False}}) is None
 
 
 def test_cache_directory_follows_the_environment(empty_cache):
