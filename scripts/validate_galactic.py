@@ -10,7 +10,8 @@ X1, Y1, Z1 -> A, E, T on memforecast's static constellation
 (``lisaorbits.EqualArmlengthOrbits()`` at t = 0), estimates the A, E, T PSDs by
 Welch averaging, and compares them, in third-of-a-decade bands from 1e-4 to 1e-2 Hz,
 with the projection ``S_h R`` that ``memforecast.noise.galactic_psd`` applies to
-the Karnesis et al. (2021) ``S_gal`` (target: every A and E band within 5 %).
+a physical background ``S_h`` (``k S_gal`` for the TN fit, docs/galactic.md; target: every A and
+E band within 5 %).
 
 Two runs: 3.2e7 s sampled at 80 s for 1e-4 .. 1e-3 Hz and 3.2e6 s at 8 s for
 1e-3 .. 1e-2 Hz (about 15 minutes on one core, 1.7 % statistical error in the lowest

@@ -305,7 +305,9 @@ def stochastic_projection_check(constellation, nside=2, seed=0, bands_per_decade
     estimates the A, E, T PSDs with :func:`welch_psd` and averages them in
     logarithmic bands.  The prediction is ``S_h R`` with ``R``
     :func:`memforecast.response.sky_averaged_response` times the TDI factor: the
-    projection ``galactic_psd`` applies to ``S_gal``.
+    projection ``galactic_psd`` applies to a physical background, ``k S_gal`` with ``k`` the
+    factor of its convention (:func:`memforecast.noise.galactic_channel_factor`).  It checks the
+    projection, not which sensitivity the fit is a term of (docs/galactic.md).
 
     Returns
     -------
