@@ -1171,16 +1171,19 @@ def _run_grids(args):
 
     try:
         if args.grids_command == "list":
-            print(f"{'name':<14} {'built':<8} {'checksum':<14} {'size':>8}  where / description")
-            for name in registry.names():
+            names = registry.names()
+            width = max(14, *(len(name) for name in names))  # the name column fits the longest name
+            pad = f"{'':<{width}} {'':<8} {'':<14} {'':>8}  "
+            print(f"{'name':<{width}} {'built':<8} {'checksum':<14} {'size':>8}  where / description")
+            for name in names:
                 entry = registry.get(name)
                 state = registry.status(entry, verify=True)
                 size = f"{state['size_bytes'] / 1e6:.1f} MB" if state["size_bytes"] else "-"
                 checksum = (state["checksum"] or "-")[:12]
-                print(f"{name:<14} {state['state']:<8} {checksum:<14} {size:>8}  {state['path']}")
-                print(f"{'':<14} {'':<8} {'':<14} {'':>8}  {entry.description}")
+                print(f"{name:<{width}} {state['state']:<8} {checksum:<14} {size:>8}  {state['path']}")
+                print(f"{pad}{entry.description}")
                 if state["state"] == "damaged":
-                    print(f"{'':<14} {'':<8} {'':<14} {'':>8}  fails its data checksum: {state['fix']}")
+                    print(f"{pad}fails its data checksum: {state['fix']}")
             print(f"cache: {registry.cache_dir()} (${registry.CACHE_ENV} overrides it)")
             return 0
         if args.grids_command == "register":
