@@ -116,7 +116,14 @@ def _add_build_grid_parser(subparsers):
     p.add_argument("--q-points", type=int, metavar="N", help="N log-spaced points over the configuration's q range")
     p.add_argument("--chi-points", type=int, metavar="N",
                    help="N evenly spaced points over each spin axis's range in the configuration")
+    _add_validate_option(p)
     p.set_defaults(func=_run_build_grid)
+
+
+def _add_validate_option(p):
+    p.add_argument("--validate", type=int, default=None, metavar="N",
+                   help="then measure the grid's accuracy on N random binaries and store it in the file, as "
+                        "`memforecast grids validate` does (off by default; ~0.25 s per binary per worker)")
 
 
 def _grid_config(args):
@@ -153,6 +160,7 @@ def _run_build_grid(args):
     from .grid.build import build_grid
 
     config = _grid_config(args)
+    _check_validate_points(args.validate, "--validate")
     args.grid_parts = f"{args.out}.parts"
     bars = []
 
@@ -168,7 +176,79 @@ def _run_build_grid(args):
         for bar, _ in bars:
             bar.close()
     print(f"wrote {args.out}  data checksum {meta['data_checksum']}")
+    if args.validate:
+        args.grid_parts, args.interrupted_note = None, f"{args.out} is built; its accuracy was not stored"
+        _validate_grid(args.out, args.validate, seed=0, workers=args.workers)
     return 0
+
+
+def _check_validate_points(n, flag):
+    if n is not None and n < 1:
+        raise CliError(f"{flag} {n}: the accuracy needs at least 1 point (500 gives a 95th percentile to ~0.1 %)")
+
+
+def _validate_grid(spec, n_points, seed=0, workers=None, store=True):
+    """Measure a grid's accuracy (:func:`memforecast.grid.accuracy.measure_accuracy`), print it, store it in the file."""
+    import time
+
+    from tqdm import tqdm
+
+    from .grid import accuracy
+
+    label, grid, _ = _resolve_grid(spec)
+    if store:  # before the work: a file that cannot take the result is refused now, not after it
+        import os
+
+        if not os.access(grid.path, os.W_OK) or not os.access(os.path.dirname(grid.path), os.W_OK):
+            raise CliError(f"cannot store the accuracy in {grid.path} (not writable): copy the grid somewhere "
+                           "writable and validate the copy, or pass --no-store")
+    from .grid.threads import get_threads
+
+    processes = workers or get_threads()
+    print(f"grid {label}: {grid.path}\n     {grid.describe()}")
+    print(f"measuring {n_points} binaries directly with the grid's settings on {processes} process(es), about "
+          f"{n_points / accuracy.DIRECT_POINTS_PER_SECOND / processes:.0f} s (+ ~40 s for the first waveform)",
+          file=sys.stderr, flush=True)
+    bar = tqdm(total=n_points, unit="point", desc=f"grids validate {label}", dynamic_ncols=True)
+
+    def progress(done, total):
+        bar.n = done
+        bar.refresh()
+
+    try:
+        result = accuracy.measure_accuracy(grid, n_points, seed=seed, workers=workers, progress=progress)
+    finally:
+        bar.close()
+    _print_accuracy(result)
+    if store:
+        path = grid.path
+        meta = accuracy.store_accuracy(path, result.record)
+        print(f"stored in {path} (metadata key 'accuracy'; data checksum unchanged, {meta['data_checksum'][:12]})")
+    return result
+
+
+def _print_accuracy(result):
+    r = result.record
+    print(f"{r['n_points']} binaries (seed {r['seed']}) over the whole grid, direct SNRs in {result.seconds:.0f} s")
+    print(f"{'':<14}{'points':>7}{'median':>10}{'p95':>10}{'max':>10}  "
+          f"targets p95 <= {100 * r['targets']['p95']:g} %, max <= {100 * r['targets']['max']:g} %")
+    for name, label in (("snr_tot", "SNR_tot"), ("snr_mem", "SNR_mem")):
+        s = r[name]
+        row = f"{label + ' > ' + format(s['threshold'], 'g'):<14}{s['count']:>7}"
+        if s["count"]:
+            row += "".join(f"{100 * s[k]:>8.2f} %" for k in ("median", "p95", "max"))
+            row += "  " + ("pass" if s["passed"] else "FAIL")
+        else:
+            row += f"{'-':>10}{'-':>10}{'-':>10}  no point above the threshold"
+        print(row)
+    for name, label in (("snr_tot", "SNR_tot"), ("snr_mem", "SNR_mem")):
+        for w in r[name]["worst"]:
+            print(f"  worst {label}: M={w['mass_msun']:.4g} Msun q={w['q']:.3f} chi=({w['chi1z']:+.3f}, "
+                  f"{w['chi2z']:+.3f}) d_L={w['distance_mpc']:.4g} Mpc iota={w['inclination_rad']:.2f} "
+                  f"phi={w['phase_rad']:.2f} psi={w['psi_rad']:.2f} lambda={w['ecliptic_longitude_rad']:.2f} "
+                  f"beta={w['ecliptic_latitude_rad']:+.2f} t_c={w['t_c_s']:.4g} s: direct {w[name + '_direct']:.5g} "
+                  f"grid {w[name + '_grid']:.5g} ({100 * w['rel_error']:.2f} %)")
+    print("meets the targets" if r["passed"] else "misses the targets")
 
 
 def _binary_from_args(args):
@@ -1108,18 +1188,35 @@ def _run_precision(args):
 
 def _add_grids_parser(subparsers):
     p = subparsers.add_parser(
-        "grids", help="named grids: list them, build one into the cache, register your own configuration",
+        "grids", help="named grids: list them, build one into the cache, register your own configuration, "
+                      "measure a grid's accuracy",
         description="Named SNR grids (default, galactic-4yr, galactic-10yr, modes-22, phenomthm and your own): "
                     "`--grid NAME` works wherever `--grid PATH` does. Grids are built into the user cache "
                     "directory ($MEMFORECAST_CACHE overrides it).",
     )
     actions = p.add_subparsers(dest="grids_command", metavar="ACTION", required=True)
-    actions.add_parser("list", help="each name: built?, where, checksum, size, description")
+    actions.add_parser("list", help="each name: built?, where, checksum, size, description, measured accuracy")
     b = actions.add_parser("build", help="build a named grid into the cache (resumes an interrupted build)")
     b.add_argument("name")
     b.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
     b.add_argument("--scheduler", default=None, metavar="ADDRESS", help="dask.distributed scheduler address")
     b.add_argument("--force", action="store_true", help="rebuild even if a valid grid is cached (or it is damaged)")
+    _add_validate_option(b)
+    v = actions.add_parser(
+        "validate", help="measure a grid's accuracy against the direct SNRs and store it in the grid file",
+        description="Draw N binaries over the grid's whole range (log-uniform detector-frame M over its mass axis, q "
+                    "and spins uniform over their axes, isotropic sky and inclination, uniform phase, psi and t_c "
+                    "over the observation time, d_L log-uniform in [3e3, 3e4] Mpc), compute SNR_tot and SNR_mem "
+                    "directly with the grid's own settings and from the grid, and print |grid/direct - 1| "
+                    "(median, 95th percentile, max; SNR_tot where > 8, SNR_mem where > 1) against the targets "
+                    "(p95 <= 1 %, max <= 3 %) with the worst points. The result is stored in the file's metadata "
+                    "(key 'accuracy'; the data and their checksum unchanged); `grids list` shows it.")
+    v.add_argument("name", metavar="NAME", help="'default', a name of `grids list`, or the path of a grid file")
+    v.add_argument("--points", type=int, default=500, metavar="N", help="binaries drawn (default 500)")
+    v.add_argument("--seed", type=int, default=0, help="seed of the sample (default 0)")
+    v.add_argument("--workers", type=int, default=None,
+                   help="processes for the direct SNRs (default: all cores); the numbers do not depend on it")
+    v.add_argument("--no-store", action="store_true", help="print the accuracy without writing it into the file")
     r = actions.add_parser("register", help="register your own TOML configuration under a name")
     r.add_argument("name")
     r.add_argument("config", help="TOML file with GridConfig keys (see grids/default.toml)")
@@ -1143,9 +1240,15 @@ def _grid_bar(desc):
 
 def _run_grids(args):
     from .errors import InputError
-    from .grid import registry
+    from .grid import accuracy, registry
 
     try:
+        if args.grids_command == "validate":
+            _check_validate_points(args.points, "--points")
+            if args.workers is not None and args.workers < 1:
+                raise CliError(f"--workers {args.workers}: give at least 1")
+            _validate_grid(args.name, args.points, seed=args.seed, workers=args.workers, store=not args.no_store)
+            return 0
         if args.grids_command == "list":
             print(f"{'name':<14} {'built':<8} {'checksum':<14} {'size':>8}  where / description")
             for name in registry.names():
@@ -1155,6 +1258,8 @@ def _run_grids(args):
                 checksum = (state["checksum"] or "-")[:12]
                 print(f"{name:<14} {state['state']:<8} {checksum:<14} {size:>8}  {state['path']}")
                 print(f"{'':<14} {'':<8} {'':<14} {'':>8}  {entry.description}")
+                if state["state"] == "built":
+                    print(f"{'':<14} {'':<8} {'':<14} {'':>8}  {accuracy.summary_line(state['accuracy'])}")
                 if state["state"] == "damaged":
                     print(f"{'':<14} {'':<8} {'':<14} {'':>8}  fails its data checksum: {state['fix']}")
             print(f"cache: {registry.cache_dir()} (${registry.CACHE_ENV} overrides it)")
@@ -1163,6 +1268,7 @@ def _run_grids(args):
             entry = registry.register(args.name, args.config, args.description, args.replace)
             print(f"registered {entry.name!r} ({entry.source}); build it with `{entry.build_command()}`")
             return 0
+        _check_validate_points(args.validate, "--validate")
         args.grid_parts = f"{registry.get(args.name).path}.parts"
         bar, progress = _grid_bar(f"grids build {args.name}")
         try:
@@ -1177,6 +1283,9 @@ def _run_grids(args):
         else:
             print(f"built {args.name} in {record['build_seconds']:.0f} s: {entry.path} "
                   f"(data checksum {record['data_checksum']})")
+        if args.validate:
+            args.grid_parts, args.interrupted_note = None, f"{entry.path} is built; its accuracy was not stored"
+            _validate_grid(args.name, args.validate, seed=0, workers=args.workers)
         return 0
     except (InputError, ImportError, FileExistsError) as error:
         raise CliError(str(error)) from error
@@ -1220,6 +1329,9 @@ def _interrupted_state(args):
     """What an interrupted command leaves, in a few words (``--out results/: nothing written``)."""
     import os
 
+    note = getattr(args, "interrupted_note", None)
+    if note is not None:
+        return note
     stage = getattr(args, "stage", None)
     if stage is not None:
         return f"--out {stage.out}: {stage.state()}"

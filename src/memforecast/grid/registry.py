@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from ..errors import InputError
 from ..resources import CACHE_ENV, cache_dir  # noqa: F401  (re-exported: the registry's cache)
 from .schema import GridFileError
+from .accuracy import stored_accuracy
 from .build import GridConfig
 
 #: A registered name: lower-case letters, digits, '-', '_' and '.'.
@@ -240,12 +241,13 @@ def status(entry, verify=False):
     dict
         ``state`` ("built", "missing", "stale": built from another configuration, "unreadable",
         or "damaged"), ``path``, ``checksum``, ``size_bytes``, ``build`` (the build record, if
-        any), ``error`` (why a damaged file is refused) and ``fix`` (the command that builds or
-        rebuilds it; None when built).
+        any), ``error`` (why a damaged file is refused), ``accuracy`` (the measured accuracy stored in
+        the file, :func:`memforecast.grid.accuracy.stored_accuracy`; None if not measured) and ``fix``
+        (the command that builds or rebuilds it; None when built).
     """
     path = entry.path
     out = {"state": "missing", "path": path, "checksum": None, "size_bytes": None, "build": None, "error": None,
-           "fix": f"build it: {entry.build_command()}"}
+           "accuracy": None, "fix": f"build it: {entry.build_command()}"}
     if not os.path.isfile(path):
         return out
     out["size_bytes"] = os.path.getsize(path)
@@ -255,6 +257,7 @@ def status(entry, verify=False):
         out["state"] = "unreadable"
         return out
     out["checksum"] = meta.get("data_checksum")
+    out["accuracy"] = stored_accuracy(meta)
     stored = (meta.get("build") or {}).get("config")
     out["state"] = "built" if stored == entry.config.to_dict() else "stale"
     if out["state"] == "built" and verify:

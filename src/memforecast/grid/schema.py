@@ -113,8 +113,6 @@ def write_grid(path, columns, aux, meta):
     str
         The data checksum stored in the metadata.
     """
-    import pyarrow.parquet as pq
-
     aux_blob = encode_arrays(aux)
     meta = dict(meta)
     meta["format"] = FORMAT
@@ -122,15 +120,85 @@ def write_grid(path, columns, aux, meta):
     meta["data_checksum"] = data_checksum(columns, aux_blob)
     table = to_arrow(columns)
     table = table.replace_schema_metadata({META_KEY: json.dumps(meta, sort_keys=True).encode(), AUX_KEY: aux_blob})
+    _write_table(table, path)
+    return meta["data_checksum"]
+
+
+def _write_table(table, path, check=None):
+    """Write an Arrow table as a grid file atomically: a temporary file beside ``path``, then a rename.
+
+    ``check(tmp)``, if given, runs on the temporary file before the rename (an error leaves ``path`` as it was).
+    """
+    import pyarrow.parquet as pq
+
     tmp = f"{path}.tmp-{os.getpid()}"
     try:
         pq.write_table(table, tmp, compression="zstd", row_group_size=4096)
+        if check is not None:
+            check(tmp)
         os.replace(tmp, path)
     except BaseException:  # an error or an interruption: no half-written file is left
         if os.path.exists(tmp):
             os.remove(tmp)
         raise
-    return meta["data_checksum"]
+
+
+#: Metadata keys that describe the data themselves: :func:`rewrite_metadata` never changes them.
+DATA_KEYS = ("format", "format_version", "data_checksum")
+
+
+def rewrite_metadata(path, updates, expected_checksum=None):
+    """Set top-level keys of a grid file's metadata (e.g. ``accuracy``), keeping its data and its checksum.
+
+    The file is read and verified (:func:`read_grid`), its table is written again with the same
+    columns, auxiliary tables and other metadata, checked (same data checksum) and renamed over the
+    original, so a reader sees the old file or the new one, never a mixture.
+
+    Parameters
+    ----------
+    path : str
+    updates : dict
+        Top-level metadata keys and their (JSON-serialisable) values; not those of :data:`DATA_KEYS`.
+    expected_checksum : str, optional
+        Refuse the rewrite unless the file holds data of this checksum (what ``updates`` were computed from).
+
+    Returns
+    -------
+    dict
+        The new metadata.
+
+    Raises
+    ------
+    GridFileError
+        If the file is not a valid grid, holds other data than ``expected_checksum``, or cannot be written.
+    InputError
+        For an update of a key of :data:`DATA_KEYS`.
+    """
+    import pyarrow.parquet as pq
+
+    changed = sorted(set(updates) & set(DATA_KEYS))
+    if changed:
+        raise InputError(f"the grid metadata keys {changed} describe its data and are not rewritten")
+    _, _, meta = read_grid(path)  # verified: a damaged file is refused, not given new metadata
+    checksum = meta["data_checksum"]
+    if expected_checksum is not None and expected_checksum != checksum:
+        raise GridFileError(f"{path!r} holds data of checksum {checksum[:12]}, not the {expected_checksum[:12]} the "
+                            "new metadata describe (the file changed meanwhile): measure it again")
+    table = pq.ParquetFile(path, pre_buffer=True).read()
+    metadata = dict(table.schema.metadata)
+    meta = {**meta, **updates}
+    metadata[META_KEY] = json.dumps(meta, sort_keys=True).encode()
+
+    def same_data(tmp):
+        if read_grid(tmp)[2]["data_checksum"] != checksum:  # pragma: no cover - the columns are copied as read
+            raise GridFileError(f"rewriting the metadata of {path!r} would change its data checksum")
+
+    try:
+        _write_table(table.replace_schema_metadata(metadata), path, check=same_data)
+    except OSError as error:
+        raise GridFileError(f"cannot rewrite {path!r} ({error}); copy the grid somewhere writable and give the "
+                            "copy's path") from error
+    return meta
 
 
 def read_grid(path):
