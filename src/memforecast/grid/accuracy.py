@@ -332,16 +332,17 @@ def stored_accuracy(meta):
 
 def summary_line(record):
     """One line on a measured accuracy (:func:`stored_accuracy`; None: ``"accuracy not measured"``), e.g.
-    ``"SNR_tot p95 0.60 % max 2.10 % (454 > 8); SNR_mem p95 ... ; 500 pts, seed 0; meets the targets (...)"``."""
+    ``"accuracy (500 pts, seed 0): SNR_tot p95 0.60 % max 2.10 % (454 pts > 8); SNR_mem ...; meets the targets ..."``."""
     if record is None:
         return "accuracy not measured"
     parts = []
     for name, label in (("snr_tot", "SNR_tot"), ("snr_mem", "SNR_mem")):
         s = record[name]
         if not s["count"]:
-            parts.append(f"{label}: no point above {s['threshold']:g}")
+            parts.append(f"{label}: no point > {s['threshold']:g}")
             continue
-        parts.append(f"{label} p95 {100 * s['p95']:.2f} % max {100 * s['max']:.2f} % ({s['count']} > {s['threshold']:g})")
+        parts.append(f"{label} p95 {100 * s['p95']:.2f} % max {100 * s['max']:.2f} % ({s['count']} pts > {s['threshold']:g})")
     verdict = "meets" if record["passed"] else "misses"
     targets = f"p95 <= {100 * record['targets']['p95']:g} %, max <= {100 * record['targets']['max']:g} %"
-    return f"{'; '.join(parts)}; {record['n_points']} pts, seed {record['seed']}; {verdict} the targets ({targets})"
+    return (f"accuracy ({record['n_points']} pts, seed {record['seed']}): {'; '.join(parts)}; "
+            f"{verdict} the targets ({targets})")
