@@ -229,7 +229,7 @@ def _validate_grid(spec, n_points, seed=0, workers=None, store=True):
 
 def _print_accuracy(result):
     r = result.record
-    print(f"{r['n_points']} binaries (seed {r['seed']}) over the whole grid, direct SNRs in {result.seconds:.0f} s")
+    print(f"{r['n_points']} binaries (seed {r['seed']}) over the whole grid, measured in {result.seconds:.0f} s")
     print(f"{'':<14}{'points':>7}{'median':>10}{'p95':>10}{'max':>10}  "
           f"targets p95 <= {100 * r['targets']['p95']:g} %, max <= {100 * r['targets']['max']:g} %")
     for name, label in (("snr_tot", "SNR_tot"), ("snr_mem", "SNR_mem")):
