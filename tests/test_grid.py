@@ -272,3 +272,22 @@ def test_build_does_not_depend_on_blas_threads(tmp_path):
                         "--out", str(out), "--workers", "2"], check=True, env=env, capture_output=True)
         checksums.append(schema.read_grid(str(out))[2]["data_checksum"])
     assert checksums[0] == checksums[1]
+
+
+def test_segment_bounds_are_the_nodes_segments_scaled_by_mass(small_grid):
+    """The grid stores each node's analysed segment [t_start, t_end] (in M, about the (2,2) peak):
+    at a node it is the direct waveform's first and last sample times M; it scales linearly with
+    the detector-frame mass; between nodes it lies between the nodes' values; outside, NaN."""
+    from memforecast.constants import MSUN_S
+    from memforecast.waveforms import generate_modes
+
+    grid = load_grid(small_grid[0])
+    times, _ = generate_modes("SEOBNRv5HM", 3.0, 0.5, -0.3)
+    start, end = grid.segment_bounds_s(np.array([1e5, 1e7]), 3.0, 0.5, -0.3)
+    assert np.allclose(start, times[0] * np.array([1e5, 1e7]) * MSUN_S, rtol=1e-12)
+    assert np.allclose(end, times[-1] * np.array([1e5, 1e7]) * MSUN_S, rtol=1e-12)
+    assert start[0] < 0 < end[0] and -start[0] > 10 * 2 * np.pi / 0.2 * 1e5 * MSUN_S  # ten cycles at M omega < 0.1
+    corners = [grid.segment_bounds_s(1e6, q, c1, -0.3)[0] for q in (1.5, 3.0) for c1 in (0.0, 0.5)]
+    middle = grid.segment_bounds_s(1e6, 2.0, 0.25, -0.3)[0]
+    assert min(corners) <= middle <= max(corners)
+    assert np.isnan(grid.segment_bounds_s(1e6, 5.0, 0.0, 0.0)[0])

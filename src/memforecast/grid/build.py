@@ -211,7 +211,12 @@ def pinned_blas_threads():
 
 def compute_node(config, basis, iq, i1, i2):
     """Data rows of one (q, chi1z, chi2z) node: every mass of the axis (``basis``: a
-    :class:`memforecast.grid.sky.FrequencyBasis`)."""
+    :class:`memforecast.grid.sky.FrequencyBasis`).
+
+    Besides the data columns, ``rows["segment_m"]`` holds the analysed segment's first and
+    last sample times [M] relative to the (2,2) peak, ``(t_start, t_end)``: the node's entry of
+    the grid's ``segment_bounds_m`` table (what a gap must miss, :meth:`SNRGrid.segment_bounds_s`).
+    """
     from ..snr import prepare_signal
     from .tables import gram_tables
 
@@ -233,6 +238,7 @@ def compute_node(config, basis, iq, i1, i2):
     rows = {
         "q": np.full(masses.size, q), "chi1z": np.full(masses.size, chi1), "chi2z": np.full(masses.size, chi2),
         "log10_mass": log_mass.copy(), "log_norm": np.log(power),
+        "segment_m": np.array([signal.times[0], signal.times[-1]], dtype=np.float64),
     }
     for group, name in (("AE", "gram_ae"), ("T", "gram_t")):
         amplitude = np.sqrt(power[:, layouts[group].slot_mode])  # (n_mass, D)
@@ -253,9 +259,10 @@ def build_chunk(config_dict, basis, index, nodes, parts_dir):
     columns = {name: np.concatenate([p[0][name] for p in parts]) for name in schema.DATA_COLUMNS}
     import pyarrow.parquet as pq
 
+    segments = [[int(i) for i in node] + [float(t) for t in p[0]["segment_m"]] for node, p in zip(nodes, parts)]
     table = schema.to_arrow(columns).replace_schema_metadata({
         b"memforecast.part": json.dumps({"index": index, "config": config.digest(),
-                                         "terms_used": list(parts[0][1]),
+                                         "terms_used": list(parts[0][1]), "segments": segments,
                                          "platform": platform_fingerprint()}).encode()})
     path = _part_path(parts_dir, index)
     tmp = f"{path}.tmp-{os.getpid()}"
@@ -412,12 +419,17 @@ def merge_parts(config, out, parts_dir, n_chunks, factorization, layouts):
 
     tables = []
     terms_used = None
+    log_mass, q_axis, c1_axis, c2_axis = config.axes()
+    # each node's segment [t_start, t_end] in M (the parts' metadata; NaN until filled, checked below)
+    segment_bounds = np.full((q_axis.size, c1_axis.size, c2_axis.size, 2), np.nan)
     platforms = [platform_fingerprint()]   # this process's (it built the sky tables), then the chunks' own
     for i in range(n_chunks):
         path = _part_path(parts_dir, i)
         table = pq.read_table(path)
         part = json.loads(table.schema.metadata[b"memforecast.part"])
         terms_used = part["terms_used"]
+        for iq, i1, i2, t_start, t_end in part.get("segments", []):
+            segment_bounds[iq, i1, i2] = (t_start, t_end)
         if part.get("platform", platforms[0]) not in platforms:
             platforms.append(part["platform"])
         tables.append(schema.from_arrow(table))
@@ -430,12 +442,15 @@ def merge_parts(config, out, parts_dir, n_chunks, factorization, layouts):
         "period_s": np.array([factorization.period_s]),
         "reference_positions_m": factorization.reference_positions_m,
     }
+    if np.isnan(segment_bounds).any():
+        raise schema.GridFileError(f"the parts in {parts_dir!r} lack the segment bounds of {int(np.isnan(segment_bounds).sum()) // 2} "
+                            "nodes (parts written by a memforecast before 2026-12-17): build again without --resume")
+    aux["segment_bounds_m"] = segment_bounds
     for group in GROUPS:
         rank = max(layouts[group].ranks)
         table = factorization.table[group][..., :rank]
         aux[f"sky_{group}_re"] = table.real.astype(np.float32)
         aux[f"sky_{group}_im"] = table.imag.astype(np.float32)
-    log_mass, q_axis, c1_axis, c2_axis = config.axes()
     import lisaorbits
 
     meta = {
@@ -448,6 +463,8 @@ def merge_parts(config, out, parts_dir, n_chunks, factorization, layouts):
                      "mode_list": [list(m) for m in layouts["AE"].modes[:-1]], "memory_terms": config.memory_terms,
                      "memory_terms_used": terms_used, "dt_M": config.dt},
         "segment": f"{config.n_cycles:g} (2,2) cycles before peak to end of ringdown, Planck taper over one cycle",
+        "segment_bounds": ("aux table segment_bounds_m (n_q, n_chi1, n_chi2, 2): first and last sample of each node's "
+                           "segment [M] relative to the (2,2) peak; seconds = M * detector-frame mass * G Msun / c^3"),
         "noise": {"model": "SciRD analytic (OMS 15 pm/rtHz, acceleration 3 fm/s^2/rtHz)", "tdi": config.tdi,
                   "galactic": config.galactic, "observation_years": config.observation_years,
                   **({"galactic_convention": config.galactic_convention} if config.galactic else {})},

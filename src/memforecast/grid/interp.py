@@ -127,6 +127,12 @@ def spin_coordinate(chi):
     return np.ascontiguousarray(-np.log1p(-np.where(chi < 1.0, chi, np.nan)))
 
 
+def _linear_cells(axis, x):
+    """Cell indices and fractions of values ``x`` on an increasing axis (all inside it)."""
+    i = np.clip(np.searchsorted(axis, x, side="right") - 1, 0, axis.size - 2)
+    return i, (x - axis[i]) / (axis[i + 1] - axis[i])
+
+
 def cubic_norm_modes(modes):
     """Which modes' log powers are interpolated cubically along every axis (int8, 1 = cubic).
 
@@ -211,6 +217,9 @@ class SNRGrid:
         self.rotation_times = np.ascontiguousarray(aux["rotation_times_s"], dtype=np.float64)
         self.rotations = np.ascontiguousarray(aux["rotations"], dtype=np.float64)
         self.period = float(aux["period_s"][0])
+        # each node's analysed segment [t_start, t_end] in M about the (2,2) peak; None in grids built before 2026-12-17
+        bounds = aux.get("segment_bounds_m")
+        self.segment_bounds_m = None if bounds is None else np.asarray(bounds, dtype=np.float64)
         # interpolation coordinates of the axes (log10 M, -ln eta, -ln(1 - chi1), -ln(1 - chi2))
         self.intrinsic_tables = kernels.IntrinsicTables(
             self.log10_mass, mass_ratio_coordinate(self.q), spin_coordinate(self.chi1z),
@@ -244,6 +253,48 @@ class SNRGrid:
         return (f"{w['model']} {w['version']} modes={w['modes']} memory={w['memory_terms']} TDI {n['tdi']} "
                 f"{galactic} M=[{lo:.3g}, {hi:.3g}] Msun q=[{self.q[0]:g}, {self.q[-1]:g}] "
                 f"chi=[{self.chi1z[0]:g}, {self.chi1z[-1]:g}] checksum {self.checksum[:12]}")
+
+    def segment_bounds_s(self, mass_msun, q, chi1z, chi2z):
+        """Start and end of each event's analysed segment about its merger (the (2,2) peak) [s].
+
+        The grid stores them per (q, chi1z, chi2z) node in units of M (the first and last
+        sample of the 10-cycle segment, ``compute_node``); they are interpolated multilinearly in
+        the coordinates of the axes (-ln eta, u1, u2) and scaled by the detector-frame mass,
+        ``t [s] = t [M] * M * G Msun / c^3``.  Events outside the grid get NaN.
+
+        Returns
+        -------
+        t_start, t_end : ndarray
+            Negative and positive: the segment is ``[t_c + t_start, t_c + t_end]``.
+
+        Raises
+        ------
+        GridFileError
+            For a grid file built before the segment bounds were stored.
+        """
+        from ..constants import MSUN_S
+
+        if self.segment_bounds_m is None:
+            raise GridFileError(f"grid {self.path!r} was built before grids stored their segments' bounds "
+                                "(2026-12-17); rebuild it (memforecast build-grid, or grids build NAME)")
+        log_mass, log_q, u1, u2 = self._coordinates(mass_msun, q, chi1z, chi2z)
+        status = self.locate(mass_msun, q, chi1z, chi2z)
+        tables = self.intrinsic_tables
+        out = np.full((log_mass.size, 2), np.nan)
+        inside = np.nonzero(status == 0)[0]
+        cells = [_linear_cells(axis, x[inside]) for axis, x in ((tables.ax_q, log_q), (tables.ax_c1, u1),
+                                                               (tables.ax_c2, u2))]
+        value = np.zeros((inside.size, 2))
+        for corner in range(8):
+            index, weight = [], np.ones(inside.size)
+            for k, (i, f) in enumerate(cells):
+                step = (corner >> k) & 1
+                index.append(i + step)
+                weight = weight * (f if step else 1.0 - f)
+            value += weight[:, None] * self.segment_bounds_m[tuple(index)]
+        out[inside] = value * ((10.0 ** log_mass[inside]) * MSUN_S)[:, None]
+        shape = np.broadcast(*(np.asarray(a) for a in (mass_msun, q, chi1z, chi2z))).shape
+        return out[:, 0].reshape(shape), out[:, 1].reshape(shape)
 
     # -- stage 1 -----------------------------------------------------------
     def _coordinates(self, mass_msun, q, chi1z, chi2z):
