@@ -1,44 +1,65 @@
 #!/usr/bin/env python
-"""Fit the synthetic presets to the paper's population table (detected, SNR_mem > 3, SNR_mem > 5).
+"""Fit the synthetic presets to the paper's population table (Table I) and max-SNR table (Table V).
 
 Usage:  python scripts/calibrate_catalogs.py [--grid PATH] [--samples 400000] [--draws 4] [--write]
-                                             [--check] [--no-fit] [--universes 1000]
+                                             [--check] [--no-fit] [--universes 1000] [--free ...]
+                                             [--sample-cache DIR]
 
-The fit (catalogs/README.md, "The fit"); about 4 min on 2 shared cores:
+Refit on a new default grid (the whole sequence; times on 2 shared cores in catalogs/README.md):
+
+    python scripts/calibrate_catalogs.py --grid grids/default.parquet --write   # fit; rewrites PRESET_TABLE,
+                                                                                # CALIBRATION and the README
+                                                                                # sentences
+    memforecast synth-catalogs --out catalogs                                   # regenerate the files
+    python scripts/calibrate_catalogs.py --grid grids/default.parquet --no-fit  # real forecast, 4 and 10 yr,
+                                                                                # Table I and V side by side
+    # then paste the printed tables into catalogs/README.md, docs/validation.md and README.md
+
+The fit (catalogs/README.md, "The fit"):
 
 1. **One fixed sample, SNRs drawn once.**  For each spin law (aligned tilts: short delays;
    isotropic: delays) ``--samples`` binaries are drawn from a broad proposal ``g``: ``z`` half
    log-uniform on [1e-3, 20], half uniform on (0, 20]; detector-frame ``log10 M`` uniform on the
    grid's [4, 8]; ``log10 q`` uniform on [0, 1]; spins from the preset law.  Each gets
    ``--draws`` extrinsic draws (``memforecast.universes.draw_extrinsic``, 4 years) and its
-   SNRs from the shipped grid through the forecast's own ``grid.prepare`` / ``grid.evaluate``;
+   SNRs from the grid through the forecast's own ``grid.prepare`` / ``grid.evaluate``;
    grid drops (status != 0: q > 10, |chi| > 0.99, masses outside) count as never detected,
-   exactly as in the forecast.  Per binary ``f_k`` = fraction of its draws passing column k
-   (the thresholds of ``memforecast.stats``).
-2. **Importance reweighting.**  For preset parameters theta the expected 4-year count of column
+   exactly as in the forecast.  Per binary ``f_k`` = fraction of its draws passing row k of
+   ``ROWS``: the three counts (the thresholds of ``memforecast.stats``) and SNR_mem > x for
+   each level x of Table V.
+2. **Importance reweighting.**  For preset parameters theta the expected 4-year count of row
    k is ``mu_k = 4 rate mean_i[p_theta(x_i) / g(x_i) f_k(x_i)]`` with the preset's normalised
    density ``memforecast.catalogs.synthetic.log_density``: a smooth, deterministic function of
-   theta (the sample never changes).
-3. **Objective** (minimised by scipy.optimize L-BFGS-B, jointly over all presets' rates and
-   shapes and the shared q power):
-   ``sum_{preset, k} ((mu_k - m_k) / s_k)^2 + sum_params ((theta - theta_0) / w)^2``,
-   ``m_k`` the paper's median, ``s_k = max(0.05 m_k, 1/3)`` (a third of the acceptance window
-   15 % / 1 event); where the paper has 0 the target is ``mu = 0`` with ``s = ln(2) / 3`` (a
-   Poisson count has median 0 for mu < ln 2).  The second sum is a weak Gaussian prior around
-   the literature-motivated shapes (``PRIOR_CENTRE``, ``PRIOR_WIDTH``; the fit starts there),
-   with an analytic gradient (``log_density_gradient``), which keeps parameters the
-   three numbers per model do not constrain (e.g. the light SN presets' rate) where the
-   Barausse models put them.  The paper's 2-sigma widths are not fitted: for a Poisson preset
-   they follow from the medians (printed beside the paper's).
-4. ``--write`` rewrites the fitted block of ``PRESET_TABLE`` in
-   ``src/memforecast/catalogs/synthetic.py``; then ``memforecast synth-catalogs --out catalogs``.
+   theta (the sample never changes).  A universe is 4 distinct yearly files with fresh
+   extrinsic draws: for the preset's own law (Poisson years, independent events) its count of
+   events above x is Poisson(mu_x), so P(max SNR_mem > x) = 1 - exp(-mu_x) (``probabilities``).
+3. **Objective** (minimised by scipy.optimize L-BFGS-B, jointly over all presets' parameters):
+   ``sum_{preset, k} ((mu_k - m_k) / s_k)^2`` over Table I's columns, ``m_k`` the paper's median,
+   ``s_k = max(0.05 m_k, 1/3)`` (a third of the acceptance window 15 % / 1 event; where the
+   paper has 0 the target is ``mu = 0`` with ``s = ln(2) / 3``: a Poisson count has median 0
+   for mu < ln 2);
+   ``+ sum_{preset, x} ((P_x - P_paper,x) / (0.1 / 3))^2`` over Table V (a third of its 0.1 window);
+   ``+ sum_{pairs, x} (max(0, |d_x| / 2 - sign(d_x) (P_short,x - P_delays,x)) / (0.1 / 3))^2``, a
+   hinge keeping the paper's order of the short- and long-delay curves of the same seeds and
+   SN (``ORDERED_PAIRS``; ``d_x`` the paper's difference, levels where it is 0 are free);
+   ``+ sum_params ((theta - theta_0) / w)^2``, a weak Gaussian prior around the
+   literature-motivated shapes (``PRIOR_CENTRE``, ``PRIOR_WIDTH``; the fit starts there), which
+   keeps parameters the data do not constrain (e.g. the light SN presets' rate) where the
+   Barausse models put them.  Analytic gradient throughout (``log_density_gradient``).
+   The paper's 2-sigma widths are not fitted: for a Poisson preset they follow from the medians.
+4. ``--write`` rewrites ``PRESET_TABLE`` and the record ``CALIBRATION`` (targets, grid
+   checksum, free parameters, the fit's expectations) in ``src/memforecast/catalogs/synthetic.py``,
+   and the calibration sentence of README.md and catalogs/README.md; then
+   ``memforecast synth-catalogs --out catalogs``.
 5. ``--check`` draws the presets' files as ``synth-catalogs`` does (temporary directory) and
-   runs the real forecast (4 and 10 years, ``--universes``, seed 0), printing the side-by-side
-   table of catalogs/README.md.
+   runs the real forecast (4 and 10 years, ``--universes``, seed 0), printing Table I and
+   Table V side by side with the paper's (and the fit's 1 - exp(-mu_x)); ``--no-fit`` does
+   only that, for the presets installed.
 """
 
 import argparse
 import math
+import pprint
 import re
 import sys
 import tempfile
@@ -52,14 +73,24 @@ from scipy import optimize
 from memforecast import stats
 from memforecast.catalogs import read_model
 from memforecast.catalogs import synthetic
-from memforecast.catalogs.synthetic import (PAPER_POPULATION_TABLE, PAPER_TABLE_YEARS, PRESET_COLUMNS, PRESETS,
-                                            log_density, log_density_gradient, sample_tilt_cosine)
+from memforecast.catalogs.synthetic import (COUNT_TOLERANCE, MAX_SNR_TOLERANCE, PAPER_MAX_SNR_LEVELS,
+                                            PAPER_MAX_SNR_TABLE, PAPER_POPULATION_TABLE, PAPER_TABLE_YEARS,
+                                            ORDERED_PAIRS, PRESET_COLUMNS, PRESETS, log_density,
+                                            log_density_gradient, max_snr_order_violations as order_violations,
+                                            sample_tilt_cosine)
 from memforecast.forecast import forecast_model
 from memforecast.grid import load_grid
 from memforecast.params import distance_from_redshift
 from memforecast.universes import draw_extrinsic, prepare_population
 
 COLUMNS = ("n_detected", "n_snr_mem_gt_3", "n_snr_mem_gt_5")
+#: Table V's levels x (the forecast's P(max SNR_mem > x) levels).
+LEVELS = tuple(stats.MAX_SNR_LEVELS)
+assert LEVELS == PAPER_MAX_SNR_LEVELS, "the forecast's max-SNR levels are not the paper's Table V levels"
+#: Rows of a sample's fraction matrix ``f``: the three counts, then SNR_mem > x for each level.
+ROWS = COLUMNS + tuple(f"snr_mem_gt_{x}" for x in LEVELS)
+#: Scale of a Table V term: a third of the 0.1 window, as Table I's scales are a third of theirs.
+P_SCALE = MAX_SNR_TOLERANCE / 3.0
 #: Proposal support (the grid's detector-frame mass and mass-ratio ranges, z of the presets).
 Z_MIN_LOG, Z_MAX = 1e-3, 20.0
 LOG10_MASS_DET = (4.0, 8.0)
@@ -74,11 +105,16 @@ FITTED = {
     "log10_mass_mean": ("id", (1.5, 8.0)),
     "log10_mass_sd": ("log", (math.log(0.1), math.log(1.5))),
     "log10_mass_z_slope": ("id", (-4.0, 4.0)),
+    "q_power": ("id", (0.0, 4.0)),
 }
-#: Fitted by default.  The mass-redshift slope stays 0: the one-population family already meets
-#: every target (catalogs/README.md), so the correlation is not needed ("--free ...,log10_mass_z_slope").
-DEFAULT_FREE = ("rate_per_year", "z_power", "z_scale", "log10_mass_mean", "log10_mass_sd")
-SHARED = {"q_power": ("id", (0.0, 4.0))}
+#: Fitted per preset by default.  The mass-redshift slope and the q power were added for Table V: with
+#: them at 0 and shared, the fit to Tables I and V stalls (catalogs/README.md, "Why the family was widened").
+DEFAULT_FREE = ("rate_per_year", "z_power", "z_scale", "log10_mass_mean", "log10_mass_sd", "log10_mass_z_slope",
+                "q_power")
+#: Parameters of PRIOR_CENTRE's columns.
+PRIOR_COLUMNS = ("rate_per_year", "z_power", "z_scale", "log10_mass_mean", "log10_mass_sd")
+#: Fitted as one value for all presets unless named in ``--free`` (then one per preset).
+SHARED = ("q_power",)
 #: Prior centres (natural units): the hand-set shapes from the Barausse et al. (2020) / Barausse &
 #: Lapi (2021) picture (catalogs/README.md, "The model") and the rates of the former detected-only
 #: calibration.  Columns: rate [1/yr], a, z0, mu (z = 2), sigma; slope 0 and q power 1.5 for all.
@@ -102,17 +138,15 @@ def prior_centre(model, parameter):
     """Prior centre of one parameter (natural units)."""
     if parameter in PRIOR_SHARED:
         return PRIOR_SHARED[parameter]
-    return dict(zip(DEFAULT_FREE, PRIOR_CENTRE[model]))[parameter]
+    return dict(zip(PRIOR_COLUMNS, PRIOR_CENTRE[model]))[parameter]
 
 
 def forward(name, value):
-    kind = (FITTED.get(name) or SHARED[name])[0]
-    return math.log(value) if kind == "log" else float(value)
+    return math.log(value) if FITTED[name][0] == "log" else float(value)
 
 
 def backward(name, x):
-    kind = (FITTED.get(name) or SHARED[name])[0]
-    return math.exp(x) if kind == "log" else float(x)
+    return math.exp(x) if FITTED[name][0] == "log" else float(x)
 
 
 # --- 1. the fixed sample ------------------------------------------------------------------
@@ -131,7 +165,7 @@ def draw_sample(grid, aligned, n, draws, seed, block=25000):
     """
     rng = np.random.default_rng(seed)
     spin = PRESETS["heavy-short-sn" if aligned else "heavy-delays-sn"]
-    kept = {k: [] for k in ("z", "log10_mass", "q", "log_g", *COLUMNS)}
+    kept = {k: [] for k in ("z", "log10_mass", "q", "log_g", *ROWS)}
     for start in range(0, n, block):
         m = min(block, n - start)
         use_log = rng.random(m) < 0.5
@@ -148,7 +182,8 @@ def draw_sample(grid, aligned, n, draws, seed, block=25000):
         snr_tot, snr_mem = grid.evaluate(sub, event, distance, **draw_extrinsic(rng, event.size, PAPER_TABLE_YEARS))
         f = {"n_detected": snr_tot > stats.DETECTION_SNR,
              "n_snr_mem_gt_3": snr_mem > stats.MEMORY_SNR_THRESHOLDS[0],
-             "n_snr_mem_gt_5": snr_mem > stats.MEMORY_SNR_THRESHOLDS[1]}
+             "n_snr_mem_gt_5": snr_mem > stats.MEMORY_SNR_THRESHOLDS[1],
+             **{f"snr_mem_gt_{x}": snr_mem > x for x in LEVELS}}
         f = {k: v.reshape(-1, draws).mean(axis=1) for k, v in f.items()}
         keep = (f["n_detected"] > 0) | (f["n_snr_mem_gt_3"] > 0)
         zi = z[inside][keep]
@@ -158,13 +193,13 @@ def draw_sample(grid, aligned, n, draws, seed, block=25000):
         # g per unit (z, log10 M_src, q): dlog10 M_src = dlog10 M_det at fixed z; p(q) = p(log10 q) / (q ln 10)
         kept["log_g"].append(proposal_log_density_z(zi) - math.log(LOG10_MASS_DET[1] - LOG10_MASS_DET[0])
                              - math.log(LOG10_Q_MAX) - np.log(q[inside][keep] * math.log(10.0)))
-        for k in COLUMNS:
+        for k in ROWS:
             kept[k].append(f[k][keep])
         print(f"  sample ({'aligned' if aligned else 'isotropic'} spins): {start + m}/{n} drawn, "
               f"{sum(a.size for a in kept['z'])} kept", end="\r", flush=True)
     print()
     out = {k: np.concatenate(v) for k, v in kept.items()}
-    out["f"] = np.stack([out.pop(k) for k in COLUMNS])
+    out["f"] = np.stack([out.pop(k) for k in ROWS])
     out["n_total"] = n
     return out
 
@@ -193,22 +228,79 @@ def target_and_scale(name):
     return medians, scale
 
 
+def paper_probabilities(name):
+    """The paper's Table V row of ``name`` (fractions, one per level of :data:`LEVELS`)."""
+    return np.array([PAPER_MAX_SNR_TABLE[name][x] for x in LEVELS])
+
+
+def probabilities(mu):
+    """P(max SNR_mem > x) of a universe from the expected counts above x: ``1 - exp(-mu_x)``.
+
+    Exact for the preset's own law (Poisson years, independent events: the count above x is
+    Poisson(mu_x)); the shipped files (a stratified 20-year block, multinomial years) are checked
+    against it by ``--check``."""
+    return -np.expm1(-np.asarray(mu))
+
+
+def data_objective(mus):
+    """The data part of the objective, term by term, and its derivatives by the expectations.
+
+    Parameters
+    ----------
+    mus : dict
+        ``{model: mu}``, ``mu`` the expected 4-year counts of :data:`ROWS`.
+
+    Returns
+    -------
+    terms : dict
+        ``{model: {"counts": chi2 (3,), "p_max": chi2 (levels,), "order": float}}``; ``"order"`` is
+        charged to the short-delay model of an ordered pair.
+    grad : dict
+        ``{model: d(sum of all terms) / d mu}``.
+    """
+    terms, grad = {}, {}
+    n = len(COLUMNS)
+    for name, mu in mus.items():
+        medians, scale = target_and_scale(name)
+        r = (mu[:n] - medians) / scale
+        rp = (probabilities(mu[n:]) - paper_probabilities(name)) / P_SCALE
+        terms[name] = {"counts": r ** 2, "p_max": rp ** 2, "order": 0.0}
+        grad[name] = np.concatenate([2.0 * r / scale, 2.0 * rp / P_SCALE * np.exp(-mu[n:])])
+    for short, delayed in ORDERED_PAIRS:
+        if short not in mus or delayed not in mus:
+            continue
+        paper = paper_probabilities(short) - paper_probabilities(delayed)
+        sign = np.sign(paper)
+        # a hinge: the fitted curves keep the paper's order with at least half its gap
+        gap = probabilities(mus[short][n:]) - probabilities(mus[delayed][n:])
+        h = np.where(sign != 0, np.maximum(0.0, 0.5 * np.abs(paper) - sign * gap), 0.0)
+        terms[short]["order"] = float(((h / P_SCALE) ** 2).sum())
+        g = 2.0 * h / P_SCALE ** 2 * sign
+        grad[short][n:] -= g * np.exp(-mus[short][n:])
+        grad[delayed][n:] += g * np.exp(-mus[delayed][n:])
+    return terms, grad
+
+
 # --- 3. the objective ---------------------------------------------------------------------------
 
 class Fit:
     """Parameter vector <-> presets, and the objective (module docstring)."""
 
     def __init__(self, presets, samples, free):
+        unknown = [p for p in free if p not in FITTED]
+        if unknown:
+            sys.exit(f"--free: unknown parameters {unknown}; choose from {list(FITTED)}")
         self.names = list(presets)
         self.start = presets
         self.samples = samples
-        self.free = free                     # per-preset names fitted
-        self.slots = [(n, p) for n in self.names for p in free] + [(None, p) for p in SHARED]
+        self.free = list(free)                 # per-preset names fitted
+        self.shared = [p for p in SHARED if p not in free]
+        self.slots = [(n, p) for n in self.names for p in self.free] + [(None, p) for p in self.shared]
         # the fit starts from the prior centres, so that a rerun reproduces the table it wrote
         self.prior_centre = np.array([forward(p, prior_centre(n, p)) for n, p in self.slots])
         self.x0 = self.prior_centre.copy()
         self.prior_width = np.array([PRIOR_WIDTH[p] for _, p in self.slots])
-        self.bounds = [(FITTED.get(p) or SHARED[p])[1] for _, p in self.slots]
+        self.bounds = [FITTED[p][1] for _, p in self.slots]
         self.n_evaluations = 0
         self._cache = None
 
@@ -220,26 +312,22 @@ class Fit:
             out[name] = replace(self.start[name], **values, **shared)
         return out
 
-    def data_term(self, preset, gradient=False):
-        """Chi-square of one preset's three expected counts against the paper's medians, and (with
-        ``gradient``) its derivatives ``{parameter: d chi2 / d parameter}`` in natural units."""
+    def expectations(self, preset, gradient=False):
+        """Expected 4-year counts of :data:`ROWS` and (with ``gradient``) ``{parameter: d mu / d parameter}``."""
         sample = self.samples[preset.aligned_spins]
         w = importance_weights(preset, sample)
-        mu = PAPER_TABLE_YEARS * preset.rate_per_year * (sample["f"] @ w) / sample["n_total"]
-        medians, scale = target_and_scale(preset.name)
-        chi2 = ((mu - medians) / scale) ** 2
+        c = PAPER_TABLE_YEARS * preset.rate_per_year / sample["n_total"]
+        mu = c * (sample["f"] @ w)
         if not gradient:
-            return chi2
-        dchi2_dmu = 2.0 * (mu - medians) / scale ** 2
-        derivatives = {"rate_per_year": dchi2_dmu @ (mu / preset.rate_per_year)}
+            return mu
+        derivatives = {"rate_per_year": mu / preset.rate_per_year}
         fw = sample["f"] * w
         for name, d_log_p in log_density_gradient(preset, sample["z"], sample["log10_mass"], sample["q"]).items():
-            d_mu = PAPER_TABLE_YEARS * preset.rate_per_year * (fw @ d_log_p) / sample["n_total"]
-            derivatives[name] = dchi2_dmu @ d_mu
-        return chi2, derivatives
+            derivatives[name] = c * (fw @ d_log_p)
+        return mu, derivatives
 
     def data_terms(self, presets):
-        return {name: self.data_term(preset) for name, preset in presets.items()}
+        return data_objective({name: self.expectations(p) for name, p in presets.items()})[0]
 
     def prior_term(self, x):
         return float((((x - self.prior_centre) / self.prior_width) ** 2).sum())
@@ -252,15 +340,15 @@ class Fit:
         presets = self.presets(x)
         value = self.prior_term(x)
         grad = 2.0 * (x - self.prior_centre) / self.prior_width ** 2
-        per_preset = {}
+        mus, dmus = {}, {}
         for name, preset in presets.items():
-            chi2, per_preset[name] = self.data_term(preset, gradient=True)
-            value += chi2.sum()
+            mus[name], dmus[name] = self.expectations(preset, gradient=True)
+        terms, dvalue = data_objective(mus)
+        value += sum(t["counts"].sum() + t["p_max"].sum() + t["order"] for t in terms.values())
         for i, (name, p) in enumerate(self.slots):
-            natural = backward(p, x[i])
-            jacobian = natural if (FITTED.get(p) or SHARED[p])[0] == "log" else 1.0
+            jacobian = backward(p, x[i]) if FITTED[p][0] == "log" else 1.0
             owners = [name] if name is not None else self.names
-            grad[i] += jacobian * sum(per_preset[n][p] for n in owners)
+            grad[i] += jacobian * sum(dvalue[n] @ dmus[n][p] for n in owners)
         self._cache = (x.copy(), (value, grad))
         return value, grad
 
@@ -271,34 +359,87 @@ def fit(presets, samples, free, maxiter):
 
     def report(xk):
         history.append(problem(xk)[0])
-        print(f"  iteration {len(history):3d}: objective {history[-1]:.6g}", flush=True)
+        if len(history) % 25 == 0:
+            terms = problem.data_terms(problem.presets(xk))
+            worst = sorted(terms, key=lambda n: -(terms[n]["counts"].sum() + terms[n]["p_max"].sum()
+                                                  + terms[n]["order"]))[:3]
+            print(f"  iteration {len(history):3d}: objective {history[-1]:.6g}; largest data terms: "
+                  + ", ".join(f"{n} {terms[n]['counts'].sum():.2f}+{terms[n]['p_max'].sum():.2f}"
+                              f"+{terms[n]['order']:.2f}" for n in worst), flush=True)
 
     print(f"start: objective {problem(problem.x0)[0]:.6g} ({len(problem.x0)} parameters)")
     result = optimize.minimize(problem, problem.x0, jac=True, method="L-BFGS-B", bounds=problem.bounds,
-                               callback=report, options={"maxiter": maxiter, "ftol": 1e-9, "gtol": 1e-6})
+                               callback=report, options={"maxiter": maxiter, "ftol": 1e-6, "gtol": 1e-5})
     return problem, result
 
 
-# --- 4. writing the table ----------------------------------------------------------------------
+# --- 4. writing the table and the calibration record -------------------------------------------
 
 def format_row(preset):
     values = []
     for column in PRESET_COLUMNS:
         v = getattr(preset, column)
-        values.append(repr(v) if isinstance(v, (str, bool)) else f"{v:.6g}" if column != "rate_per_year"
-                      else f"{v:.6g}")
+        values.append(repr(v) if isinstance(v, (str, bool)) else f"{v:.6g}")
     return "    (" + ", ".join(values) + "),"
 
 
-def write_table(presets, path=Path(synthetic.__file__)):
+def _rewrite_block(text, marker, block, path):
+    new, n = re.subn(rf"(# BEGIN {marker}\n).*?(# END {marker})", lambda m: m.group(1) + block + m.group(2),
+                     text, flags=re.S)
+    if n != 1:
+        sys.exit(f"{path}: no '# BEGIN/END {marker}' block to rewrite")
+    return new
+
+
+def write_table(presets, record, path=Path(synthetic.__file__)):
+    """Rewrite ``PRESET_TABLE`` and ``CALIBRATION`` in synthetic.py (between their BEGIN/END markers)."""
     text = path.read_text()
     block = "PRESET_TABLE = (\n" + "\n".join(format_row(p) for p in presets.values()) + "\n)\n"
-    new, n = re.subn(r"(# BEGIN FITTED PRESET TABLE\n).*?(# END FITTED PRESET TABLE)",
-                     lambda m: m.group(1) + block + m.group(2), text, flags=re.S)
-    if n != 1:
-        sys.exit(f"{path}: no '# BEGIN/END FITTED PRESET TABLE' block to rewrite")
-    path.write_text(new)
-    print(f"wrote the fitted table into {path}")
+    text = _rewrite_block(text, "FITTED PRESET TABLE", block, path)
+    text = _rewrite_block(text, "CALIBRATION RECORD", "CALIBRATION = " + pprint.pformat(record, width=110,
+                                                                                     sort_dicts=False) + "\n",
+                          path)
+    path.write_text(text)
+    print(f"wrote the fitted table and its calibration record into {path}")
+    write_sentence(synthetic.calibration_sentence(record))
+
+
+#: Pages whose sentence on what the presets are fitted to is rewritten from the record by ``--write``.
+SENTENCE_PAGES = ("README.md", "catalogs/README.md")
+
+
+def write_sentence(sentence, root=Path(__file__).resolve().parents[1]):
+    """Put the calibration sentence between the ``<!-- BEGIN/END CALIBRATION SENTENCE -->`` markers of
+    :data:`SENTENCE_PAGES`."""
+    for page in SENTENCE_PAGES:
+        path = root / page
+        text, n = re.subn(r"(<!-- BEGIN CALIBRATION SENTENCE -->).*?(<!-- END CALIBRATION SENTENCE -->)",
+                          lambda m: m.group(1) + sentence + m.group(2), path.read_text(), flags=re.S)
+        if n != 1:
+            sys.exit(f"{path}: no '<!-- BEGIN/END CALIBRATION SENTENCE -->' markers to rewrite")
+        path.write_text(text)
+        print(f"wrote the calibration sentence into {path}")
+
+
+def calibration_record(problem, result, presets, grid, args, seconds):
+    """The record ``synthetic.CALIBRATION``: what the fit was fitted to, on which grid, how, and what it expects."""
+    expected = {}
+    for name, preset in presets.items():
+        mu = problem.expectations(preset)
+        p = probabilities(mu[len(COLUMNS):])
+        expected[name] = {**{k: float(f"{m:.4g}") for k, m in zip(COLUMNS, mu)},
+                          **{f"p_max_snr_mem_gt_{x}": float(f"{v:.4g}") for x, v in zip(LEVELS, p)}}
+    data = sum(t["counts"].sum() + t["p_max"].sum() + t["order"] for t in problem.data_terms(presets).values())
+    return {
+        "targets": list(synthetic.CALIBRATION_TARGETS),
+        "grid": grid.checksum[:12],
+        "free": list(problem.free),
+        "shared": list(problem.shared),
+        "samples": args.samples, "draws": args.draws, "sample_seed": args.sample_seed,
+        "objective": float(f"{result.fun:.5g}"), "data_part": float(f"{data:.5g}"),
+        "iterations": int(result.nit), "seconds": round(seconds),
+        "expected": expected,
+    }
 
 
 # --- 5. the real forecast --------------------------------------------------------------------
@@ -315,8 +456,18 @@ def check(presets, grid, universes, years_list=(4, 10)):
     return rows
 
 
-def print_check(rows):
-    print("\n| model | T [yr] | detected: ours (2.5-97.5 %) | paper | SNR_mem > 3: ours | paper "
+def _count_within(ours, median):
+    fraction, events = COUNT_TOLERANCE
+    return abs(ours - median) <= max(fraction * median, events)
+
+
+def print_check(rows, expected=None):
+    """The side-by-side tables of catalogs/README.md (Table I, Table V, the other outputs); returns the misses.
+
+    ``expected`` (``{model: {key: value}}``, the fit's own expectations) adds the fit's
+    1 - exp(-mu_x) beside the real forecast's P(max SNR_mem > x)."""
+    print("\nTable I (4 yr) and the 10-year counts: ours, median (2.5-97.5 %) / paper, median (+2 sigma -2 sigma)\n")
+    print("| model | T [yr] | detected: ours (2.5-97.5 %) | paper | SNR_mem > 3: ours | paper "
           "| SNR_mem > 5: ours | paper | dropped |")
     print("|---|---|---|---|---|---|---|---|---|")
     failures = []
@@ -328,14 +479,41 @@ def print_check(rows):
             if years == PAPER_TABLE_YEARS:
                 m, hi, lo = PAPER_POPULATION_TABLE[preset.name][k]
                 paper = f"{m} (+{hi} -{lo})" if m else "0"
-                if abs(s[k + "_median"] - m) > max(0.15 * m, 1.0):
+                if not _count_within(s[k + "_median"], m):
                     failures.append((preset.name, k, s[k + "_median"], m))
             else:
                 paper = "-"
             cells += [ours, paper]
         print(f"| {preset.name} | {years} | " + " | ".join(cells)
               + f" | {100 * result.population.dropped_fraction:.1f} % |")
-    print("\n| model | T [yr] | events for cumulative log10 B > 2: median (2.5-97.5 %) | never | "
+    print("\nTable V (4 yr): P(max SNR_mem > x), ours / paper"
+          + ("; [the fit's 1 - exp(-mu_x)]" if expected else "") + "\n")
+    print("| model | " + " | ".join(str(x) for x in LEVELS) + " |")
+    print("|---|" + "---|" * len(LEVELS))
+    ours_p = {}
+    for preset, years, result in rows:
+        if years != PAPER_TABLE_YEARS:
+            continue
+        s = result.summary
+        ours_p[preset.name] = {x: s[f"p_max_snr_mem_gt_{x}"] for x in LEVELS}
+        cells = []
+        for x in LEVELS:
+            ours, paper = ours_p[preset.name][x], PAPER_MAX_SNR_TABLE[preset.name][x]
+            bold = abs(ours - paper) > MAX_SNR_TOLERANCE
+            if bold:
+                failures.append((preset.name, f"p_max_snr_mem_gt_{x}", ours, paper))
+            cell = f"{ours:.3g} / {paper:.3g}"
+            if expected:
+                cell += f" [{expected[preset.name][f'p_max_snr_mem_gt_{x}']:.3g}]"
+            cells.append(f"**{cell}**" if bold else cell)
+        print(f"| {preset.name} | " + " | ".join(cells) + " |")
+    if len(ours_p) == len(PAPER_MAX_SNR_TABLE):
+        violations = order_violations(ours_p)
+        failures += [("order", *v) for v in violations]
+        print("\nthe paper's order of the short- and long-delay curves holds at every x" if not violations else
+              f"\norder inverted: {violations}")
+    print("\nThe other outputs, as they come out: events for cumulative log10 B > 2, and P(max SNR_mem > x)\n")
+    print("| model | T [yr] | events for cumulative log10 B > 2: median (2.5-97.5 %) | never | "
           + " | ".join(f"P(max SNR_mem > {x})" for x in stats.MAX_SNR_LEVELS) + " |")
     print("|---|---|---|---|" + "---|" * len(stats.MAX_SNR_LEVELS))
     for preset, years, result in rows:
@@ -346,56 +524,95 @@ def print_check(rows):
     return failures
 
 
+def cached_samples(grid, args):
+    """The fixed samples of both spin laws, kept in ``--sample-cache`` keyed by grid checksum and options."""
+    key = f"{grid.checksum[:16]}-{args.samples}-{args.draws}-{args.sample_seed}-{len(ROWS)}"
+    path = Path(args.sample_cache) / f"calibration-sample-{key}.npz" if args.sample_cache else None
+    if path is not None and path.is_file():
+        with np.load(path) as data:
+            samples = {aligned: {k.split("/", 1)[1]: data[k] for k in data.files if k.startswith(f"{int(aligned)}/")}
+                       for aligned in (True, False)}
+        for s in samples.values():
+            s["n_total"] = int(s["n_total"])
+        print(f"fixed sample read from {path}")
+        return samples
+    samples = {aligned: draw_sample(grid, aligned, args.samples, args.draws, args.sample_seed + aligned)
+               for aligned in (True, False)}
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez(path, **{f"{int(a)}/{k}": v for a, s in samples.items() for k, v in s.items()})
+        print(f"fixed sample saved to {path}")
+    return samples
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--grid", default=None, help="SNR grid (default: the shipped one)")
+    parser.add_argument("--grid", default=None, help="SNR grid file (default: the shipped one)")
     parser.add_argument("--samples", type=int, default=400000, help="proposal binaries per spin law")
     parser.add_argument("--draws", type=int, default=4, help="extrinsic draws per proposal binary")
     parser.add_argument("--sample-seed", type=int, default=1, help="seed of the fixed sample")
-    parser.add_argument("--maxiter", type=int, default=500)
+    parser.add_argument("--sample-cache", default=None, metavar="DIR",
+                        help="keep the fixed sample in DIR (keyed by the grid's checksum) for reruns")
+    parser.add_argument("--maxiter", type=int, default=1000)
     parser.add_argument("--free", default=",".join(DEFAULT_FREE),
-                        help=f"per-preset parameters fitted (comma list, from {list(FITTED)})")
-    parser.add_argument("--write", action="store_true", help="rewrite PRESET_TABLE in synthetic.py")
+                        help=f"per-preset parameters fitted (comma list, from {list(FITTED)}); "
+                             f"{list(SHARED)} not named here are fitted as one value for all presets")
+    parser.add_argument("--write", action="store_true", help="rewrite PRESET_TABLE and CALIBRATION in synthetic.py")
     parser.add_argument("--check", action="store_true", help="run the real forecast of the fitted presets")
     parser.add_argument("--no-fit", action="store_true", help="only --check the current presets")
     parser.add_argument("--universes", type=int, default=1000)
     args = parser.parse_args()
     grid = load_grid(args.grid)
+    print(f"grid {args.grid or 'default'}: checksum {grid.checksum[:12]}")
     presets = dict(PRESETS)
+    expected = synthetic.CALIBRATION.get("expected") if args.no_fit else None
     if not args.no_fit:
         t0 = time.perf_counter()
-        samples = {aligned: draw_sample(grid, aligned, args.samples, args.draws, args.sample_seed + aligned)
-                   for aligned in (True, False)}
+        samples = cached_samples(grid, args)
         t1 = time.perf_counter()
         print(f"fixed sample: {t1 - t0:.0f} s, kept {samples[True]['z'].size} (aligned) and "
               f"{samples[False]['z'].size} (isotropic) of {args.samples} each")
         problem, result = fit(presets, samples, [p for p in args.free.split(",") if p], args.maxiter)
         t2 = time.perf_counter()
         presets = problem.presets(result.x)
+        terms = problem.data_terms(presets)
+        data = sum(t["counts"].sum() + t["p_max"].sum() + t["order"] for t in terms.values())
         print(f"\nL-BFGS-B: {result.message} after {result.nit} iterations, {problem.n_evaluations} "
-              f"evaluations, {t2 - t1:.0f} s; final objective {result.fun:.5g} "
-              f"(data {sum(t.sum() for t in problem.data_terms(presets).values()):.4g})")
+              f"evaluations, {t2 - t1:.0f} s; final objective {result.fun:.5g} (data {data:.4g})")
         for (name, p), x, (lo, hi) in zip(problem.slots, result.x, problem.bounds):
             if min(x - lo, hi - x) < 1e-3 * (hi - lo):
                 print(f"  ON A BOUND: {name or 'shared'} {p} = {backward(p, x):.4g}")
-        print("\n| model | rate [1/yr] | a | z0 | mu (z=2) | sigma | slope | mu_det, mu_3, mu_5 (4 yr) | "
-              "paper | ESS |")
-        print("|---|---|---|---|---|---|---|---|---|---|")
+        print("\n| model | rate [1/yr] | a | z0 | mu (z=2) | sigma | slope | b | mu_det, mu_3, mu_5 (4 yr) | "
+              "paper | chi2: counts, P(max), order | ESS (det, 3, 5, x=60) |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|---|")
         for name, preset in presets.items():
-            mu = expected_counts(preset, samples[preset.aligned_spins])
-            ess = effective_sample_sizes(preset, samples[preset.aligned_spins])
+            sample = samples[preset.aligned_spins]
+            mu = problem.expectations(preset)
+            ess = effective_sample_sizes(preset, sample)
             medians, _ = target_and_scale(name)
+            t = terms[name]
             print(f"| {name} | {preset.rate_per_year:.4g} | {preset.z_power:.3g} | {preset.z_scale:.3g} | "
                   f"{preset.log10_mass_mean:.3g} | {preset.log10_mass_sd:.3g} | {preset.log10_mass_z_slope:.3g} | "
-                  + ", ".join(f"{m:.3g}" for m in mu) + " | " + ", ".join(f"{m:g}" for m in medians)
-                  + " | " + ", ".join(f"{e:.0f}" for e in ess) + " |")
-        print(f"shared q_power = {next(iter(presets.values())).q_power:.4g}")
+                  f"{preset.q_power:.3g} | " + ", ".join(f"{m:.3g}" for m in mu[:len(COLUMNS)]) + " | "
+                  + ", ".join(f"{m:g}" for m in medians)
+                  + f" | {t['counts'].sum():.3g}, {t['p_max'].sum():.3g}, {t['order']:.3g} | "
+                  + ", ".join(f"{e:.0f}" for e in (*ess[:len(COLUMNS)], ess[-1])) + " |")
+        record = calibration_record(problem, result, presets, grid, args, t2 - t0)
+        expected = record["expected"]
+        print("\nfit's P(max SNR_mem > x) = 1 - exp(-mu_x) / paper:")
+        for name in presets:
+            print(f"  {name}: " + "  ".join(f"{expected[name][f'p_max_snr_mem_gt_{x}']:.3f}/"
+                                          f"{PAPER_MAX_SNR_TABLE[name][x]:.3f}" for x in LEVELS))
+        violations = order_violations({n: {x: expected[n][f"p_max_snr_mem_gt_{x}"] for x in LEVELS} for n in presets})
+        print("order kept at the fit's expectation" if not violations else f"ORDER INVERTED: {violations}")
         if args.write:
-            write_table(presets)
+            write_table(presets, record)
     if args.check or args.no_fit:
-        failures = print_check(check(presets, grid, args.universes))
-        print("\nall medians within 15 % or 1 event of the paper's" if not failures else
-              f"\noutside 15 % / 1 event: {failures}")
+        t3 = time.perf_counter()
+        failures = print_check(check(presets, grid, args.universes), expected)
+        print(f"\nreal forecast: {time.perf_counter() - t3:.0f} s")
+        print("\nevery Table I median within 15 % or 1 event, every Table V probability within 0.1, order kept"
+              if not failures else f"\noutside the windows: {failures}")
 
 
 if __name__ == "__main__":

@@ -157,6 +157,56 @@ def test_shipped_presets_are_synthetic_with_at_least_20_years():
         assert m.meta["rate_per_year"] == PRESETS[m.name].rate_per_year
 
 
+def test_the_calibration_sentence_follows_the_record():
+    """Every target and the grid of the record, and nothing else, are named; the shipped files, the README
+    and catalogs/README.md carry the sentence of the installed record."""
+    record = synthetic.CALIBRATION
+    sentence = synthetic.calibration_sentence()
+    for key, words in synthetic.CALIBRATION_TARGETS.items():
+        assert (words in sentence) == (key in record["targets"]), key
+    assert record["grid"] in sentence
+    assert synthetic.calibration_sentence({"targets": ["population_table"], "grid": None}) == (
+        f"The population models are synthetic presets fitted to {synthetic.CALIBRATION_TARGETS['population_table']}"
+        ", not the Barausse et al. catalogues.")
+    for m in load_models():
+        assert m.years[0].meta["calibration"] == synthetic.calibration_summary()
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    for page in ("README.md", "catalogs/README.md"):
+        with open(os.path.join(root, page)) as f:
+            assert sentence in " ".join(f.read().split()), page
+
+
+def test_the_calibration_record_belongs_to_the_table_and_meets_its_windows():
+    """The record was written with PRESET_TABLE (one expectation per preset) and, at the fit's own expectation
+    level, meets Table V within its window and keeps the paper's order of the short and delayed curves;
+    Table I's expected counts lie within the count window."""
+    record = synthetic.CALIBRATION
+    assert set(record["targets"]) == set(synthetic.CALIBRATION_TARGETS)
+    assert set(record["expected"]) == set(PRESETS)
+    fraction, events = synthetic.COUNT_TOLERANCE
+    for name, expected in record["expected"].items():
+        for key, (median, _, _) in synthetic.PAPER_POPULATION_TABLE[name].items():
+            assert abs(expected[key] - median) <= max(fraction * median, events), (name, key)
+        for x, paper in synthetic.PAPER_MAX_SNR_TABLE[name].items():
+            assert abs(expected[f"p_max_snr_mem_gt_{x}"] - paper) <= synthetic.MAX_SNR_TOLERANCE, (name, x)
+    p = {name: {x: e[f"p_max_snr_mem_gt_{x}"] for x in synthetic.PAPER_MAX_SNR_LEVELS}
+         for name, e in record["expected"].items()}
+    assert not synthetic.max_snr_order_violations(p)
+    assert synthetic.ORDERED_PAIRS and all(pair[0].replace("short", "delays") == pair[1]
+                                           for pair in synthetic.ORDERED_PAIRS)
+
+
+def test_order_violations_are_found_where_the_paper_orders_the_curves():
+    """Swapping a pair's curves inverts every level where the paper's differ, and nothing else."""
+    p = {name: dict(row) for name, row in synthetic.PAPER_MAX_SNR_TABLE.items()}
+    assert synthetic.max_snr_order_violations(p) == []
+    p["heavy-short-sn"], p["heavy-delays-sn"] = p["heavy-delays-sn"], p["heavy-short-sn"]
+    found = synthetic.max_snr_order_violations(p)
+    paper = synthetic.PAPER_MAX_SNR_TABLE
+    assert [v[2] for v in found] == [x for x in synthetic.PAPER_MAX_SNR_LEVELS
+                                     if paper["heavy-short-sn"][x] != paper["heavy-delays-sn"][x]]
+
+
 REGENERATED = ("heavy-short-sn", "light-delays-nosn")
 REGENERATED_YEARS = 4
 

@@ -114,15 +114,27 @@ def test_bf_noise_models_change_only_the_bayes_factor_column(tmp_path, small_cat
 def test_presets_reproduce_the_paper_population_table():
     """The fit (catalogs/README.md): with the shipped grid and the default forecast (4 years, 1000
     universes, seed 0), every preset's medians of detected (SNR_tot > 8), SNR_mem > 3 and SNR_mem > 5
-    lie within 15 % or 1 event (whichever is larger) of the paper's population table."""
-    run = run_forecasts(load_models(), load_grid(), (PAPER_TABLE_YEARS,), 1000, seed=0)
+    lie within 15 % or 1 event (whichever is larger) of the paper's population table, every
+    P(max SNR_mem > x) within 0.1 of its max-SNR table, and the short-delay curves keep the paper's
+    order against the delayed ones; the presets were fitted on the shipped grid."""
+    from memforecast.catalogs import synthetic
+
+    grid = load_grid()
+    assert synthetic.CALIBRATION["grid"] == grid.checksum[:12], "refit the presets on this grid (catalogs/README.md)"
+    run = run_forecasts(load_models(), grid, (PAPER_TABLE_YEARS,), 1000, seed=0)
     assert sorted(r.model.name for r in run.results) == sorted(PAPER_POPULATION_TABLE)
-    off = []
+    fraction, events = synthetic.COUNT_TOLERANCE
+    off, p = [], {}
     for r in run.results:
         for key, (median, _, _) in PAPER_POPULATION_TABLE[r.model.name].items():
             ours = r.summary[f"{key}_median"]
-            if abs(ours - median) > max(0.15 * median, 1.0):
+            if abs(ours - median) > max(fraction * median, events):
                 off.append((r.model.name, key, ours, median))
+        p[r.model.name] = {x: r.summary[f"p_max_snr_mem_gt_{x}"] for x in synthetic.PAPER_MAX_SNR_LEVELS}
+        for x, paper in synthetic.PAPER_MAX_SNR_TABLE[r.model.name].items():
+            if abs(p[r.model.name][x] - paper) > synthetic.MAX_SNR_TOLERANCE:
+                off.append((r.model.name, x, p[r.model.name][x], paper))
+    off += [("order", *v) for v in synthetic.max_snr_order_violations(p)]
     assert not off, off
 
 

@@ -127,6 +127,10 @@ def test_report_on_a_reduced_configuration_writes_every_file_it_names(tmp_path, 
     for needle in ("## Population forecasts", "## Waterfalls", "## Detectability maps", "## Threshold and precision",
                    "synthetic", load_grid().checksum[:12], "seed 0"):
         assert needle in text
+    # what the presets are fitted to comes from the calibration record, not from words of the report's own
+    from memforecast.catalogs.synthetic import calibration_sentence
+
+    assert f"**{calibration_sentence()}**" in text
 
 
 def test_report_command_lines_are_built_from_options_and_parse_back():

@@ -694,12 +694,14 @@ def _run_systematics(args, root, columns, models, years, stage):
 
 
 def _add_synth_catalogs_parser(subparsers):
+    from .catalogs.synthetic import calibration_sentence
+
     p = subparsers.add_parser(
         "synth-catalogs", help="write the synthetic population presets' 1-year catalogue files",
         description="Draw the synthetic presets {light,heavy}-{short,delays}-{sn,nosn} (memforecast.catalogs."
                     "synthetic) as 1-year Parquet files, one directory per model. The defaults regenerate the "
                     "shipped catalogs/ (bit for bit on an AVX-512 CPU, within 1e-14 relative on others; "
-                    "docs/reproducibility.md).",
+                    "docs/reproducibility.md). " + calibration_sentence(),
     )
     p.add_argument("--out", default="catalogs", help="output directory (default catalogs)")
     p.add_argument("--years", type=int, default=None, help="1-year files per model (default 20)")

@@ -219,6 +219,16 @@ def header(grid, models, seed, catalog=None):
     return "\n".join(lines)
 
 
+def preset_calibration_sentence(models):
+    """What the synthetic presets forecast were fitted to: the sentence their files record (the calibration
+    record that made them, ``memforecast.catalogs.synthetic.CALIBRATION``), or the installed record's."""
+    from ..catalogs.synthetic import calibration_sentence
+
+    recorded = {((m.years[0].meta or {}).get("calibration") or {}).get("sentence") for m in models if m.years}
+    recorded.discard(None)
+    return recorded.pop() if len(recorded) == 1 else calibration_sentence()
+
+
 def forecast_section(index, grid, models, years, n_universes, seed, bf_noise, catalog=None, options=None,
                      command_options=None):
     """Run and write the forecasts of every model and duration; their table, files and figures."""
@@ -234,8 +244,7 @@ def forecast_section(index, grid, models, years, n_universes, seed, bf_noise, ca
                         catalog=catalog, grid=index.grid_option, **(command_options or {}))
            + f"; models: {models_short}; grid checksum `{index.short_checksum}`.")
     block = ["## Population forecasts", "",
-             ("**The population models are synthetic presets calibrated on the paper's detected-event column, "
-              "not the Barausse et al. catalogues.**\n" if synthetic else ""),
+             (f"**{preset_calibration_sentence(models)}**\n" if synthetic else ""),
              tables.markdown_population_table(tables.summary_frame(run.results)), f"Made with {how}", "",
              "Tables: " + index.links("forecast", FORECAST_TABLES), ""]
     memory = stats.STATISTICS.memory

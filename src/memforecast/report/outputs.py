@@ -40,6 +40,7 @@ def run_record(run, options):
             continue
         models[m.name] = {
             "directory": m.directory, "synthetic": m.synthetic, "preset": m.meta or None,
+            "calibration": ((m.years[0].meta or {}).get("calibration") if m.years else None),
             "files": [{"name": os.path.basename(c.path), "sha256": c.checksum, "rows": c.n_read,
                        "dropped": c.dropped, "swapped": c.swapped} for c in m.years],
             "not_read": m.skipped, "events_read": m.n_read, "events_in_grid": int(r.population.mass_msun.size),
