@@ -375,6 +375,13 @@ def fit(presets, samples, free, maxiter):
 
 # --- 4. writing the table and the calibration record -------------------------------------------
 
+def rounded(presets):
+    """``presets`` with their numbers rounded as :func:`format_row` writes them."""
+    return {name: replace(p, **{c: float(f"{getattr(p, c):.6g}") for c in PRESET_COLUMNS
+                                if not isinstance(getattr(p, c), (str, bool))})
+            for name, p in presets.items()}
+
+
 def format_row(preset):
     values = []
     for column in PRESET_COLUMNS:
@@ -574,7 +581,8 @@ def main():
               f"{samples[False]['z'].size} (isotropic) of {args.samples} each")
         problem, result = fit(presets, samples, [p for p in args.free.split(",") if p], args.maxiter)
         t2 = time.perf_counter()
-        presets = problem.presets(result.x)
+        # as written into PRESET_TABLE (6 significant digits), so that the record and --check are the shipped presets'
+        presets = rounded(problem.presets(result.x))
         terms = problem.data_terms(presets)
         data = sum(t["counts"].sum() + t["p_max"].sum() + t["order"] for t in terms.values())
         print(f"\nL-BFGS-B: {result.message} after {result.nit} iterations, {problem.n_evaluations} "
