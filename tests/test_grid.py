@@ -219,6 +219,7 @@ def test_shipped_grid_matches_a_rebuilt_slice():
         assert np.allclose(columns["log_norm"][match], rows["log_norm"], rtol=0, atol=1e-9)
         assert np.allclose(columns["gram_ae"][match], rows["gram_ae"], rtol=GRID_RTOL, atol=1e-6)
         assert np.allclose(columns["gram_t"][match], rows["gram_t"], rtol=GRID_RTOL, atol=1e-6)
+        assert np.allclose(aux["segment_bounds_m"][node], rows["segment_m"], rtol=1e-9)
 
 
 def test_one_shot_pass_gives_the_two_stage_bits_and_counts_outside(small_grid, monkeypatch):
