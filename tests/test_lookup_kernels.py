@@ -250,7 +250,7 @@ def _lagrange(axis, x, cubic):
 def test_stage_one_interpolation_against_a_direct_tensor_product(grid):
     """prepare_events against a plain tensor-product interpolation written out here: the normalised
     matrices multilinear, each mode's log power cubic in log10 M and, for the memory and the even-m
-    modes, cubic along -ln(eta), u1, u2 too; the odd-m modes multilinear there. Cubic weights
+    modes, cubic along ln q, u1, u2 too; the odd-m modes multilinear there. Cubic weights
     reproduce a cubic exactly, so the test also checks that the kernel uses all the nodes it should."""
     import itertools
 

@@ -4,7 +4,7 @@
 takes arrays of binaries and returns ``(snr_tot, snr_mem)``.  Forecasts use
 the two-stage path: :meth:`SNRGrid.prepare` interpolates each catalogue
 event's Gram matrices once (per-mode log powers cubically in log10 M; everything
-linearly in -ln(eta) and in -ln(1 - chi) for the spins; see ``kernels.prepare_events``),
+in ln q and in -ln(1 - chi) for the spins; see ``kernels.prepare_events``),
 :meth:`SNRGrid.evaluate` then contracts them with any number of extrinsic
 draws (distance exactly, angles exactly, sky through the tabulated
 factorisation).  Nothing here needs a waveform package or lisaorbits.
@@ -110,15 +110,16 @@ def galactic_convention(meta):
 
 
 def mass_ratio_coordinate(q):
-    """The interpolation coordinate of the q axis, ``-ln(eta)`` with ``eta = q / (1 + q)^2``.
+    """The interpolation coordinate of the q axis, ``ln q`` (NaN for q < 1).
 
-    Mode amplitudes scale with eta at leading order (and the odd modes with
-    ``delta = (q - 1)/(q + 1)``, whose square is linear in it near q = 1), so
-    log powers are nearly linear in this coordinate.  NaN for q < 1.
+    The even-m modes and the memory are even functions of ``ln q`` (symmetric under
+    q -> 1/q), which the cubic of their log powers follows through q = 1; the odd modes
+    grow linearly in ``ln q`` there (as ``delta = (q - 1)/(q + 1)``), which the linear
+    interpolation of theirs follows, where ``-ln(eta)`` (quadratic in ``ln q`` at q = 1) made it a
+    square root. Measured on 600 whole-range points of the 2026-12-17 grid (docs/grid.md §6).
     """
     q = np.asarray(q, dtype=float)
-    q = np.where(q >= 1.0, q, np.nan)
-    return np.ascontiguousarray(-np.log(q / (1.0 + q) ** 2))
+    return np.ascontiguousarray(np.log(np.where(q >= 1.0, q, np.nan)))
 
 
 def spin_coordinate(chi):
@@ -140,7 +141,7 @@ def cubic_norm_modes(modes):
     smooth in all four coordinates.  The odd-m modes vanish at q = 1 with equal spins (their
     amplitude goes as ``delta = (q - 1)/(q + 1)`` and the spin difference), where the log
     has no smooth extension and a cubic would overshoot; they stay multilinear along
-    (-ln eta, u1, u2), cubic only in mass (docs/grid.md §5).
+    (ln q, u1, u2), cubic only in mass (docs/grid.md §6).
     """
     return np.array([1 if m % 2 == 0 else 0 for _, m in modes], dtype=np.int8)
 
@@ -220,7 +221,7 @@ class SNRGrid:
         # each node's analysed segment [t_start, t_end] in M about the (2,2) peak; None in grids built before 2026-12-17
         bounds = aux.get("segment_bounds_m")
         self.segment_bounds_m = None if bounds is None else np.asarray(bounds, dtype=np.float64)
-        # interpolation coordinates of the axes (log10 M, -ln eta, -ln(1 - chi1), -ln(1 - chi2))
+        # interpolation coordinates of the axes (log10 M, ln q, -ln(1 - chi1), -ln(1 - chi2))
         self.intrinsic_tables = kernels.IntrinsicTables(
             self.log10_mass, mass_ratio_coordinate(self.q), spin_coordinate(self.chi1z),
             spin_coordinate(self.chi2z), self.gram_ae, self.gram_t, self.log_norm,
@@ -259,7 +260,7 @@ class SNRGrid:
 
         The grid stores them per (q, chi1z, chi2z) node in units of M (the first and last
         sample of the 10-cycle segment, ``compute_node``); they are interpolated multilinearly in
-        the coordinates of the axes (-ln eta, u1, u2) and scaled by the detector-frame mass,
+        the coordinates of the axes (ln q, u1, u2) and scaled by the detector-frame mass,
         ``t [s] = t [M] * M * G Msun / c^3``.  Events outside the grid get NaN.
 
         Returns
@@ -298,7 +299,7 @@ class SNRGrid:
 
     # -- stage 1 -----------------------------------------------------------
     def _coordinates(self, mass_msun, q, chi1z, chi2z):
-        """Flat interpolation coordinates (log10 M, -ln eta, -ln(1 - chi1), -ln(1 - chi2)) of broadcast inputs."""
+        """Flat interpolation coordinates (log10 M, ln q, -ln(1 - chi1), -ln(1 - chi2)) of broadcast inputs."""
         mass, q, chi1z, chi2z = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (mass_msun, q, chi1z, chi2z)))
         with np.errstate(divide="ignore", invalid="ignore"):
             return (np.ascontiguousarray(np.log10(mass.ravel())), mass_ratio_coordinate(q.ravel()),

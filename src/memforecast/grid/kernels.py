@@ -161,10 +161,10 @@ def prepare_events(tables, log_mass, log_q, chi1, chi2, out_ae, out_t, status, f
     :func:`_cubic_weights`) in log10 M, where they rise steeply as the signal
     enters the band; those of the modes flagged in ``tables.cubic_norm`` (the
     memory and the even-m modes, which never vanish) with a 4-node Lagrange
-    cubic along (-ln eta, u1, u2) too (a tensor product of up to 4^4 nodes),
+    cubic along (ln q, u1, u2) too (a tensor product of up to 4^4 nodes),
     the others (odd m, which vanish at q = 1 with equal spins, where the log
     power has no smooth extension) multilinearly along those three axes
-    (docs/grid.md §5).  Entry ``k`` of a packed matrix then gets
+    (docs/grid.md §6).  Entry ``k`` of a packed matrix then gets
     ``sqrt(N_a N_b)`` for its pair of modes ``pair[k] = (a, b)``.
     Sums run in float64 in a fixed order; the outputs ``out_ae``, ``out_t``
     (packed, any float dtype) are rounded once.  ``status[i]`` is 0 inside the
