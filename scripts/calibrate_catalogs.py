@@ -237,8 +237,8 @@ def probabilities(mu):
     """P(max SNR_mem > x) of a universe from the expected counts above x: ``1 - exp(-mu_x)``.
 
     Exact for the preset's own law (Poisson years, independent events: the count above x is
-    Poisson(mu_x)); the shipped files (a stratified 20-year block, multinomial years) are checked
-    against it by ``--check``."""
+    Poisson(mu_x)); the shipped files (100 years in five stratified 20-year blocks, multinomial
+    years) are checked against it by ``--check``."""
     return -np.expm1(-np.asarray(mu))
 
 

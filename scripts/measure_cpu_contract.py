@@ -10,7 +10,7 @@ Runs itself twice in fresh processes, natively and under the emulated target; ea
   ``memforecast forecast --years ...`` evaluates: ``universes.simulate``, through ``SNRGrid``'s
   lookups);
 - the forecast's per-universe values (``run_forecasts``: counts, N_det for log10 B > 2, maxima);
-- the eight presets regenerated (``synthetic.write_preset``, 20 files each) and the per-universe
+- the eight presets regenerated (``synthetic.write_preset``, ``synthetic.DEFAULT_YEARS`` = 100 files each) and the per-universe
   values of the same forecast on them.
 
 Then it prints: the largest relative difference of SNR_tot and SNR_mem per draw, how many draws
