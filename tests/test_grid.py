@@ -292,3 +292,12 @@ def test_segment_bounds_are_the_nodes_segments_scaled_by_mass(small_grid):
     middle = grid.segment_bounds_s(1e6, 2.0, 0.25, -0.3)[0]
     assert min(corners) <= middle <= max(corners)
     assert np.isnan(grid.segment_bounds_s(1e6, 5.0, 0.0, 0.0)[0])
+
+
+def test_default_configuration_is_the_shipped_grids():
+    """GridConfig's defaults (which the registry's named grids start from) spell the shipped grid's
+    configuration, grids/default.toml, and the file's own recorded configuration: a named grid and the
+    default differ only by their overrides."""
+    meta = schema.read_grid(SHIPPED)[2]
+    toml = GridConfig.from_toml(os.path.join(os.path.dirname(SHIPPED), "default.toml")).to_dict()
+    assert GridConfig().to_dict() == toml == meta["build"]["config"]

@@ -47,11 +47,15 @@ def _axis(spec):
     return np.linspace(start, stop, num)
 
 
-#: Default axes (those of the shipped grid, grids/default.toml).
-DEFAULT_LOG10_MASS = tuple(np.round(np.r_[np.arange(4.0, 5.5, 1 / 12), np.arange(5.5, 8.0001, 1 / 6)], 6).tolist())
-DEFAULT_Q = tuple(np.round(np.geomspace(1.0, 10.0, 7), 6).tolist())
-DEFAULT_CHI1 = tuple([-0.99, -0.6, -0.25, 0.1, 0.4, 0.6, 0.75, 0.88, 0.99])
-DEFAULT_CHI2 = tuple([-0.99, -0.5, 0.0, 0.4, 0.7, 0.88, 0.99])
+#: Default axes: those of the shipped grid, whose configuration grids/default.toml spells out (a test keeps
+#: the two equal; the named grids of the registry start from these).  Masses 12 per decade, 24 per decade in
+#: [10^4.375, 10^5] and 6 per decade above 10^5.5; q and chi1z denser where the memory varies fastest
+#: (grids/README.md, "How the layout was chosen").
+DEFAULT_LOG10_MASS = tuple(np.round(np.r_[np.arange(4.0, 4.375, 1 / 12), np.arange(4.375, 5.0, 1 / 24),
+                                          np.arange(5.0, 5.5, 1 / 12), np.arange(5.5, 8.0001, 1 / 6)], 6).tolist())
+DEFAULT_Q = (1.0, 1.15, 1.35, 1.6, 2.0, 2.7, 3.7, 5.2, 7.3, 10.0)
+DEFAULT_CHI1 = (-0.99, -0.75, -0.5, -0.2, 0.1, 0.4, 0.6, 0.76, 0.88, 0.95, 0.99)
+DEFAULT_CHI2 = (-0.99, -0.5, 0.0, 0.45, 0.75, 0.92, 0.99)
 
 
 class PartsExistError(InputError, FileExistsError):
@@ -105,7 +109,7 @@ class GridConfig:
     q: list = field(default_factory=lambda: list(DEFAULT_Q))
     chi1z: list = field(default_factory=lambda: list(DEFAULT_CHI1))
     chi2z: list = field(default_factory=lambda: list(DEFAULT_CHI2))
-    ranks: dict = field(default_factory=lambda: {"AE": {"22": 6, "memory": 5, "higher": 3, "21": 2, "43": 2},
+    ranks: dict = field(default_factory=lambda: {"AE": {"22": 6, "memory": 5, "higher": 3, "21": 3, "43": 2},
                                                  "T": {"22": 3, "memory": 2, "higher": 1}})
     sky: dict = field(default_factory=lambda: {"n_sky": 3000, "n_f": 1000, "n_lon": 96, "n_lat": 49,
                                                "n_rotation": 4096})
