@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numba
 import numpy as np
@@ -60,6 +60,9 @@ class GeometricSignal:
     model, mode_set, memory_terms : str
     terms_used : tuple of str
         Balance-law terms that entered the memory.
+    taper_m : float, optional
+        Length of the segment's Planck rise at its start [M] (one (2,2) cycle there); the
+        default taper of a gap's edges (:func:`mask_gaps`).
     """
 
     times: np.ndarray
@@ -69,6 +72,7 @@ class GeometricSignal:
     mode_set: str
     memory_terms: str
     terms_used: tuple
+    taper_m: float = None
 
     @property
     def dt(self):
@@ -107,8 +111,48 @@ def prepare_signal(
     rate = memory_rate(times, raw, memory_terms) * window
     tapered = {lm: h * window for lm, h in raw.items()}
     return GeometricSignal(
-        times, tapered, rate, model, modes, memory_terms, tuple(memory_terms_used(raw, memory_terms))
+        times, tapered, rate, model, modes, memory_terms, tuple(memory_terms_used(raw, memory_terms)),
+        float(taper_length),
     )
+
+
+def mask_gaps(signal, mass_msun, gaps_s, taper_s=None):
+    """The signal with data gaps: every mode and the memory rate multiplied by a gap window.
+
+    The window (:func:`memforecast.waveforms.segment.gap_window`) is 0 inside each gap and
+    Planck-tapered over ``taper_s`` outside it.  Masking the modes masks ``h+, hx``; masking
+    the memory *rate* rather than the memory strain is what zeroing the TDI data does to a
+    step: the TDI channels respond to a step in ``h`` with a pulse at the step (their
+    response is ``~ 2 pi i f L/c`` times the strain below ``c / (2 pi L)``, ~0.02 Hz), so a
+    gap after the ringdown removes nothing of the memory, and a gap over the merger removes
+    the pulse (docs/gaps.md §3).  The response's delays (up to ``8 L/c``, ~70 s) are
+    neglected beside the gaps' lengths.
+
+    Parameters
+    ----------
+    signal : GeometricSignal
+    mass_msun : float
+        Detector-frame total mass [Msun] (converts the segment's times to seconds).
+    gaps_s : sequence of (start, end)
+        Gaps relative to the merger (the (2,2) peak) [s]; parts outside the segment change nothing.
+    taper_s : float, optional
+        Length of each edge's taper [s]; default the segment's own start taper
+        (``signal.taper_m``, one (2,2) cycle there); 0 cuts sharply.
+
+    Returns
+    -------
+    GeometricSignal
+    """
+    from .waveforms.segment import gap_window
+
+    m_s = float(mass_msun) * MSUN_S
+    if taper_s is None:
+        taper_s = (signal.taper_m or 0.0) * m_s
+    if not taper_s >= 0:
+        raise InputError(f"gap taper {taper_s!r} s: give a length >= 0 (0 cuts sharply)")
+    window = gap_window(signal.times * m_s, gaps_s, float(taper_s))
+    return replace(signal, modes={lm: h * window for lm, h in signal.modes.items()},
+                   memory_rate=signal.memory_rate * window)
 
 
 @dataclass(frozen=True)
@@ -479,7 +523,7 @@ def binary_signal(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, 
 def compute_snr(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi, ra=None, dec=None,
                 ecliptic_longitude=None, ecliptic_latitude=None, t_c=0.0, *, tdi="2.0", galactic=False,
                 observation_years=4.0, galactic_convention=None, f_min_hz=F_MIN_HZ, f_max_hz=F_MAX_HZ, orbits=None,
-                constellation=None, **waveform):
+                constellation=None, gaps_s=None, gap_taper_s=None, **waveform):
     """SNR_tot, SNR_mem and the mean log10 Bayes factor of one binary.
 
     Parameters
@@ -510,6 +554,11 @@ def compute_snr(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, ps
         Default ``lisaorbits.EqualArmlengthOrbits()``.
     constellation : memforecast.response.Constellation, optional
         Overrides ``orbits`` and ``t_c``.
+    gaps_s : sequence of (start, end), optional
+        Data gaps relative to the merger [s]: the strain and the memory rate are zeroed there
+        (:func:`mask_gaps`; docs/gaps.md §3). Default: none.
+    gap_taper_s : float, optional
+        Taper of each gap's edges [s] (:func:`mask_gaps`).
     **waveform
         ``model``, ``modes``, ``memory_terms``, ``mass_frame``, ``n_cycles``, ``f_start_hz``, ``dt``:
         the waveform and its conditioning, with their defaults, as in :func:`binary_signal`.
@@ -522,6 +571,8 @@ def compute_snr(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, ps
         mass_msun=mass_msun, q=q, chi1z=chi1z, chi2z=chi2z, distance_mpc=distance_mpc, inclination=inclination,
         phase=phase, psi=psi, ra=ra, dec=dec, ecliptic_longitude=ecliptic_longitude,
         ecliptic_latitude=ecliptic_latitude, t_c=t_c, **waveform)
+    if gaps_s is not None:
+        signal = mask_gaps(signal, binary.mass_msun, gaps_s, gap_taper_s)
     convention = noise.check_galactic_convention(
         noise.DEFAULT_GALACTIC_CONVENTION if galactic_convention is None else galactic_convention)
     snr_tot, snr_mem, snr_osc = snr_of_signal(

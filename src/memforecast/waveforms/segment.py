@@ -122,6 +122,40 @@ def planck_taper(times, t_start, t_rise):
     return window
 
 
+def gap_window(times, gaps, taper):
+    """Window that is 0 inside each gap and 1 away from them, Planck-tapered outside each gap.
+
+    The data stop at a gap's start and resume at its end, so the tapers lie outside the gap:
+    the window falls from 1 at ``start - taper`` to 0 at ``start`` and rises from 0 at ``end``
+    to 1 at ``end + taper`` (the Planck taper of :func:`planck_taper`; docs/gaps.md §3).
+
+    Parameters
+    ----------
+    times : ndarray
+    gaps : sequence of (start, end)
+        Gap intervals, ``start < end`` (same unit as ``times``).
+    taper : float
+        Length of each edge's taper (>= 0; 0 cuts sharply).
+
+    Returns
+    -------
+    ndarray
+        Window in [0, 1], the product of one factor per gap.
+    """
+    t = np.asarray(times, dtype=float)
+    window = np.ones_like(t)
+    for start, end in gaps:
+        start, end = float(start), float(end)
+        if not end > start:
+            raise InputError(f"a gap must end after it starts, got ({start!r}, {end!r}): give (start, end)")
+        if taper > 0:
+            factor = np.where(t <= start, planck_taper(-t, -start, taper), planck_taper(t, end, taper))
+        else:
+            factor = ((t < start) | (t > end)).astype(float)
+        window *= factor
+    return window
+
+
 def orbital_phase(times, h22):
     """Orbital phase from the (2,2) mode, continuous in time, and its value at t = 0.
 
