@@ -465,6 +465,7 @@ def _add_population_arguments(p, default_years):
                         "spread SNR_mem/ln 10, or with the paper's mass-dependent spread (default mean)")
 
 
+
 def _add_forecast_parser(subparsers):
     p = subparsers.add_parser(
         "forecast", help="population forecast: detections, loud memories, cumulative Bayes factors",
@@ -478,6 +479,13 @@ def _add_forecast_parser(subparsers):
                        help="model to forecast (a directory name under --catalog; repeat for several)")
     which.add_argument("--all", action="store_true", help="every model under --catalog (the default)")
     _add_population_arguments(p, default_years=[4])
+    p.add_argument("--gaps", metavar="MODEL|FILE", default=None,
+                   help="data gaps: a named model (lisa-gap-realistic: the lisa-gap package's planned and unplanned "
+                        "gaps, ~83 %% duty cycle), none (default, the paper's convention), or a CSV file with a "
+                        "header start_s,end_s of gaps in mission time [s]; docs/gaps.md")
+    p.add_argument("--duty-cycle", type=float, default=None, metavar="F",
+                   help="random data gaps with lisa-gap-realistic's length mix, their rates scaled to a duty cycle F "
+                        "(e.g. 0.75); docs/gaps.md")
     p.add_argument("--orderings", type=int, default=500,
                    help="random orderings of the detected events per universe (default 500)")
     p.add_argument("--out", metavar="DIR", default="forecast",
@@ -598,7 +606,23 @@ def _forecast_options(args, root, columns, models, years):
     return {"catalog": root, "catalog_not_read": dict(getattr(models, "skipped", {})),
             "models": [m.name for m in models], "columns": columns, "strict": args.strict, "years": years,
             "universes": args.universes, "seed": args.seed, "bf_noise": args.bf_noise,
-            "orderings": getattr(args, "orderings", N_ORDERINGS), "grid": args.grids[0][2]}
+            "orderings": getattr(args, "orderings", N_ORDERINGS), "grid": args.grids[0][2],
+            **_gap_options(args)}
+
+
+def _gap_setting(args):
+    """The :class:`memforecast.gaps.GapSetting` of ``--gaps`` / ``--duty-cycle`` (None: no gaps)."""
+    from .gaps import gap_setting
+
+    if not hasattr(args, "gap_setting"):
+        args.gap_setting = gap_setting(getattr(args, "gaps", None), getattr(args, "duty_cycle", None))
+    return args.gap_setting
+
+
+def _gap_options(args):
+    """``{"gaps": record}`` for forecast.json with data gaps; nothing without them (the record is unchanged)."""
+    setting = _gap_setting(args)
+    return {} if setting is None else {"gaps": setting.to_dict()}
 
 
 def _resolve_grid(spec, build_missing=False):
@@ -712,6 +736,7 @@ def _run_forecast(args):
     if args.orderings < 1:
         raise CliError(f"--orderings must be >= 1, got {args.orderings}")
     _check_population_values(args)
+    _gap_setting(args)  # a bad --gaps or --duty-cycle stops here, before any reading
     with _staged(args) as stage:
         return _forecast_into(args, stage)
 
@@ -742,7 +767,7 @@ def _forecast_into(args, stage):
     try:
         # while the models' processes work, this one sets up the figure drawing that follows
         run = run_forecasts(models, grid, years, args.universes, args.seed, args.bf_noise, args.orderings,
-                            progress=progress, while_waiting=prepare_writing)
+                            progress=progress, while_waiting=prepare_writing, gaps=_gap_setting(args))
     finally:
         bar.close()
     options = _forecast_options(args, root, columns, models, years)
@@ -758,10 +783,29 @@ def _forecast_into(args, stage):
         n_held, n_det = r.summary["n_bf_spread_held"], int(r.per_universe["n_detected"].sum())
         print(f"{r.model.name} {r.years} yr: the paper's spread k(M) was held constant outside 1e5-1e7 Msun for "
               f"{n_held} of {n_det} detected events over the universes ({100 * n_held / n_det:.1f} %)")
+    for line in _gap_lines(run.results):
+        print(line)
     stages = ", ".join(f"{k} {v:.2f} s" for k, v in run.timings.items())
     print(f"time per stage: {stages}")
     print(f"wrote {len(paths)} files to {args.out}/ (forecast.csv, forecast.tex, forecast.json, figures)")
     return 0
+
+
+def _gap_lines(results):
+    """The summary's lines on data gaps: per model and duration, the draws they touched and removed."""
+    lines = []
+    for r in results:
+        g = r.summary.get("gaps")
+        if g is None:
+            continue
+        lines.append(f"{r.model.name} {r.years} yr, gaps {r.gaps.label} (duty cycle {g['gap_duty_cycle_mean']:.3f} "
+                     f"[{g['gap_duty_cycle_lo']:.3f}, {g['gap_duty_cycle_hi']:.3f}]): over {r.n_universes} universes "
+                     f"{g['gap_segment_hit']} draws had a gap on their segment, {g['gap_memory_lost']} lost their "
+                     f"memory, {g['gap_detected_lost']} fell below SNR_tot 8; SNR_mem > 3 lost "
+                     f"{g['gap_mem_gt_3_lost']} of {g['nogap_mem_gt_3']} ({100 * g['gap_mem_gt_3_lost_fraction']:.1f} %), "
+                     f"> 5 lost {g['gap_mem_gt_5_lost']} of {g['nogap_mem_gt_5']} "
+                     f"({100 * g['gap_mem_gt_5_lost_fraction']:.1f} %)")
+    return lines
 
 
 def _run_systematics(args, root, columns, models, years, stage):
@@ -781,8 +825,8 @@ def _run_systematics(args, root, columns, models, years, stage):
 
     try:
         srun = run_systematics(models, list(grids), list(labels), list(provenance), years, args.universes,
-                               args.seed, args.bf_noise, args.orderings, progress=progress)
-        options = {**_forecast_options(args, root, columns, models, years), "grids": list(labels)}
+                               args.seed, args.bf_noise, args.orderings, progress=progress, gaps=_gap_setting(args))
+        options = {**_forecast_options(args, root, columns, models, years), "grids": list(srun.labels)}
         del options["grid"]  # one per grid, in "grids" and systematics.json's own grid records
         paths, text, _ = write_systematics(srun, stage.path, options)
         stage.commit()

@@ -32,6 +32,8 @@ class ForecastResult:
         Per-universe values (:func:`memforecast.stats.summarise_batch`).
     summary : dict
         Over-universe statistics (:func:`memforecast.stats.summarise`).
+    gaps : memforecast.gaps.GapSetting, optional
+        The data gaps applied (None: none, the paper's convention).
     """
 
     population: object
@@ -41,6 +43,7 @@ class ForecastResult:
     bf_noise: str
     per_universe: dict
     summary: dict
+    gaps: object = None
 
     @property
     def model(self):
@@ -107,7 +110,7 @@ def check_run_values(years_list, n_universes, seed, bf_noise, n_orderings):
 
 
 def forecast_model(population, grid, years, n_universes=DEFAULT_UNIVERSES, seed=0, bf_noise="mean",
-                   n_orderings=stats.N_ORDERINGS, progress=None, timings=None):
+                   n_orderings=stats.N_ORDERINGS, progress=None, timings=None, gaps=None):
     """Simulate and summarise the universes of one prepared model for one duration.
 
     Parameters
@@ -122,6 +125,8 @@ def forecast_model(population, grid, years, n_universes=DEFAULT_UNIVERSES, seed=
         Called with the number of universes finished after each batch.
     timings : dict, optional
         Accumulates seconds per stage (``draws``, ``evaluate``, ``stats``).
+    gaps : memforecast.gaps.GapSetting, optional
+        Data gaps (:func:`memforecast.gaps.gap_setting`); default none (the paper's convention).
 
     Returns
     -------
@@ -130,7 +135,7 @@ def forecast_model(population, grid, years, n_universes=DEFAULT_UNIVERSES, seed=
     (years,) = check_run_values([years], n_universes, seed, bf_noise, n_orderings)
     timings = {} if timings is None else timings
     summaries = []
-    for batch in simulate(population, grid, years, n_universes, seed, timings=timings):
+    for batch in simulate(population, grid, years, n_universes, seed, timings=timings, gaps=gaps):
         start = time.perf_counter()
         summaries.append(stats.summarise_batch(batch, population.mass_msun, bf_noise, n_orderings))
         timings["stats"] = timings.get("stats", 0.0) + time.perf_counter() - start
@@ -141,11 +146,11 @@ def forecast_model(population, grid, years, n_universes=DEFAULT_UNIVERSES, seed=
     summary = stats.summarise(per_universe)
     timings["stats"] = timings.get("stats", 0.0) + time.perf_counter() - start
     return ForecastResult(population=population, years=int(years), n_universes=int(n_universes), seed=int(seed),
-                          bf_noise=bf_noise, per_universe=per_universe, summary=summary)
+                          bf_noise=bf_noise, per_universe=per_universe, summary=summary, gaps=gaps)
 
 
 def run_forecasts(models, grid, years_list=DEFAULT_YEARS, n_universes=DEFAULT_UNIVERSES, seed=0, bf_noise="mean",
-                  n_orderings=stats.N_ORDERINGS, progress=None, processes=None, while_waiting=None):
+                  n_orderings=stats.N_ORDERINGS, progress=None, processes=None, while_waiting=None, gaps=None):
     """Forecasts of several models and durations on one grid.
 
     Parameters
@@ -166,6 +171,8 @@ def run_forecasts(models, grid, years_list=DEFAULT_YEARS, n_universes=DEFAULT_UN
         whichever process computes them.
     while_waiting : callable, optional
         Run here once while the models' processes work (e.g. setting up the figure drawing).
+    gaps : memforecast.gaps.GapSetting, optional
+        Data gaps (:func:`forecast_model`); the grid must store its segments' bounds.
 
     Returns
     -------
@@ -179,6 +186,8 @@ def run_forecasts(models, grid, years_list=DEFAULT_YEARS, n_universes=DEFAULT_UN
     if not models:
         raise InputError("no models to forecast; give a list of models, e.g. memforecast.catalogs.load_models()")
     check_durations(models, years_list)
+    if gaps is not None:
+        grid.segment_bounds_s([1e6], [1.0], [0.0], [0.0])  # a grid without segment bounds stops here, by name
     noise = grid.meta.get("noise", {})
     for years in years_list:
         if noise.get("galactic") and float(noise.get("observation_years", years)) != float(years):
@@ -186,15 +195,15 @@ def run_forecasts(models, grid, years_list=DEFAULT_YEARS, n_universes=DEFAULT_UN
                           f"observation; this forecast is for {years} years", MemforecastWarning, stacklevel=2)
     processes = min(threads.get_threads() if processes is None else int(processes), len(models))
     if processes <= 1 or not parallel.can_fork():
-        outcomes = [_model_forecasts(model, grid, years_list, n_universes, seed, bf_noise, n_orderings, progress)
-                    for model in models]
+        outcomes = [_model_forecasts(model, grid, years_list, n_universes, seed, bf_noise, n_orderings, progress,
+                                     gaps=gaps) for model in models]
     else:
         _load_compiled_code(grid)
         # largest models first, so that the last one to finish is a small one
         order = sorted(range(len(models)), key=lambda i: -models[i].n_read)
         share = max(1, threads.get_threads() // processes)
-        jobs = [(_model_forecasts, models[i], grid, years_list, n_universes, seed, bf_noise, n_orderings, None, share)
-                for i in order]
+        jobs = [(_model_forecasts, models[i], grid, years_list, n_universes, seed, bf_noise, n_orderings, None, share,
+                 gaps) for i in order]
 
         def done(number, outcome):
             if progress is not None:
@@ -259,7 +268,8 @@ def compile_kernels(grid):
     import matplotlib.font_manager  # noqa: F401  (its first import writes the font list cache)
 
 
-def _model_forecasts(model, grid, years_list, n_universes, seed, bf_noise, n_orderings, progress=None, threads=None):
+def _model_forecasts(model, grid, years_list, n_universes, seed, bf_noise, n_orderings, progress=None, threads=None,
+                     gaps=None):
     """One model's forecasts for every duration and their stage timings: one job of :func:`run_forecasts`.
 
     ``threads`` (in a forked process) sets that process's lookup threads. The prepared Gram
@@ -279,7 +289,7 @@ def _model_forecasts(model, grid, years_list, n_universes, seed, bf_noise, n_ord
             if progress is not None:
                 progress(n, label)
         results.append(forecast_model(population, grid, years, n_universes, seed, bf_noise, n_orderings,
-                                      progress=step, timings=timings))
+                                      progress=step, timings=timings, gaps=gaps))
     light = replace(population, prepared=None)
     return [replace(r, population=light) for r in results], timings
 

@@ -303,6 +303,46 @@ def summarise_batch(batch, mass_msun, bf_noise="mean", n_orderings=N_ORDERINGS):
     cumulative_bayes_factor_events(offsets, values, seeds, int(n_orderings), table.bayes_factor.target, bf_events)
     out[table.bayes_factor.key] = bf_events
     out["n_bf_spread_held"] = per_universe_counts(u[sel], held, n)
+    if batch.gaps is not None:
+        out.update(gap_counts(batch))
+    return out
+
+
+#: SNR_mem levels whose loud memories lost to gaps are counted (docs/gaps.md §5).
+GAP_MEMORY_LEVELS = (3.0, 5.0)
+
+
+def gap_counts(batch):
+    """Per-universe counts of what data gaps did to a batch (``batch.gaps``; :mod:`memforecast.gaps`).
+
+    ``gap_segment_hit``: draws whose segment overlaps a gap; ``gap_memory_lost``: draws whose memory a
+    gap removed; ``gap_detected_lost``: draws detected without gaps and not with them; for each level x
+    of :data:`GAP_MEMORY_LEVELS`, ``nogap_mem_gt_x`` (draws with SNR_mem > x without gaps) and
+    ``gap_mem_gt_x_lost`` (of those, the ones with SNR_mem <= x after them); ``gap_duty_cycle``.
+    """
+    g, u, n = batch.gaps, batch.universe, batch.n_universes
+    out = {"gap_segment_hit": per_universe_counts(u, g["touched"], n),
+           "gap_memory_lost": per_universe_counts(u, g["lost"] & (g["snr_mem"] > 0), n),
+           "gap_detected_lost": per_universe_counts(u, (g["snr_tot"] > DETECTION_SNR)
+                                                    & ~(batch.snr_tot > DETECTION_SNR), n)}
+    for x in GAP_MEMORY_LEVELS:
+        before = g["snr_mem"] > x
+        out[f"nogap_mem_gt_{x:g}"] = per_universe_counts(u, before, n)
+        out[f"gap_mem_gt_{x:g}_lost"] = per_universe_counts(u, before & ~(batch.snr_mem > x), n)
+    out["gap_duty_cycle"] = np.asarray(g["duty_cycle"], dtype=float)
+    return out
+
+
+def gap_summary(per_universe):
+    """Totals over universes of :func:`gap_counts`, the loud memories' lost fractions and the duty cycle."""
+    out = {key: int(per_universe[key].sum()) for key in per_universe
+           if key.startswith(("gap_", "nogap_")) and key != "gap_duty_cycle"}
+    for x in GAP_MEMORY_LEVELS:
+        before = out[f"nogap_mem_gt_{x:g}"]
+        out[f"gap_mem_gt_{x:g}_lost_fraction"] = out[f"gap_mem_gt_{x:g}_lost"] / before if before else float("nan")
+    duty = per_universe["gap_duty_cycle"]
+    out["gap_duty_cycle_mean"] = float(np.mean(duty))
+    out["gap_duty_cycle_lo"], out["gap_duty_cycle_hi"] = (float(v) for v in np.quantile(duty, (0.025, 0.975)))
     return out
 
 
@@ -358,6 +398,8 @@ def summarise(per_universe):
         out[key] = p
         out[err_key] = math.sqrt(p * (1.0 - p) / n)
     out["n_bf_spread_held"] = int(per_universe["n_bf_spread_held"].sum())
+    if "gap_duty_cycle" in per_universe:
+        out["gaps"] = gap_summary(per_universe)
     return out
 
 

@@ -86,8 +86,13 @@ class SystematicsRun:
         return self.runs[0]
 
 
+def gaps_label(first, gaps):
+    """The systematics label of the first grid's run with data gaps: ``<first>+gaps:<gap label>``."""
+    return f"{first}+gaps:{gaps.label}"
+
+
 def run_systematics(models, grids, labels, provenance, years_list, n_universes, seed=0, bf_noise="mean",
-                    n_orderings=stats.N_ORDERINGS, progress=None):
+                    n_orderings=stats.N_ORDERINGS, progress=None, gaps=None):
     """Run the same forecasts on each grid.
 
     Parameters
@@ -98,6 +103,10 @@ def run_systematics(models, grids, labels, provenance, years_list, n_universes, 
         See :class:`SystematicsRun`.
     years_list, n_universes, seed, bf_noise, n_orderings, progress
         See :func:`memforecast.forecast.run_forecasts`.
+    gaps : memforecast.gaps.GapSetting, optional
+        Data gaps as one more assumption: the grids run without them, and the first grid once more
+        with them, labelled :func:`gaps_label` (docs/gaps.md §5). Gaps draw from their own streams,
+        so this run's universes are the others'.
 
     Raises
     ------
@@ -113,6 +122,14 @@ def run_systematics(models, grids, labels, provenance, years_list, n_universes, 
             if progress is not None:
                 progress(n, f"{label}: {text}")
         runs.append(run_forecasts(models, grid, years_list, n_universes, seed, bf_noise, n_orderings, progress=step))
+    labels, provenance = list(labels), list(provenance)
+    if gaps is not None:
+        label = gaps_label(labels[0], gaps)
+        runs.append(run_forecasts(models, grids[0], years_list, n_universes, seed, bf_noise, n_orderings,
+                                  progress=lambda n, text: progress(n, f"{label}: {text}") if progress else None,
+                                  gaps=gaps))
+        labels.append(label)
+        provenance.append({**provenance[0], "gaps": gaps.to_dict()})
     for run, label in zip(runs[1:], labels[1:]):
         for a, b in zip(runs[0].results, run.results):
             if a.population.mass_msun.size != b.population.mass_msun.size:
@@ -120,7 +137,7 @@ def run_systematics(models, grids, labels, provenance, years_list, n_universes, 
                     f"grid {label!r} keeps {b.population.mass_msun.size} events of {a.model.name}, grid "
                     f"{labels[0]!r} keeps {a.population.mass_msun.size}: the grids' axes differ, so the universes "
                     "would not be shared; compare grids with the same axes")
-    return SystematicsRun(labels=list(labels), provenance=list(provenance), runs=runs)
+    return SystematicsRun(labels=labels, provenance=provenance, runs=runs)
 
 
 def _ratio(value, reference):

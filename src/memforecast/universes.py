@@ -245,6 +245,10 @@ class UniverseBatch:
     snr_tot, snr_mem : ndarray
     stats_seed : numpy.random.SeedSequence
         Stream for the statistics' own draws (Bayes-factor noise, orderings).
+    gaps : dict, optional
+        With data gaps (:mod:`memforecast.gaps`): ``snr_tot``, ``snr_mem`` per draw without them,
+        ``lost`` (memory lost), ``touched`` (segment overlaps a gap) per draw, ``duty_cycle`` per
+        universe. ``snr_tot``, ``snr_mem`` above are then after the gaps.
     """
 
     first: int
@@ -254,6 +258,7 @@ class UniverseBatch:
     snr_tot: np.ndarray
     snr_mem: np.ndarray
     stats_seed: np.random.SeedSequence
+    gaps: dict = None
 
     @property
     def n_universes(self):
@@ -283,7 +288,30 @@ def grouped_draws(files, events_by_file):
     return np.concatenate(universes).astype(np.int64), np.concatenate(events).astype(np.int64)
 
 
-def simulate(population, grid, years, n_universes=DEFAULT_UNIVERSES, seed=0, timings=None, file_major=True):
+def gap_seed(batch_seed, u):
+    """Stream of universe ``u``'s gap realisation (``u`` within its batch): the batch's third child
+    stream, beside its extrinsic and statistics streams, so that the other draws are unchanged."""
+    return np.random.SeedSequence(batch_seed.entropy, spawn_key=tuple(batch_seed.spawn_key) + (2, int(u)))
+
+
+def _apply_gaps(batch, gaps, population, segment, years, t_c, batch_seed):
+    """The batch with the gap rule applied (:func:`memforecast.gaps.apply_rule`), each universe's gaps
+    drawn from its own stream (:func:`gap_seed`)."""
+    from .gaps import apply_rule, duty_cycle
+
+    realised = [gaps.realise(np.random.default_rng(gap_seed(batch_seed, u)), years)
+                for u in range(batch.n_universes)]
+    ev = batch.event
+    snr_tot, snr_mem, lost, touched = apply_rule(batch.snr_tot, batch.snr_mem, t_c, segment[0][ev], segment[1][ev],
+                                                 population.mass_msun[ev], realised, batch.universe)
+    info = dict(snr_tot=batch.snr_tot, snr_mem=batch.snr_mem, lost=lost, touched=touched,
+                duty_cycle=np.array([duty_cycle(g, years) for g in realised]))
+    return UniverseBatch(first=batch.first, files=batch.files, universe=batch.universe, event=batch.event,
+                         snr_tot=snr_tot, snr_mem=snr_mem, stats_seed=batch.stats_seed, gaps=info)
+
+
+def simulate(population, grid, years, n_universes=DEFAULT_UNIVERSES, seed=0, timings=None, file_major=True,
+             gaps=None):
     """Simulate universes batch by batch.
 
     Parameters
@@ -298,6 +326,9 @@ def simulate(population, grid, years, n_universes=DEFAULT_UNIVERSES, seed=0, tim
     timings : dict, optional
         Accumulates seconds spent in ``"draws"`` and ``"evaluate"`` (and ``"prepare"`` when the
         population is prepared file by file).
+    gaps : memforecast.gaps.GapSetting, optional
+        Data gaps: each universe's realisation from its own stream, the rule applied to its draws
+        (``UniverseBatch.gaps``); None (default): none, and every draw as without this option.
     file_major : bool
         Evaluate file by file, every draw of a file's events in a group of batches at once
         (fuller kernel blocks); False evaluates batch by batch (only for a population prepared
@@ -315,6 +346,9 @@ def simulate(population, grid, years, n_universes=DEFAULT_UNIVERSES, seed=0, tim
     n_files = population.model.n_files
     file_sets = draw_file_sets(np.random.default_rng(children[0]), n_files, years, n_universes)
     timings = {} if timings is None else timings
+    segment = None
+    if gaps is not None:
+        segment = grid.segment_bounds_s(population.mass_msun, population.q, population.chi1z, population.chi2z)
     if population.prepared is not None and not file_major:
         for b in range(n_batches):
             start = time.perf_counter()
@@ -327,8 +361,11 @@ def simulate(population, grid, years, n_universes=DEFAULT_UNIVERSES, seed=0, tim
             snr_tot, snr_mem = grid.evaluate(population.prepared, event, population.distance_mpc[event], **angles)
             _add_time(timings, "draws", middle - start)
             _add_time(timings, "evaluate", time.perf_counter() - middle)
-            yield UniverseBatch(first=first, files=files, universe=universe, event=event, snr_tot=snr_tot,
-                                snr_mem=snr_mem, stats_seed=stats_seed)
+            batch = UniverseBatch(first=first, files=files, universe=universe, event=event, snr_tot=snr_tot,
+                                  snr_mem=snr_mem, stats_seed=stats_seed)
+            if gaps is not None:
+                batch = _apply_gaps(batch, gaps, population, segment, years, angles["t_c"], children[b + 1])
+            yield batch
         return
     events_per_file = np.array([ev.size for ev in population.events_by_file], dtype=np.int64)
     users = np.zeros((n_batches, n_files), dtype=np.int64)   # universes of each batch that use each file
@@ -336,8 +373,9 @@ def simulate(population, grid, years, n_universes=DEFAULT_UNIVERSES, seed=0, tim
         files = file_sets[b * UNIVERSE_BATCH:(b + 1) * UNIVERSE_BATCH]
         users[b] = np.bincount(files.ravel(), minlength=n_files)  # a universe's files are distinct
     for group in _batch_groups(users @ events_per_file, DRAW_BUDGET):
-        yield from _simulate_file_major(population, grid, years, file_sets, children, group, users,
-                                        events_per_file, timings)
+        for batch, t_c, b in _simulate_file_major(population, grid, years, file_sets, children, group, users,
+                                                  events_per_file, timings, keep_t_c=gaps is not None):
+            yield batch if gaps is None else _apply_gaps(batch, gaps, population, segment, years, t_c, children[b + 1])
 
 
 def _add_time(timings, key, seconds):
@@ -356,8 +394,12 @@ def _batch_groups(draws_per_batch, budget):
     return groups + [current] if current else groups
 
 
-def _simulate_file_major(population, grid, years, file_sets, children, group, users, events_per_file, timings):
-    """The batches of one group, evaluated file by file (each file prepared once for the group)."""
+def _simulate_file_major(population, grid, years, file_sets, children, group, users, events_per_file, timings,
+                         keep_t_c=False):
+    """The batches of one group, evaluated file by file (each file prepared once for the group).
+
+    Yields ``(batch, t_c, b)``: ``t_c`` of every draw when ``keep_t_c`` (else None), ``b`` the batch's index.
+    """
     start = time.perf_counter()
     layouts = []
     for b in group:
@@ -368,7 +410,8 @@ def _simulate_file_major(population, grid, years, file_sets, children, group, us
         offsets = np.concatenate([[0], np.cumsum(users[b] * events_per_file)])
         layouts.append(dict(b=b, first=first, files=files, seed=extrinsic_seed, stats_seed=stats_seed,
                             universe=universe, event=event, offsets=offsets,
-                            snr_tot=np.empty(event.size), snr_mem=np.empty(event.size)))
+                            snr_tot=np.empty(event.size), snr_mem=np.empty(event.size),
+                            t_c=np.empty(event.size) if keep_t_c else None))
     _add_time(timings, "draws", time.perf_counter() - start)
     for f in range(len(events_per_file)):
         using = [lay for lay in layouts if users[lay["b"], f] and events_per_file[f]]
@@ -395,10 +438,13 @@ def _simulate_file_major(population, grid, years, file_sets, children, group, us
             done = 0
             for lay, a, c in cuts:
                 lay["snr_tot"][a:c], lay["snr_mem"][a:c] = snr_tot[done:done + c - a], snr_mem[done:done + c - a]
+                if keep_t_c:
+                    lay["t_c"][a:c] = angles["t_c"][done:done + c - a]
                 done += c - a
             _add_time(timings, "draws", middle - start)
             _add_time(timings, "evaluate", time.perf_counter() - middle)
             del prepared
     for lay in layouts:
-        yield UniverseBatch(first=lay["first"], files=lay["files"], universe=lay["universe"], event=lay["event"],
-                            snr_tot=lay["snr_tot"], snr_mem=lay["snr_mem"], stats_seed=lay["stats_seed"])
+        yield (UniverseBatch(first=lay["first"], files=lay["files"], universe=lay["universe"], event=lay["event"],
+                             snr_tot=lay["snr_tot"], snr_mem=lay["snr_mem"], stats_seed=lay["stats_seed"]),
+               lay["t_c"], lay["b"])

@@ -54,7 +54,8 @@ def summary_frame(results):
                "events_swapped": r.model.n_swapped}
         for reason, count in sorted(drops.items()):
             row[f"dropped_{reason}"] = int(count)
-        row.update(r.summary)
+        row.update({k: v for k, v in r.summary.items() if k != "gaps"})
+        row.update(r.summary.get("gaps", {}))  # with data gaps only: their counts (docs/gaps.md §5)
         rows.append(row)
     frame = pd.DataFrame(rows)
     drop_cols = sorted(c for c in frame.columns if c.startswith("dropped_") and c != "dropped_fraction")
@@ -82,7 +83,9 @@ def universes_frame(results):
 
     parts = []
     for r in ordered(results):
-        part = pd.DataFrame({k: r.per_universe[k] for k in stats.STATISTICS.per_universe_keys})
+        keys = list(stats.STATISTICS.per_universe_keys)
+        keys += [k for k in r.per_universe if k.startswith(("gap_", "nogap_"))]  # with data gaps only
+        part = pd.DataFrame({k: r.per_universe[k] for k in keys})
         part.insert(0, "years", r.years)
         part.insert(0, "model", r.model.name)
         parts.append(part)
