@@ -21,7 +21,7 @@ import numpy as np
 
 from . import __version__
 from .errors import InputError, MemforecastWarning
-from .noise import DEFAULT_GALACTIC_CONVENTION, GALACTIC_CONVENTIONS
+from .noise import DEFAULT_GALACTIC_CONVENTION, DEFAULT_NOISE_BUDGET, GALACTIC_CONVENTIONS, NOISE_BUDGETS
 from .params import REFERENCE_BINARY
 from .staging import INTERRUPTED_STATUS
 from .waveforms import DEFAULT_MODEL
@@ -39,7 +39,14 @@ PHYSICS_OPTIONS = (("waveform", "--waveform", DEFAULT_MODEL), ("modes", "--modes
                    ("memory_terms", "--memory-terms", "all"), ("tdi", "--tdi", "2.0"),
                    ("galactic", "--galactic", False), ("years", "--years", 4.0),
                    ("galactic_convention", "--galactic-convention", DEFAULT_GALACTIC_CONVENTION),
-                   ("n_cycles", "--n-cycles", 10.0), ("f_start", "--f-start", None))
+                   ("n_cycles", "--n-cycles", 10.0), ("f_start", "--f-start", None),
+                   *((name, flag, None) for name, flag in (
+                       ("noise_budget", "--noise-budget"), ("acc_amplitude", "--acc-amplitude"),
+                       ("oms_amplitude", "--oms-amplitude"), ("acc_scale", "--acc-scale"),
+                       ("oms_scale", "--oms-scale"), ("noise_psd", "--noise-psd"))))
+#: The instrument-noise options among :data:`PHYSICS_OPTIONS` (keyword of :func:`memforecast.noise.instrument_noise`).
+NOISE_OPTIONS = {"noise_budget": "budget", "acc_amplitude": "acc_amplitude", "oms_amplitude": "oms_amplitude",
+                 "acc_scale": "acc_scale", "oms_scale": "oms_scale", "noise_psd": "psd_file"}
 #: The binary flags and the sky flags of ``waterfall`` (keyword: flag).
 BINARY_SKY_FLAGS = {**BINARY_FLAGS, "ra": "--ra", "dec": "--dec"}
 
@@ -77,6 +84,7 @@ def _add_binary_arguments(p):
     p.add_argument("--galactic", action="store_true", default=None, help="add the Galactic confusion noise")
     p.add_argument("--years", type=float, help="observation time for the confusion noise [yr] (default 4)")
     _add_galactic_convention_argument(p)
+    _add_noise_budget_arguments(p)
     p.add_argument("--n-cycles", type=float, help="(2,2) cycles before the peak in the segment (default 10)")
     p.add_argument("--f-start", type=float, default=None, help="start a longer inspiral at this (2,2) frequency [Hz]")
 
@@ -85,6 +93,29 @@ def _add_galactic_convention_argument(p):
     p.add_argument("--galactic-convention", choices=tuple(GALACTIC_CONVENTIONS), default=None,
                    help=f"what the Galactic fit is a term of (with --galactic; default {DEFAULT_GALACTIC_CONVENTION}: "
                         "the LISA TN's 6-link sensitivity; one-channel: half the foreground, docs/galactic.md)")
+
+
+def _add_noise_budget_arguments(p):
+    p.add_argument("--noise-budget", metavar="NAME",
+                   help=f"the instrument's noise budget: {', '.join(NOISE_BUDGETS)} (default {DEFAULT_NOISE_BUDGET}, "
+                        "the SciRD requirement; sources in docs/noise.md)")
+    p.add_argument("--acc-amplitude", type=float, metavar="A",
+                   help="test-mass acceleration noise amplitude [m/s^2/sqrt(Hz)] instead of the budget's")
+    p.add_argument("--oms-amplitude", type=float, metavar="A",
+                   help="optical-metrology noise amplitude [m/sqrt(Hz)] instead of the budget's")
+    p.add_argument("--acc-scale", type=float, metavar="X", help="multiply the acceleration amplitude by X (default 1)")
+    p.add_argument("--oms-scale", type=float, metavar="X", help="multiply the OMS amplitude by X (default 1)")
+    p.add_argument("--noise-psd", metavar="FILE",
+                   help="tabulated instrument PSDs instead of a budget: CSV with columns f_hz,A,E,T [1/Hz] for the "
+                        "TDI generation of --tdi, interpolated log-log, never extrapolated (docs/noise.md)")
+
+
+def _instrument_from_options(options):
+    """The :class:`memforecast.noise.InstrumentNoise` of the noise options (:data:`NOISE_OPTIONS`) given."""
+    from .noise import instrument_noise
+
+    return instrument_noise(**{keyword: options.get(name) for name, keyword in NOISE_OPTIONS.items()},
+                            tdi=str(options.get("tdi") or "2.0"))
 
 
 def _add_snr_parser(subparsers):
@@ -121,6 +152,7 @@ def _add_build_grid_parser(subparsers):
     p.add_argument("--galactic", action="store_true", default=None, help="include the Galactic confusion noise")
     p.add_argument("--years", type=float, default=None, help="observation time of the confusion noise [yr]")
     _add_galactic_convention_argument(p)
+    _add_noise_budget_arguments(p)
     p.add_argument("--mass-points", type=int, metavar="N",
                    help="N points evenly spaced in log10 M over the configuration's mass range")
     p.add_argument("--q-points", type=int, metavar="N", help="N log-spaced points over the configuration's q range")
@@ -149,9 +181,23 @@ def _grid_config(args):
     overrides = {"waveform": args.waveform, "modes": args.modes, "memory_terms": args.memory_terms,
                  "galactic": args.galactic, "observation_years": args.years,
                  "galactic_convention": args.galactic_convention}
+    noise = {"noise_budget": args.noise_budget, "acc_amplitude": args.acc_amplitude,
+             "oms_amplitude": args.oms_amplitude, "acc_scale": args.acc_scale, "oms_scale": args.oms_scale,
+             "noise_psd": args.noise_psd}
     for key, value in overrides.items():
         if value is not None:
             setattr(config, key, value)
+    if any(value is not None for value in noise.values()):
+        from .grid.build import GridConfig
+
+        if noise["noise_psd"] is not None:  # a table replaces the configuration's budget
+            config.noise_budget, config.noise_psd_sha256 = DEFAULT_NOISE_BUDGET, None
+        data = config.to_dict()
+        data.update({key: value for key, value in noise.items() if value is not None})
+        try:
+            config = GridConfig.from_dict(data)
+        except InputError as error:
+            raise CliError(f"build-grid: {error}") from error
     axes = dict(zip(("log10_mass", "q", "chi1z", "chi2z"), config.axes()))
     resampled = (("--mass-points", args.mass_points, ("log10_mass",), "linear"), ("--q-points", args.q_points, ("q",), "log"),
                  ("--chi-points", args.chi_points, ("chi1z", "chi2z"), "linear"))
@@ -303,7 +349,8 @@ def _run_snr(args):
     result = compute_snr(
         **values, model=options["waveform"], modes=options["modes"], memory_terms=options["memory_terms"],
         tdi=options["tdi"], galactic=options["galactic"], observation_years=options["years"],
-        galactic_convention=options["galactic_convention"], mass_frame="source" if args.source_frame else "detector", n_cycles=options["n_cycles"],
+        galactic_convention=options["galactic_convention"], noise_budget=_instrument_from_options(options),
+        mass_frame="source" if args.source_frame else "detector", n_cycles=options["n_cycles"],
         f_start_hz=options["f_start"], **sky,
     )
     if args.json:
@@ -315,6 +362,8 @@ def _run_snr(args):
         print(f"SNR_mem           {result.snr_mem:.6g}")
         print(f"SNR_osc           {result.snr_osc:.6g}")
         print(f"log10 B (mean)    {result.log10_bayes_factor:.6g}")
+        if result.noise is not None:  # not the default SciRD budget
+            print(f"instrument noise  {_instrument_from_options(options).describe()}")
     return 0
 
 
@@ -334,6 +383,7 @@ def _check_physics_values(args):
                         ("--f-start", options["f_start"])):
         if value is not None and not (math.isfinite(value) and value > 0):
             raise CliError(f"{flag} {value:g} must be > 0")
+    _instrument_from_options(options)  # an unknown budget, a bad amplitude or a bad table: InputError
 
 
 def grid_contradictions(args, meta):
@@ -353,9 +403,12 @@ def grid_contradictions(args, meta):
            "memory_terms": (waveform["memory_terms"], "memory terms"), "tdi": (str(noise["tdi"]), "TDI"),
            "galactic": (bool(noise["galactic"]), None), "n_cycles": (n_cycles, "a segment of n_cycles")}
     found = []
+    noise_given = [flag for name, flag, _ in PHYSICS_OPTIONS if name in NOISE_OPTIONS and getattr(args, name, None) is not None]
+    if noise_given:
+        found.extend(_noise_contradiction(args, meta, noise_given))
     for name, flag, _ in PHYSICS_OPTIONS:
         given = getattr(args, name, None)
-        if given is None:
+        if given is None or name in NOISE_OPTIONS:
             continue
         if name == "f_start":
             found.append(f"--f-start {given:g}, but the grid's segment is the {n_cycles:g}-cycle one (no longer inspiral)")
@@ -381,6 +434,26 @@ def grid_contradictions(args, meta):
         elif name in ("waveform", "modes", "memory_terms") and given != has[name][0]:
             found.append(f"{flag} {given}, but the grid has {has[name][1]} {has[name][0]}")
     return found
+
+
+def _noise_contradiction(args, meta, flags):
+    """``[line]`` if the instrument noise of the options ``flags`` differs from the grid's (empty if the same)."""
+    import math
+
+    from .grid.interp import instrument_record
+
+    given = _instrument_from_options(_physics_options(args))
+    record = instrument_record(meta)  # a file without the record: the SciRD budget it was built with
+    if record.get("budget") == "table" or given.tabulated:
+        same = given.tabulated and record.get("psd_sha256") == given.psd_sha256
+    else:
+        has = (record["acc_amplitude"] * record["acc_scale"], record["oms_amplitude"] * record["oms_scale"])
+        same = all(math.isclose(a, b, rel_tol=1e-12) for a, b in zip(given.amplitudes, has))
+    if same:
+        return []
+    old = "" if "instrument" in meta["noise"] else " (a grid file without the record: built before budgets existed)"
+    return [f"{' '.join(flags)} gives {given.describe()}, but the grid's instrument noise is "
+            f"{meta['noise'].get('model', record.get('budget'))}{old}"]
 
 
 def _snr_from_grid(args, values, sky):
@@ -994,7 +1067,8 @@ def _run_bf_noise(args):
         mass_frame="source" if args.source_frame else "detector", n_cycles=options["n_cycles"],
         f_start_hz=options["f_start"], **sky)
     channels = channel_signals(signal, binary, options["galactic"], options["years"],
-                               galactic_convention=options["galactic_convention"])
+                               galactic_convention=options["galactic_convention"],
+                               noise_budget=_instrument_from_options(options))
     n_distances = len(args.distances) if args.distances else len(DEFAULT_SNR_MEM_SERIES)
     bar = tqdm(total=n_distances, unit="distance", desc="bf-noise", dynamic_ncols=True, disable=args.json)
     try:
@@ -1123,7 +1197,7 @@ def _run_fisher(args):
         raise CliError("--f-start: the Fisher matrix uses the paper's n-cycle segment (--n-cycles); drop --f-start")
     r = fisher_matrix(**values, fix=args.fix, memory=not args.no_memory, galactic=options["galactic"],
                       observation_years=options["years"], galactic_convention=options["galactic_convention"],
-                      model=options["waveform"], modes=options["modes"],
+                      noise_budget=_instrument_from_options(options), model=options["waveform"], modes=options["modes"],
                       memory_terms=options["memory_terms"], mass_frame="source" if args.source_frame else "detector",
                       n_cycles=options["n_cycles"], **sky)
     law = float(amplitude_precision(r.snr_mem))

@@ -479,7 +479,7 @@ def _gram(derivatives, channels):
 def fisher_matrix(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi, ra=None, dec=None,
                   ecliptic_longitude=None, ecliptic_latitude=None, t_c=0.0, *, fix=(), memory=True, steps=None,
                   check_steps=True, max_condition=MAX_CONDITION, galactic=False, observation_years=4.0,
-                  orbits=None, constellation=None, galactic_convention=None, **waveform):
+                  orbits=None, constellation=None, galactic_convention=None, noise_budget=None, **waveform):
     """Fisher matrix, covariance and ``delta_gamma`` of one binary (module docstring).
 
     Parameters
@@ -497,7 +497,7 @@ def fisher_matrix(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, 
         Halve the intrinsic steps and record the change in :attr:`FisherResult.step_check`.
     max_condition : float
         Refuse a normalised matrix with a larger condition number.
-    galactic, observation_years, orbits, constellation, galactic_convention
+    galactic, observation_years, orbits, constellation, galactic_convention, noise_budget
         Noise and response, as in :func:`memforecast.snr.compute_snr`.
     **waveform
         ``model``, ``modes``, ``memory_terms``, ``mass_frame``, ``n_cycles``, ``dt``
@@ -530,7 +530,8 @@ def fisher_matrix(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, 
     timings["waveform"] = time.perf_counter() - start
     start = time.perf_counter()
     channels = channel_signals(signal, binary, galactic=galactic, observation_years=observation_years,
-                               constellation=constellation, orbits=orbits, galactic_convention=galactic_convention)
+                               constellation=constellation, orbits=orbits, galactic_convention=galactic_convention,
+                               noise_budget=noise_budget)
     timings["channel spectra"] = time.perf_counter() - start
     regenerate = dict(model=signal.model, modes=signal.mode_set, memory_terms=signal.memory_terms,
                       n_cycles=waveform.get("n_cycles", PAPER_N_CYCLES), dt=waveform.get("dt", DEFAULT_DT))

@@ -251,18 +251,21 @@ def fourier_transform(series, times, grid):
     return values[..., order]
 
 
-def noise_psd_reduced(f_hz, galactic=False, observation_years=4.0, arm_length_m=None, galactic_convention=None):
+def noise_psd_reduced(f_hz, galactic=False, observation_years=4.0, arm_length_m=None, galactic_convention=None,
+                      noise_budget=None):
     """Reduced PSDs of A, E, T, shape (3, F) (see :func:`memforecast.noise.reduced_psd`).
 
-    With ``galactic``, plus the Galactic confusion noise of ``observation_years`` in the
+    The instrument noise is ``noise_budget`` (:func:`memforecast.noise.as_instrument_noise`; None:
+    SciRD).  With ``galactic``, plus the Galactic confusion noise of ``observation_years`` in the
     ``galactic_convention`` (:data:`memforecast.noise.GALACTIC_CONVENTIONS`; None: the default,
     :data:`memforecast.noise.DEFAULT_GALACTIC_CONVENTION`).
     """
     arm = arm_length_m or noise.LISA_ARM_LENGTH_M
     convention = noise.DEFAULT_GALACTIC_CONVENTION if galactic_convention is None else galactic_convention
+    instrument = noise.as_instrument_noise(noise_budget)
     out = np.empty((3, len(f_hz)))
     for i, channel in enumerate(response.CHANNELS):
-        out[i] = noise.reduced_psd(f_hz, channel, arm)
+        out[i] = instrument.reduced_psd(f_hz, channel, arm)
         if galactic:
             out[i] += noise.galactic_psd(f_hz, channel, observation_years, arm, reduced=True, convention=convention)
     return out
@@ -303,6 +306,9 @@ class SNRResult:
     galactic_convention : str or None
         What the Galactic fit was read as a term of (:data:`memforecast.noise.GALACTIC_CONVENTIONS`);
         None without the foreground.
+    noise : dict or None
+        The instrument noise (:meth:`memforecast.noise.InstrumentNoise.to_dict`); None for the
+        default SciRD budget (and then left out of :meth:`to_dict`).
     """
 
     snr_tot: float
@@ -319,11 +325,14 @@ class SNRResult:
     tdi: str
     galactic: bool
     galactic_convention: str = None
+    noise: dict = None
 
     def to_dict(self):
         """Plain-JSON dictionary."""
         out = asdict(self)
         out["terms_used"] = list(self.terms_used)
+        if self.noise is None:
+            del out["noise"]  # the default SciRD budget: the output of before budgets existed
         return out
 
 
@@ -387,14 +396,15 @@ class ChannelSignals:
 
 
 def channel_signals(signal, binary, galactic=False, observation_years=4.0, constellation=None, orbits=None,
-                    f_min_hz=F_MIN_HZ, f_max_hz=F_MAX_HZ, galactic_convention=None):
+                    f_min_hz=F_MIN_HZ, f_max_hz=F_MAX_HZ, galactic_convention=None, noise_budget=None):
     """Oscillatory and memory spectra in the TDI channels, with their PSDs (the inputs of every inner product)."""
     grid = frequency_grid(signal.times.size, signal.dt, binary.mass_msun, f_min_hz, f_max_hz)
     if constellation is None:
         constellation = response.constellation_at(binary.t_c, orbits)
     k, u, v = response.sky_basis(binary.ecliptic_longitude, binary.ecliptic_latitude)
     transfer = response.tdi_transfer(grid.f_hz, k, u, v, constellation)
-    psd = noise_psd_reduced(grid.f_hz, galactic, observation_years, constellation.arm_length_m, galactic_convention)
+    psd = noise_psd_reduced(grid.f_hz, galactic, observation_years, constellation.arm_length_m, galactic_convention,
+                            noise_budget)
     h_plus, h_cross, m_plus, m_cross = polarization_spectra(signal, binary, grid)
     osc = channel_spectra(transfer, h_plus, h_cross)
     mem = channel_spectra(transfer, m_plus, m_cross)
@@ -402,7 +412,8 @@ def channel_signals(signal, binary, galactic=False, observation_years=4.0, const
 
 
 def snr_of_signal(signal, binary, tdi="2.0", galactic=False, observation_years=4.0,
-                  constellation=None, orbits=None, f_min_hz=F_MIN_HZ, f_max_hz=F_MAX_HZ, galactic_convention=None):
+                  constellation=None, orbits=None, f_min_hz=F_MIN_HZ, f_max_hz=F_MAX_HZ, galactic_convention=None,
+                  noise_budget=None):
     """SNR_tot, SNR_mem and SNR_osc of a prepared signal for one binary.
 
     ``tdi`` only labels the result: TDI 1.5 and 2.0 give identical SNRs for
@@ -416,7 +427,7 @@ def snr_of_signal(signal, binary, tdi="2.0", galactic=False, observation_years=4
     """
     noise.check_tdi(tdi)
     c = channel_signals(signal, binary, galactic, observation_years, constellation, orbits, f_min_hz, f_max_hz,
-                        galactic_convention)
+                        galactic_convention, noise_budget)
     snr_mem = math.sqrt(inner_product(c.memory, c.memory, c.psd, c.weights_hz))
     snr_osc = math.sqrt(inner_product(c.oscillatory, c.oscillatory, c.psd, c.weights_hz))
     tot = c.oscillatory + c.memory
@@ -478,8 +489,8 @@ def binary_signal(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, 
 
 def compute_snr(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi, ra=None, dec=None,
                 ecliptic_longitude=None, ecliptic_latitude=None, t_c=0.0, *, tdi="2.0", galactic=False,
-                observation_years=4.0, galactic_convention=None, f_min_hz=F_MIN_HZ, f_max_hz=F_MAX_HZ, orbits=None,
-                constellation=None, **waveform):
+                observation_years=4.0, galactic_convention=None, noise_budget=None, f_min_hz=F_MIN_HZ, f_max_hz=F_MAX_HZ,
+                orbits=None, constellation=None, **waveform):
     """SNR_tot, SNR_mem and the mean log10 Bayes factor of one binary.
 
     Parameters
@@ -504,6 +515,10 @@ def compute_snr(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, ps
     galactic_convention : {"tn-6link", "one-channel"}, optional
         What the Galactic fit is a term of (:data:`memforecast.noise.GALACTIC_CONVENTIONS`;
         default :data:`memforecast.noise.DEFAULT_GALACTIC_CONVENTION`).
+    noise_budget : str, dict or memforecast.noise.InstrumentNoise, optional
+        The instrument noise: a name of :data:`memforecast.noise.NOISE_BUDGETS`, a dict of
+        :func:`memforecast.noise.instrument_noise` keywords (amplitudes, scales, ``psd_file``, whose
+        PSDs are read as TDI ``tdi``) or a resolved one; default the SciRD requirement (docs/noise.md).
     f_min_hz, f_max_hz : float
         Band of the inner product [Hz].
     orbits : lisaorbits.Orbits, optional
@@ -524,10 +539,11 @@ def compute_snr(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, ps
         ecliptic_latitude=ecliptic_latitude, t_c=t_c, **waveform)
     convention = noise.check_galactic_convention(
         noise.DEFAULT_GALACTIC_CONVENTION if galactic_convention is None else galactic_convention)
+    instrument = noise.as_instrument_noise(noise_budget, tdi=str(tdi))
     snr_tot, snr_mem, snr_osc = snr_of_signal(
         signal, binary, tdi=tdi, galactic=galactic, observation_years=observation_years,
         constellation=constellation, orbits=orbits, f_min_hz=f_min_hz, f_max_hz=f_max_hz,
-        galactic_convention=convention,
+        galactic_convention=convention, noise_budget=instrument,
     )
     return SNRResult(
         snr_tot=snr_tot, snr_mem=snr_mem, snr_osc=snr_osc,
@@ -535,4 +551,5 @@ def compute_snr(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, ps
         mass_msun=binary.mass_msun, redshift=redshift, model=signal.model, model_version=model_version(signal.model),
         modes=signal.mode_set, memory_terms=signal.memory_terms, terms_used=signal.terms_used, tdi=str(tdi),
         galactic=bool(galactic), galactic_convention=convention if galactic else None,
+        noise=None if instrument.is_default else instrument.to_dict(),
     )

@@ -72,13 +72,14 @@ def direct_options(meta):
     -------
     dict
         ``model, modes, memory_terms, dt, n_cycles, tdi, galactic, observation_years, f_min_hz, f_max_hz``
-        (detector-frame masses, the grid's own segment).
+        (detector-frame masses, the grid's own segment), and ``noise_budget`` (the recorded
+        instrument noise as a dict) unless it is the default SciRD budget.
 
     Raises
     ------
     InputError
         If the metadata hold a noise setting that :func:`compute_snr` has no option for (the direct
-        SNRs would then not be those the grid stands for).
+        SNRs would then not be those the grid stands for), or a noise table that is missing or changed.
     """
     waveform, noise = meta["waveform"], dict(meta["noise"])
     config = (meta.get("build") or {}).get("config") or {}
@@ -88,7 +89,12 @@ def direct_options(meta):
     options = {"model": waveform["model"], "modes": waveform["modes"], "memory_terms": waveform["memory_terms"],
                "dt": float(waveform["dt_M"]), "n_cycles": float(config["n_cycles"]), "mass_frame": "detector",
                "f_min_hz": float(meta["band_hz"][0]), "f_max_hz": float(meta["band_hz"][1])}
-    noise.pop("model", None)  # the one analytic instrument model of memforecast.noise (a label)
+    noise.pop("model", None)  # a label of the instrument noise, which "instrument" records
+    from ..noise import as_instrument_noise
+
+    instrument = noise.pop("instrument", None)  # files without it: the SciRD budget (interp.instrument_record)
+    if instrument is not None and not as_instrument_noise(instrument, tdi=str(noise.get("tdi", "2.0"))).is_default:
+        options["noise_budget"] = {k: v for k, v in instrument.items() if k != "source"}
     import inspect
 
     from ..snr import compute_snr

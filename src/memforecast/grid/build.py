@@ -32,7 +32,8 @@ from .layout import make_layout, pack_hermitian
 from .sky import GROUPS
 from .threads import limited_blas_threads
 from ..errors import InputError
-from ..noise import DEFAULT_GALACTIC_CONVENTION, LEGACY_GALACTIC_CONVENTION, check_galactic_convention
+from ..noise import (DEFAULT_GALACTIC_CONVENTION, DEFAULT_NOISE_BUDGET, LEGACY_GALACTIC_CONVENTION,
+                     check_galactic_convention, check_noise_budget, file_sha256, instrument_noise)
 
 logger = logging.getLogger(__name__)
 
@@ -77,6 +78,20 @@ class GridConfig:
         docs/galactic.md).  Part of the content only with ``galactic``: :meth:`to_dict` leaves it
         out otherwise, so grids without the foreground keep their configuration and digest.
     observation_years : float
+    noise_budget : str
+        The instrument's analytic noise budget, a name of :data:`memforecast.noise.NOISE_BUDGETS`
+        (default ``"scirdv1"``, the SciRD requirement; docs/noise.md).
+    acc_amplitude, oms_amplitude : float or None
+        Replace the budget's acceleration [m s^-2 Hz^-1/2] or OMS [m Hz^-1/2] amplitude.
+    acc_scale, oms_scale : float
+        Multiply the acceleration or OMS amplitude (pessimistic > 1, optimistic < 1).
+    noise_psd : str or None
+        A tabulated PSD file per channel (:func:`memforecast.noise.load_psd_table`; PSDs for TDI
+        ``tdi``) instead of an analytic budget; a relative path in a TOML file is relative to it.
+    noise_psd_sha256 : str or None
+        The table's SHA-256, filled in from the file: part of the content, so that an edited file
+        is a new configuration.  Each of these seven fields is left out of :meth:`to_dict` at its
+        default, so a SciRD grid keeps the configuration (and digest) it had before budgets existed.
     tdi : str
         "2.0" or "1.5" (label only: identical SNRs for a static equal-arm constellation).
     f_min_hz, f_max_hz : float
@@ -98,6 +113,13 @@ class GridConfig:
     galactic: bool = False
     galactic_convention: str = DEFAULT_GALACTIC_CONVENTION
     observation_years: float = 4.0
+    noise_budget: str = DEFAULT_NOISE_BUDGET
+    acc_amplitude: float = None
+    oms_amplitude: float = None
+    acc_scale: float = 1.0
+    oms_scale: float = 1.0
+    noise_psd: str = None
+    noise_psd_sha256: str = None
     tdi: str = "2.0"
     f_min_hz: float = 1e-4
     f_max_hz: float = 1e-1
@@ -118,6 +140,8 @@ class GridConfig:
 
         with open(path, "rb") as handle:
             data = tomllib.load(handle)
+        if isinstance(data.get("noise_psd"), str):  # relative to the configuration file
+            data["noise_psd"] = os.path.join(os.path.dirname(os.path.abspath(path)), data["noise_psd"])
         return cls.from_dict(data)
 
     @classmethod
@@ -143,11 +167,40 @@ class GridConfig:
 
     def __post_init__(self):
         check_galactic_convention(self.galactic_convention)
+        self.noise_budget = check_noise_budget(self.noise_budget)
+        if self.noise_psd is not None:
+            if self.noise_budget != DEFAULT_NOISE_BUDGET or self.acc_amplitude is not None \
+                    or self.oms_amplitude is not None or self.acc_scale != 1.0 or self.oms_scale != 1.0:
+                raise InputError(f"grid configuration: noise_psd ({self.noise_psd}) is the whole instrument noise; "
+                                 "drop noise_budget, the amplitudes and the scales")
+            self.noise_psd = os.path.abspath(os.fspath(self.noise_psd))
+            if self.noise_psd_sha256 is None:
+                try:
+                    self.noise_psd_sha256 = file_sha256(self.noise_psd)
+                except OSError as error:
+                    raise InputError(f"grid configuration: noise_psd {self.noise_psd}: {error.strerror or error}; "
+                                     "give an existing CSV file (docs/noise.md)") from None
+        else:
+            self.instrument()  # amplitudes and scales checked now
+
+    def instrument(self):
+        """The configuration's instrument noise (:class:`memforecast.noise.InstrumentNoise`; reads a table)."""
+        if self.noise_psd is not None:
+            return instrument_noise(psd_file=self.noise_psd, tdi=self.tdi, psd_sha256=self.noise_psd_sha256)
+        return instrument_noise(self.noise_budget, self.acc_amplitude, self.oms_amplitude, self.acc_scale,
+                                self.oms_scale)
+
+    #: The instrument-noise fields and their defaults (left out of :meth:`to_dict` there).
+    NOISE_DEFAULTS = {"noise_budget": DEFAULT_NOISE_BUDGET, "acc_amplitude": None, "oms_amplitude": None,
+                      "acc_scale": 1.0, "oms_scale": 1.0, "noise_psd": None, "noise_psd_sha256": None}
 
     def to_dict(self):
         out = dataclasses.asdict(self)
         if not self.galactic:
             del out["galactic_convention"]  # no foreground: the convention changes nothing
+        for key, default in self.NOISE_DEFAULTS.items():
+            if out[key] == default:
+                del out[key]  # the SciRD default: the configuration (and digest) of before budgets existed
         return out
 
     def digest(self):
@@ -209,7 +262,7 @@ def pinned_blas_threads():
         yield
 
 
-def compute_node(config, basis, iq, i1, i2):
+def compute_node(config, basis, iq, i1, i2, instrument=None):
     """Data rows of one (q, chi1z, chi2z) node: every mass of the axis (``basis``: a
     :class:`memforecast.grid.sky.FrequencyBasis`).
 
@@ -227,7 +280,8 @@ def compute_node(config, basis, iq, i1, i2):
     layouts = config.layouts()
     masses = 10.0 ** log_mass
     grams = gram_tables(signal, masses, basis, layouts, config.galactic, config.observation_years,
-                        config.f_min_hz, config.f_max_hz, galactic_convention=config.galactic_convention)
+                        config.f_min_hz, config.f_max_hz, galactic_convention=config.galactic_convention,
+                        noise_budget=instrument if instrument is not None else config.instrument())
     ae = grams["AE"]
     # each mode's own power (first-rank diagonal in A/E) carries the steep dependence on
     # mass and spin; it is interpolated in log, the normalised matrices linearly
@@ -254,8 +308,9 @@ def _part_path(parts_dir, index):
 def build_chunk(config_dict, basis, index, nodes, parts_dir):
     """Compute one chunk and write it as a Parquet part (atomically). Runs in a worker, BLAS pinned."""
     config = GridConfig.from_dict(config_dict)
+    instrument = config.instrument()  # a table is read (and its SHA-256 checked) once per chunk
     with pinned_blas_threads():
-        parts = [compute_node(config, basis, *node) for node in nodes]
+        parts = [compute_node(config, basis, *node, instrument=instrument) for node in nodes]
     columns = {name: np.concatenate([p[0][name] for p in parts]) for name in schema.DATA_COLUMNS}
     import pyarrow.parquet as pq
 
@@ -353,6 +408,7 @@ def build_grid(config, out, workers=None, scheduler=None, resume=False, progress
 
     start = time.time()
     config.axes()
+    config.instrument()  # a bad or changed noise table is refused before any work
     layouts = config.layouts()
     parts_dir = f"{out}.parts"
     if os.path.isdir(parts_dir) and not resume:
@@ -419,6 +475,7 @@ def merge_parts(config, out, parts_dir, n_chunks, factorization, layouts):
 
     tables = []
     terms_used = None
+    instrument = config.instrument()
     log_mass, q_axis, c1_axis, c2_axis = config.axes()
     # each node's segment [t_start, t_end] in M (the parts' metadata; NaN until filled, checked below)
     segment_bounds = np.full((q_axis.size, c1_axis.size, c2_axis.size, 2), np.nan)
@@ -465,9 +522,12 @@ def merge_parts(config, out, parts_dir, n_chunks, factorization, layouts):
         "segment": f"{config.n_cycles:g} (2,2) cycles before peak to end of ringdown, Planck taper over one cycle",
         "segment_bounds": ("aux table segment_bounds_m (n_q, n_chi1, n_chi2, 2): first and last sample of each node's "
                            "segment [M] relative to the (2,2) peak; seconds = M * detector-frame mass * G Msun / c^3"),
-        "noise": {"model": "SciRD analytic (OMS 15 pm/rtHz, acceleration 3 fm/s^2/rtHz)", "tdi": config.tdi,
+        "noise": {"model": instrument.describe(), "tdi": config.tdi,
                   "galactic": config.galactic, "observation_years": config.observation_years,
-                  **({"galactic_convention": config.galactic_convention} if config.galactic else {})},
+                  **({"galactic_convention": config.galactic_convention} if config.galactic else {}),
+                  # the instrument's budget (name, amplitudes, source; a table's path and SHA-256): files
+                  # without it were built with the SciRD budget (memforecast.grid.interp.instrument_record)
+                  "instrument": instrument.to_dict()},
         "band_hz": [config.f_min_hz, config.f_max_hz],
         # interpolation is the reader's (memforecast.grid.interp), not the file's
         "axes": {

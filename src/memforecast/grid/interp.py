@@ -26,7 +26,7 @@ import numpy as np
 
 from .. import strain
 from ..errors import InputError, MemforecastWarning
-from ..noise import LEGACY_GALACTIC_CONVENTION
+from ..noise import DEFAULT_INSTRUMENT, LEGACY_GALACTIC_CONVENTION
 from ..params import check_parameters, closed_bounds
 from ..resources import default_grid_path
 from . import kernels, threads
@@ -107,6 +107,25 @@ def galactic_convention(meta):
     if not noise.get("galactic"):
         return None
     return noise.get("galactic_convention", LEGACY_GALACTIC_CONVENTION)
+
+
+def instrument_record(meta):
+    """A grid's instrument noise as recorded (:meth:`memforecast.noise.InstrumentNoise.to_dict`).
+
+    Parameters
+    ----------
+    meta : dict
+        The grid's metadata.
+
+    Returns
+    -------
+    dict
+        ``meta["noise"]["instrument"]``: budget name, amplitudes and scales, source (a table's
+        path, SHA-256 and TDI generation).  A file without the field was written before the budget
+        was recorded, with the SciRD budget: it reads as that
+        (:data:`memforecast.noise.DEFAULT_INSTRUMENT`).
+    """
+    return dict(meta["noise"].get("instrument") or DEFAULT_INSTRUMENT.to_dict())
 
 
 def mass_ratio_coordinate(q):
@@ -250,6 +269,9 @@ class SNRGrid:
         lo, hi = self.mass_range_msun
         galactic = f"galactic={n['galactic']}" + (f" ({self.galactic_convention}, {n['observation_years']:g} yr)"
                                                   if n["galactic"] else "")
+        instrument = instrument_record(self.meta)
+        if instrument != DEFAULT_INSTRUMENT.to_dict():  # the SciRD default: the line of before budgets existed
+            galactic += f" noise={n.get('model', instrument['budget'])}"
         return (f"{w['model']} {w['version']} modes={w['modes']} memory={w['memory_terms']} TDI {n['tdi']} "
                 f"{galactic} M=[{lo:.3g}, {hi:.3g}] Msun q=[{self.q[0]:g}, {self.q[-1]:g}] "
                 f"chi=[{self.chi1z[0]:g}, {self.chi1z[-1]:g}] checksum {self.checksum[:12]}")

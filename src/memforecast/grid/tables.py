@@ -32,6 +32,7 @@ import numpy as np
 import numba
 
 from ..constants import MSUN_S
+from ..errors import InputError
 from ..snr import fourier_transform, frequency_grid, noise_psd_reduced, spectrum_scale
 from .sky import GROUPS
 
@@ -79,7 +80,7 @@ def mode_spectra(signal, grid, mass_msun):
 
 
 def gram_tables(signal, masses_msun, basis, layouts, galactic=False, observation_years=4.0,
-                f_min_hz=None, f_max_hz=None, galactic_convention=None):
+                f_min_hz=None, f_max_hz=None, galactic_convention=None, noise_budget=None):
     """Gram matrices of one binary at each mass, per channel group.
 
     Parameters
@@ -92,6 +93,9 @@ def gram_tables(signal, masses_msun, basis, layouts, galactic=False, observation
         ``{"AE": GroupLayout, "T": GroupLayout}``.
     galactic, observation_years, galactic_convention
         The Galactic confusion noise (:func:`memforecast.snr.noise_psd_reduced`).
+    noise_budget : str, dict or memforecast.noise.InstrumentNoise, optional
+        The instrument noise (default SciRD).  The A/E group weighs both channels with A's PSD,
+        so a noise whose A and E PSDs differ is refused.
 
     Returns
     -------
@@ -107,7 +111,11 @@ def gram_tables(signal, masses_msun, basis, layouts, galactic=False, observation
     for mass in np.atleast_1d(masses_msun):
         grid = frequency_grid(signal.times.size, signal.dt, float(mass), **kwargs)
         spectra = mode_spectra(signal, grid, float(mass))
-        psd = noise_psd_reduced(grid.f_hz, galactic, observation_years, galactic_convention=galactic_convention)
+        psd = noise_psd_reduced(grid.f_hz, galactic, observation_years, galactic_convention=galactic_convention,
+                                noise_budget=noise_budget)
+        if not np.array_equal(psd[0], psd[1]):
+            raise InputError("the grid's A/E group needs the A and E noise PSDs equal, but this instrument noise's "
+                             "differ: give a table with equal A and E columns (docs/noise.md)")
         for group, channels in GROUPS.items():
             layout = layouts[group]
             v = basis.basis_at(group, grid.f_hz, max(layout.ranks))
