@@ -206,3 +206,38 @@ def test_snr_scales_as_inverse_root_psd_and_a_table_reproduces_the_budget(refere
     default = compute_snr(**reference)
     assert default.snr_mem < base.snr_mem  # SciRD is the noisier budget
     assert "noise" not in default.to_dict() and base.to_dict()["noise"]["budget"] == "mrdv1"
+
+
+@needs("pyseobnr", "lisaorbits")
+def test_a_budget_grid_records_its_noise_and_matches_the_direct_snr(tmp_path, rng):
+    """A small grid built with MRDv1: its metadata say so (and read back), and its SNRs are the direct
+    MRDv1 ones (through grids validate's direct options), not the SciRD ones."""
+    from test_grid import SMALL
+
+    from memforecast.grid.accuracy import direct_options
+    from memforecast.grid.build import build_grid
+    from memforecast.grid.interp import instrument_record, load_grid
+    from memforecast.snr import compute_snr
+
+    meta = build_grid(GridConfig(**SMALL, noise_budget="mrdv1"), str(tmp_path / "mrdv1.parquet"), workers=2)
+    grid = load_grid(str(tmp_path / "mrdv1.parquet"))
+    assert instrument_record(grid.meta) == noise.instrument_noise("mrdv1").to_dict() == meta["noise"]["instrument"]
+    assert grid.meta["noise"]["model"] == "MRDv1 analytic (OMS 10 pm/rtHz, acceleration 2.4 fm/s^2/rtHz)"
+    assert GridConfig.from_stored(grid.meta["build"]["config"]).instrument() == noise.instrument_noise("mrdv1")
+    assert "noise=MRDv1" in grid.describe()
+    options = direct_options(grid.meta)
+    errors, gains = [], []
+    for _ in range(6):
+        mass = 10 ** rng.choice([5.0, 6.0, 7.0])
+        q, c1, c2 = rng.choice([1.5, 3.0]), rng.choice([0.0, 0.5]), rng.choice([-0.3, 0.3])
+        iota, phi, psi = math.acos(rng.uniform(-1, 1)), rng.uniform(0, 2 * math.pi), rng.uniform(0, math.pi)
+        ra, dec, tc = rng.uniform(0, 2 * math.pi), math.asin(rng.uniform(-1, 1)), rng.uniform(0, 1.3e8)
+        point = dict(mass_msun=mass, q=q, chi1z=c1, chi2z=c2, distance_mpc=3e3, inclination=iota, phase=phi,
+                     psi=psi, ra=ra, dec=dec, t_c=tc)
+        mrd = compute_snr(**point, **options)
+        scird = compute_snr(**point, **{k: v for k, v in options.items() if k != "noise_budget"})
+        _, mem = grid.snr(mass, q, c1, c2, 3e3, iota, phi, psi, ra, dec, tc)
+        errors.append(float(mem) / mrd.snr_mem - 1)
+        gains.append(mrd.snr_mem / scird.snr_mem - 1)
+    assert np.max(np.abs(errors)) < 0.03
+    assert np.min(gains) > 0.1  # the two budgets differ by far more than the grid's error
