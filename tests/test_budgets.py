@@ -10,6 +10,7 @@ from conftest import needs
 from memforecast import noise
 from memforecast.errors import InputError
 from memforecast.grid.build import GridConfig
+from memforecast.provenance import file_checksum
 
 C = 299792458.0
 L = 2.5e9
@@ -100,7 +101,7 @@ def test_table_of_an_analytic_budget_reproduces_it(tmp_path):
     wrong = noise.instrument_noise(psd_file=table, tdi="1.5")
     assert not np.allclose(noise.reduced_psd(f, "A", noise_budget=wrong), noise.reduced_psd(f, "A", noise_budget="mrdv1"),
                            rtol=0.1, atol=0)
-    assert tab.to_dict()["psd_sha256"] == noise.file_sha256(table) and tab.tabulated
+    assert tab.to_dict()["psd_sha256"] == file_checksum(table) and tab.tabulated
 
 
 def test_table_is_never_extrapolated(tmp_path):
@@ -151,7 +152,7 @@ def test_grid_config_leaves_the_default_out_and_records_a_table(tmp_path):
     assert GridConfig(acc_scale=1.5).digest() not in (default.digest(), mrd.digest())
     table = write_table(tmp_path / "t.csv", np.geomspace(1e-4, 0.1, 50), "scirdv1")
     config = GridConfig(noise_psd=table)
-    assert config.to_dict()["noise_psd_sha256"] == noise.file_sha256(table)
+    assert config.to_dict()["noise_psd_sha256"] == file_checksum(table)
     assert GridConfig.from_dict(config.to_dict()).digest() == config.digest()
     with open(table, "a") as handle:
         handle.write("0.2,1,1,1\n")
@@ -185,7 +186,7 @@ def test_direct_options_and_contradictions_follow_the_record(tmp_path):
     table = write_table(tmp_path / "t.csv", np.geomspace(1e-4, 0.1, 50), "mrdv1")
     tab = {**meta, "noise": {**meta["noise"], "instrument": noise.instrument_noise(psd_file=table).to_dict()}}
     assert found(tab, noise_psd=table) == [] and found(tab, noise_budget="mrdv1") != []
-    assert direct_options(tab)["noise_budget"]["psd_sha256"] == noise.file_sha256(table)
+    assert direct_options(tab)["noise_budget"]["psd_sha256"] == file_checksum(table)
     (tmp_path / "t.csv").unlink()
     with pytest.raises(InputError, match="No such file"):
         direct_options(tab)

@@ -52,8 +52,8 @@ def forecast(catalog, out, *extra):
 
 
 def test_builtin_names_describe_their_assumptions(empty_cache):
-    assert registry.names()[:6] == ["default", "galactic-4yr", "galactic-10yr", "galactic-4yr-onechannel", "modes-22",
-                                    "phenomthm"]
+    assert registry.names()[:8] == ["default", "galactic-4yr", "galactic-10yr", "galactic-4yr-onechannel", "modes-22",
+                                    "phenomthm", "mrdv1", "sangria"]
     for name in registry.names():
         entry = registry.get(name)
         assert entry.description and "\n" not in entry.description
@@ -61,6 +61,10 @@ def test_builtin_names_describe_their_assumptions(empty_cache):
     assert registry.get("galactic-10yr").config.observation_years == 10
     assert (registry.get("modes-22").config.modes, registry.get("modes-22").config.memory_terms) == ("22", "22")
     assert registry.get("phenomthm").config.waveform == "IMRPhenomTHM"
+    for name in ("mrdv1", "sangria"):  # the instrument budget alone differs from the default
+        config = registry.get(name).config
+        assert config.instrument().budget == name and config.instrument().is_named
+        assert {k: v for k, v in config.to_dict().items() if k != "noise_budget"} == registry.get("default").config.to_dict()
     # the default name is the shipped grid, built from the default configuration
     state = registry.status(registry.get("default"))
     assert state["state"] == "built" and os.path.samefile(state["path"], registry.shipped_default_path())

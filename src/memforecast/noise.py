@@ -31,7 +31,6 @@ function accepts as ``noise_budget`` (docs/noise.md).
 from __future__ import annotations
 
 import csv
-import hashlib
 import math
 import os
 from dataclasses import dataclass, field
@@ -45,6 +44,7 @@ from .constants import (
     SPEED_OF_LIGHT,
 )
 from .errors import InputError
+from .provenance import file_checksum
 from .response import (
     CHANNELS,
     TDI_GENERATIONS,
@@ -173,15 +173,6 @@ def _positive(value, what):
     if not (math.isfinite(out) and out > 0):
         raise InputError(f"{what} must be a finite number > 0, got {value!r}")
     return out
-
-
-def file_sha256(path):
-    """SHA-256 (hex) of a file's bytes."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def load_psd_table(path):
@@ -412,7 +403,7 @@ def instrument_noise(budget=None, acc_amplitude=None, oms_amplitude=None, acc_sc
             raise InputError(f"a tabulated PSD file ({psd_file}) is the whole instrument noise: drop {given[0]}")
         path = os.path.abspath(os.fspath(psd_file))
         table = load_psd_table(path)
-        sha = file_sha256(path)
+        sha = file_checksum(path)
         if psd_sha256 is not None and sha != psd_sha256:
             raise InputError(f"noise PSD file {path} has SHA-256 {sha[:12]}..., not the {psd_sha256[:12]}... it was "
                              "recorded with: the file changed; restore it, or rebuild with the new file")

@@ -230,3 +230,14 @@ def generic_x86_64_v3_environment(cache_dir):
     numpy_part = f"numpy without {' '.join(disable)}" if disable else "numpy on its own path (no AVX-512 here)"
     return env, (f"emulating x86-64-v3: {numpy_part}; numba compiled for {GENERIC_NUMBA_CPU_NAME} without AVX-512; "
                  "OpenBLAS's Haswell kernels")
+
+
+def file_checksum(path):
+    """SHA-256 (hex) of a file's bytes (catalogues, outputs, tabulated noise PSDs)."""
+    import hashlib
+
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()

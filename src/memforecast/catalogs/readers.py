@@ -66,7 +66,6 @@ from __future__ import annotations
 import bz2
 import csv
 import gzip
-import hashlib
 import json
 import lzma
 import os
@@ -76,6 +75,7 @@ import numpy as np
 
 from memforecast.errors import InputError, MissingDependencyError
 from memforecast.params import in_range
+from memforecast.provenance import file_checksum  # noqa: F401  (re-exported: catalogue and output checksums)
 
 #: Columns of our Parquet catalogue schema (source-frame masses in Msun).
 PARQUET_COLUMNS = ("z", "m1", "m2", "chi1z", "chi2z")
@@ -216,15 +216,6 @@ class PopulationModel:
     @property
     def n_swapped(self):
         return sum(cat.swapped for cat in self.years)
-
-
-def file_checksum(path):
-    """SHA-256 of a file's bytes."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def parse_column_map(text):

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import __version__
-from ..provenance import platform_fingerprint
+from ..provenance import file_checksum, platform_fingerprint
 from ..waveforms import DEFAULT_MODEL
 from . import schema
 from .layout import make_layout, pack_hermitian
@@ -33,7 +33,7 @@ from .sky import GROUPS
 from .threads import limited_blas_threads
 from ..errors import InputError
 from ..noise import (DEFAULT_GALACTIC_CONVENTION, DEFAULT_NOISE_BUDGET, LEGACY_GALACTIC_CONVENTION,
-                     check_galactic_convention, check_noise_budget, file_sha256, instrument_noise)
+                     check_galactic_convention, check_noise_budget, instrument_noise)
 
 logger = logging.getLogger(__name__)
 
@@ -176,7 +176,7 @@ class GridConfig:
             self.noise_psd = os.path.abspath(os.fspath(self.noise_psd))
             if self.noise_psd_sha256 is None:
                 try:
-                    self.noise_psd_sha256 = file_sha256(self.noise_psd)
+                    self.noise_psd_sha256 = file_checksum(self.noise_psd)
                 except OSError as error:
                     raise InputError(f"grid configuration: noise_psd {self.noise_psd}: {error.strerror or error}; "
                                      "give an existing CSV file (docs/noise.md)") from None

@@ -45,16 +45,16 @@ BUILTIN = {
                                 "3.6 x^2 sin^2 x S_gal in TDI 1.5 A, half the foreground (memforecast's "
                                 "earlier convention; a systematic, docs/galactic.md)",
                                 {"galactic": True, "observation_years": 4.0, "galactic_convention": "one-channel"}),
+    "modes-22": ("SEOBNRv5HM (2,2) mode and the first memory term: the paper's parameter-estimation convention",
+                 {"modes": "22", "memory_terms": "22"}),
+    "phenomthm": ("IMRPhenomTHM: its modes (no (3,2), (4,3)) and the three memory terms they give",
+                  {"waveform": "IMRPhenomTHM"}),
     "mrdv1": ("default with the MRDv1 instrument noise budget (acceleration 2.4 fm/s^2/rtHz, OMS 10 pm/rtHz; "
               "LDC and lisaanalysistools, docs/noise.md) instead of the SciRD requirement; no Galactic noise",
               {"noise_budget": "mrdv1"}),
     "sangria": ("default with the LDC Sangria instrument noise levels (acceleration 2.4 fm/s^2/rtHz, OMS 7.9 "
                 "pm/rtHz; docs/noise.md) instead of the SciRD requirement; no Galactic noise",
                 {"noise_budget": "sangria"}),
-    "modes-22": ("SEOBNRv5HM (2,2) mode and the first memory term: the paper's parameter-estimation convention",
-                 {"modes": "22", "memory_terms": "22"}),
-    "phenomthm": ("IMRPhenomTHM: its modes (no (3,2), (4,3)) and the three memory terms they give",
-                  {"waveform": "IMRPhenomTHM"}),
 }
 
 
