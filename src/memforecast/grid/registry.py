@@ -49,6 +49,12 @@ BUILTIN = {
                  {"modes": "22", "memory_terms": "22"}),
     "phenomthm": ("IMRPhenomTHM: its modes (no (3,2), (4,3)) and the three memory terms they give",
                   {"waveform": "IMRPhenomTHM"}),
+    "mrdv1": ("default with the MRDv1 instrument noise budget (acceleration 2.4 fm/s^2/rtHz, OMS 10 pm/rtHz; "
+              "LDC and lisaanalysistools, docs/noise.md) instead of the SciRD requirement; no Galactic noise",
+              {"noise_budget": "mrdv1"}),
+    "sangria": ("default with the LDC Sangria instrument noise levels (acceleration 2.4 fm/s^2/rtHz, OMS 7.9 "
+                "pm/rtHz; docs/noise.md) instead of the SciRD requirement; no Galactic noise",
+                {"noise_budget": "sangria"}),
 }
 
 
