@@ -113,7 +113,12 @@ def gram_tables(signal, masses_msun, basis, layouts, galactic=False, observation
         spectra = mode_spectra(signal, grid, float(mass))
         psd = noise_psd_reduced(grid.f_hz, galactic, observation_years, galactic_convention=galactic_convention,
                                 noise_budget=noise_budget)
-        if not np.array_equal(psd[0], psd[1]):
+        # the A/E group weighs both channels with A's PSD: exact for the instrument's analytic budgets (A and E
+        # equal), refused for a table whose A and E columns differ; the Galactic term's A and E projections are
+        # equal for an isotropic background and differ here only by the numerical sky average (< 0.5 %)
+        instrument = psd if not galactic else noise_psd_reduced(grid.f_hz, False, observation_years,
+                                                                 noise_budget=noise_budget)
+        if not np.array_equal(instrument[0], instrument[1]):
             raise InputError("the grid's A/E group needs the A and E noise PSDs equal, but this instrument noise's "
                              "differ: give a table with equal A and E columns (docs/noise.md)")
         for group, channels in GROUPS.items():
