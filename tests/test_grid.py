@@ -301,3 +301,21 @@ def test_default_configuration_is_the_shipped_grids():
     meta = schema.read_grid(SHIPPED)[2]
     toml = GridConfig.from_toml(os.path.join(os.path.dirname(SHIPPED), "default.toml")).to_dict()
     assert GridConfig().to_dict() == toml == meta["build"]["config"]
+
+
+def test_a_galactic_grid_builds_and_matches_the_direct_snr(tmp_path):
+    """The Galactic grids build (the A/E group takes A's PSD: the foreground's A and E projections differ
+    only by the numerical sky average) and reproduce the direct SNR with the foreground at a node."""
+    require("pyseobnr", "lisaorbits")
+    from memforecast.snr import compute_snr
+
+    small = dict(SMALL, log10_mass={"start": 5.5, "stop": 6.5, "num": 3}, galactic=True, observation_years=4.0)
+    out = tmp_path / "galactic.parquet"
+    build_grid(GridConfig(**small), str(out), workers=1)
+    grid = load_grid(str(out))
+    assert grid.meta["noise"]["galactic"] and grid.meta["noise"]["galactic_convention"] == "tn-6link"
+    tot, mem = grid.snr(10 ** 6.0, 3.0, 0.5, -0.3, 1e4, 1.0, 0.3, 0.2, 1.0, 0.3, 0.0)
+    direct = compute_snr(10 ** 6.0, 3.0, 0.5, -0.3, 1e4, 1.0, 0.3, 0.2, ra=1.0, dec=0.3, galactic=True)
+    without = compute_snr(10 ** 6.0, 3.0, 0.5, -0.3, 1e4, 1.0, 0.3, 0.2, ra=1.0, dec=0.3)
+    assert mem == pytest.approx(direct.snr_mem, rel=0.01) and direct.snr_mem < 0.95 * without.snr_mem
+    assert tot == pytest.approx(direct.snr_tot, rel=0.02)
