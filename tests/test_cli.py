@@ -177,7 +177,8 @@ def test_build_grid_axis_options_resample_the_configured_ranges():
     assert q[1] / q[0] == pytest.approx(q[3] / q[2])                          # log-spaced
     assert chi1.tolist() == pytest.approx([-0.99, 0.0, 0.99]) and chi2.tolist() == pytest.approx([-0.99, 0.0, 0.99])
     unchanged = _grid_config(create_parser().parse_args(["build-grid"])).axes()
-    assert unchanged[0].size == 34 and unchanged[1].size == 7
+    from memforecast.grid.build import DEFAULT_LOG10_MASS, DEFAULT_Q
+    assert unchanged[0].tolist() == list(DEFAULT_LOG10_MASS) and unchanged[1].tolist() == pytest.approx(list(DEFAULT_Q))
 
 
 def test_build_grid_refuses_an_axis_of_one_point(capsys):
