@@ -864,6 +864,11 @@ def _forecast_into(args, stage):
     return 0
 
 
+def _share(fraction):
+    """`` (16.0 %)``, or nothing where there was nothing to lose (0 of 0)."""
+    return "" if not np.isfinite(fraction) else f" ({100 * fraction:.1f} %)"
+
+
 def _gap_lines(results):
     """The summary's lines on data gaps: per model and duration, the draws they touched and removed."""
     lines = []
@@ -875,9 +880,8 @@ def _gap_lines(results):
                      f"[{g['gap_duty_cycle_lo']:.3f}, {g['gap_duty_cycle_hi']:.3f}]): over {r.n_universes} universes "
                      f"{g['gap_segment_hit']} draws had a gap on their segment, {g['gap_memory_lost']} lost their "
                      f"memory, {g['gap_detected_lost']} fell below SNR_tot 8; SNR_mem > 3 lost "
-                     f"{g['gap_mem_gt_3_lost']} of {g['nogap_mem_gt_3']} ({100 * g['gap_mem_gt_3_lost_fraction']:.1f} %), "
-                     f"> 5 lost {g['gap_mem_gt_5_lost']} of {g['nogap_mem_gt_5']} "
-                     f"({100 * g['gap_mem_gt_5_lost_fraction']:.1f} %)")
+                     f"{g['gap_mem_gt_3_lost']} of {g['nogap_mem_gt_3']}{_share(g['gap_mem_gt_3_lost_fraction'])}, "
+                     f"> 5 lost {g['gap_mem_gt_5_lost']} of {g['nogap_mem_gt_5']}{_share(g['gap_mem_gt_5_lost_fraction'])}")
     return lines
 
 
