@@ -33,6 +33,7 @@ import numba
 
 from ..constants import MSUN_S
 from ..errors import InputError
+from ..noise import LISA_ARM_LENGTH_M, as_instrument_noise
 from ..snr import fourier_transform, frequency_grid, noise_psd_reduced, spectrum_scale
 from .sky import GROUPS
 
@@ -108,17 +109,17 @@ def gram_tables(signal, masses_msun, basis, layouts, galactic=False, observation
     if f_max_hz is not None:
         kwargs["f_max_hz"] = f_max_hz
     out = {group: [] for group in GROUPS}
+    instrument = as_instrument_noise(noise_budget)  # resolved once (a table is read once, not per mass)
     for mass in np.atleast_1d(masses_msun):
         grid = frequency_grid(signal.times.size, signal.dt, float(mass), **kwargs)
         spectra = mode_spectra(signal, grid, float(mass))
         psd = noise_psd_reduced(grid.f_hz, galactic, observation_years, galactic_convention=galactic_convention,
-                                noise_budget=noise_budget)
-        # the A/E group weighs both channels with A's PSD: exact for the instrument's analytic budgets (A and E
-        # equal), refused for a table whose A and E columns differ; the Galactic term's A and E projections are
+                                noise_budget=instrument)
+        # the A/E group weighs both channels with A's PSD: exact for the analytic budgets (one formula for A and
+        # E), refused for a table whose A and E differ in the band; the Galactic term's A and E projections are
         # equal for an isotropic background and differ here only by the numerical sky average (< 0.5 %)
-        instrument = psd if not galactic else noise_psd_reduced(grid.f_hz, False, observation_years,
-                                                                 noise_budget=noise_budget)
-        if not np.array_equal(instrument[0], instrument[1]):
+        if instrument.tabulated and not np.array_equal(instrument.reduced_psd(grid.f_hz, "A", LISA_ARM_LENGTH_M),
+                                                       instrument.reduced_psd(grid.f_hz, "E", LISA_ARM_LENGTH_M)):
             raise InputError("the grid's A/E group needs the A and E noise PSDs equal, but this instrument noise's "
                              "differ: give a table with equal A and E columns (docs/noise.md)")
         for group, channels in GROUPS.items():
