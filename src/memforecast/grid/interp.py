@@ -300,8 +300,9 @@ class SNRGrid:
         if self.segment_bounds_m is None:
             raise GridFileError(f"grid {self.path!r} was built before grids stored their segments' bounds "
                                 "(2026-12-17); rebuild it (memforecast build-grid, or grids build NAME)")
-        log_mass, log_q, u1, u2 = self._coordinates(mass_msun, q, chi1z, chi2z)
-        status = self.locate(mass_msun, q, chi1z, chi2z)
+        coordinates = self._coordinates(mass_msun, q, chi1z, chi2z)
+        log_mass, log_q, u1, u2 = coordinates
+        status = self._status(coordinates)
         tables = self.intrinsic_tables
         out = np.full((log_mass.size, 2), np.nan)
         inside = np.nonzero(status == 0)[0]
@@ -329,7 +330,10 @@ class SNRGrid:
 
     def locate(self, mass_msun, q, chi1z, chi2z):
         """Where events lie, without interpolating: int8 status as in :class:`PreparedEvents` (0 inside)."""
-        coordinates = self._coordinates(mass_msun, q, chi1z, chi2z)
+        return self._status(self._coordinates(mass_msun, q, chi1z, chi2z))
+
+    def _status(self, coordinates):
+        """:meth:`locate` of events given by their interpolation coordinates (:meth:`_coordinates`)."""
         status = np.empty(coordinates[0].size, dtype=np.int8)
         threads.run_split(kernels.grid_status, status.size, self.intrinsic_tables, *coordinates, status)
         return status
