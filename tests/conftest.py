@@ -9,6 +9,22 @@ import pytest
 
 from memforecast.params import REFERENCE_BINARY
 
+#: A tiny grid configuration (3 masses x 2 x 2 x 2 nodes, a coarse sky; a build takes ~20 s of one core),
+#: for the tests that build, register or measure a whole grid.
+TINY_GRID_TOML = """\
+log10_mass = {start = 5.0, stop = 7.0, num = 3}
+q = [1.0, 4.0]
+chi1z = [-0.6, 0.9]
+chi2z = [-0.6, 0.9]
+nodes_per_chunk = 4
+[sky]
+n_sky = 300
+n_f = 200
+n_lon = 24
+n_lat = 13
+n_rotation = 64
+"""
+
 
 def pytest_addoption(parser):
     parser.addoption("--runslow", action="store_true", default=False, help="also run tests marked slow")

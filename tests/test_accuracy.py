@@ -6,7 +6,7 @@ import shutil
 
 import numpy as np
 import pytest
-from conftest import require
+from conftest import TINY_GRID_TOML, require
 
 from memforecast.cli import main
 from memforecast.errors import InputError
@@ -15,20 +15,7 @@ from memforecast.grid.build import GridConfig, build_grid
 from memforecast.grid.interp import load_grid
 from memforecast.snr import compute_snr
 
-#: A tiny configuration (3 masses x 2 x 2 x 2 nodes, a coarse sky; a build takes ~20 s of one core).
-TINY = """\
-log10_mass = {start = 5.0, stop = 7.0, num = 3}
-q = [1.0, 4.0]
-chi1z = [-0.6, 0.9]
-chi2z = [-0.5, 0.8]
-nodes_per_chunk = 4
-[sky]
-n_sky = 300
-n_f = 200
-n_lon = 24
-n_lat = 13
-n_rotation = 64
-"""
+TINY = TINY_GRID_TOML
 N = 9
 
 

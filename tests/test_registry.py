@@ -7,25 +7,14 @@ import shutil
 import pandas as pd
 import pytest
 
+from conftest import TINY_GRID_TOML
+
 from memforecast.catalogs import default_catalog_root
 from memforecast.cli import main
 from memforecast.errors import InputError
 from memforecast.grid import registry
 
-#: A tiny configuration: 3 masses x 2 x 2 x 2 nodes, a coarse sky (a build takes ~20 s of one core).
-TINY = """\
-log10_mass = {start = 5.0, stop = 7.0, num = 3}
-q = [1.0, 4.0]
-chi1z = [-0.6, 0.9]
-chi2z = [-0.6, 0.9]
-nodes_per_chunk = 4
-[sky]
-n_sky = 300
-n_f = 200
-n_lon = 24
-n_lat = 13
-n_rotation = 64
-"""
+TINY = TINY_GRID_TOML
 
 
 @pytest.fixture
