@@ -15,7 +15,7 @@ from memforecast.errors import InputError
 from memforecast.grid import layout, schema
 from memforecast.grid.build import GridConfig, build_grid, compute_node
 from memforecast.grid.interp import GridRangeWarning, load_grid
-from memforecast.provenance import GRID_RTOL, platform_fingerprint
+from memforecast.provenance import grid_rtol, platform_fingerprint
 from memforecast.snr import compute_snr
 
 SMALL = dict(log10_mass={"start": 4.0, "stop": 8.0, "num": 5}, q=[1.5, 3.0], chi1z=[0.0, 0.5], chi2z=[-0.3, 0.3],
@@ -217,8 +217,9 @@ def test_shipped_grid_matches_a_rebuilt_slice():
                 (columns["chi2z"] == c2_axis[node[2]])
         assert match.sum() == rows["log_norm"].shape[0]
         assert np.allclose(columns["log_norm"][match], rows["log_norm"], rtol=0, atol=1e-9)
-        assert np.allclose(columns["gram_ae"][match], rows["gram_ae"], rtol=GRID_RTOL, atol=1e-6)
-        assert np.allclose(columns["gram_t"][match], rows["gram_t"], rtol=GRID_RTOL, atol=1e-6)
+        rtol = grid_rtol(config.gram_mantissa_bits)
+        assert np.allclose(columns["gram_ae"][match], rows["gram_ae"], rtol=rtol, atol=1e-6)
+        assert np.allclose(columns["gram_t"][match], rows["gram_t"], rtol=rtol, atol=1e-6)
         assert np.allclose(aux["segment_bounds_m"][node], rows["segment_m"], rtol=1e-9)
 
 
@@ -338,3 +339,59 @@ def test_odd_modes_are_normalised_by_the_22_power(small_grid):
     diagonal = grid.gram_ae[..., layout.packed_index(s21, s21, lay.size)]
     ratio = np.exp(grid.log_norm[..., j21] - grid.log_norm[..., 0])
     assert np.allclose(diagonal, ratio, rtol=1e-5, atol=1e-9)
+
+
+def test_rounded_mantissas_move_each_value_by_at_most_half_a_step():
+    """schema.round_mantissa: round to nearest on the magnitude, the exponent's full range kept
+    (values of 1e-30 survive, as float16 would not), idempotent, the dropped bits zero, and 23 bits
+    (a whole float32 mantissa) the identity."""
+    rng = np.random.default_rng(3)
+    values = (rng.normal(size=20000) * 10.0 ** rng.uniform(-30, 3, 20000)).astype(np.float32)
+    assert np.array_equal(schema.round_mantissa(values, 23), values)
+    for bits in (15, 11, 7):
+        rounded = schema.round_mantissa(values, bits)
+        assert rounded.dtype == np.float32 and np.all(np.sign(rounded) == np.sign(values))
+        relative = np.abs(rounded.astype(float) / values.astype(float) - 1.0)
+        assert relative.max() <= 2.0 ** -(bits + 1) * (1 + 1e-6)
+        assert relative.max() > 0.5 * 2.0 ** -(bits + 1)  # it does round
+        assert np.all(rounded.view(np.uint32) & np.uint32((1 << (23 - bits)) - 1) == 0)
+        assert np.array_equal(schema.round_mantissa(rounded, bits), rounded)
+    special = np.array([np.nan, np.inf, -np.inf, 0.0, -0.0], dtype=np.float32)
+    assert np.array_equal(schema.round_mantissa(special, 11).view(np.uint32), special.view(np.uint32))
+    for bits in (0, 24):
+        with pytest.raises(InputError, match=f"`gram_mantissa_bits={bits}`"):
+            schema.round_mantissa(values, bits)
+    with pytest.raises(InputError, match="`gram_mantissa_bits=30`"):
+        GridConfig(gram_mantissa_bits=30)
+    assert "gram_mantissa_bits" not in GridConfig(**{**SMALL, "gram_mantissa_bits": 23}).to_dict()
+    assert GridConfig(**{**SMALL, "gram_mantissa_bits": 12}).to_dict()["gram_mantissa_bits"] == 12
+
+
+@needs("pyseobnr", "lisaorbits")
+def test_a_node_stored_with_fewer_mantissa_bits_changes_its_snrs_by_less_than_their_step():
+    """compute_node with gram_mantissa_bits = 11 against full float32: every stored entry within
+    half a step (2**-12) of the unrounded one, and so the node's SNR^2 forms, at random sky
+    coefficients, within 2**-12 of the form of the entries' magnitudes (docs/grid.md §8; over
+    200,000 whole-range draws of the shipped grid the SNRs moved by at most 1.6e-4)."""
+    from memforecast.grid.sky import build_factorization
+
+    config = GridConfig(**SMALL)
+    rounded_config = GridConfig(**{**SMALL, "gram_mantissa_bits": 11})
+    layouts = config.layouts()
+    basis = build_factorization({g: max(layouts[g].ranks) for g in layouts}, **config.sky).basis
+    full, _ = compute_node(config, basis, 1, 0, 1)
+    rounded, _ = compute_node(rounded_config, basis, 1, 0, 1)
+    assert np.array_equal(full["log_norm"], rounded["log_norm"])
+    rng = np.random.default_rng(2)
+    for name, group in (("gram_ae", "AE"), ("gram_t", "T")):
+        a, b = full[name].astype(float), rounded[name].astype(float)
+        assert not np.array_equal(a, b)
+        assert np.all(np.abs(b - a) <= 2.0 ** -12 * np.abs(a) * (1 + 1e-6))
+        size = layouts[group].size
+        gamma = rng.normal(size=(50, size)) + 1j * rng.normal(size=(50, size))
+        for k in range(a.shape[0]):
+            qa, qb = (layout.unpack_hermitian(x[k], size) for x in (a, b))
+            form_a = np.einsum("ni,ij,nj->n", gamma.conj(), qa, gamma).real
+            form_b = np.einsum("ni,ij,nj->n", gamma.conj(), qb, gamma).real
+            bound = np.einsum("ni,ij,nj->n", np.abs(gamma), np.abs(qa), np.abs(gamma))
+            assert np.all(np.abs(form_b - form_a) <= 2.0 ** -12 * bound * (1 + 1e-6))

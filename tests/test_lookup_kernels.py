@@ -249,9 +249,10 @@ def _lagrange(axis, x, cubic):
 
 def test_stage_one_interpolation_against_a_direct_tensor_product(grid):
     """prepare_events against a plain tensor-product interpolation written out here: the normalised
-    matrices multilinear, each mode's log power cubic in log10 M and, for the memory and the even-m
-    modes, cubic along ln q, u1, u2 too; the odd-m modes multilinear there. Cubic weights
-    reproduce a cubic exactly, so the test also checks that the kernel uses all the nodes it should."""
+    matrices cubic along ln q, u1, u2 and linear in log10 M, each mode's log power cubic in log10 M
+    and, for the memory and the even-m modes, cubic along ln q, u1, u2 too; the odd-m modes'
+    multilinear there. Cubic weights reproduce a cubic exactly, so the test also checks that the
+    kernel uses all the nodes it should."""
     import itertools
 
     tables = grid.intrinsic_tables
@@ -273,7 +274,7 @@ def test_stage_one_interpolation_against_a_direct_tensor_product(grid):
                 index = tuple(c[0] for c in combo)
                 log_norm[cubic == flag] += np.prod([c[1] for c in combo]) * tables.log_norm[index][cubic == flag]
         matrices = [np.zeros(t.shape[-1]) for t in (tables.table_ae, tables.table_t)]
-        for combo in itertools.product(*(zip(*_lagrange(axes[k], x[k], False)) for k in range(4))):
+        for combo in itertools.product(*(zip(*_lagrange(axes[k], x[k], k < 3)) for k in range(4))):
             index = tuple(c[0] for c in combo)
             w = np.prod([c[1] for c in combo])
             matrices[0] += w * tables.table_ae[index]
@@ -283,3 +284,26 @@ def test_stage_one_interpolation_against_a_direct_tensor_product(grid):
                                    (prepared.gram_t[e], matrices[1], tables.pair_t)):
             expected = matrix * amplitude[pairs[:, 0]] * amplitude[pairs[:, 1]]
             assert np.allclose(got, expected, rtol=2e-6, atol=1e-7 * np.abs(expected).max())
+
+
+def test_cubic_matrices_pass_through_the_nodes_and_keep_every_snr_finite(grid):
+    """The normalised matrices' cubic (docs/grid.md §6) gives the stored matrices back at a node, and
+    over 200,000 draws of the whole range, the axes' ends and face-on binaries included, every SNR is
+    finite and >= 0 (a form that a cubic leaves below zero, at SNR^2 of rounding size, is taken as 0)."""
+    tables = grid.intrinsic_tables
+    node = (3, 7, 2, 20)
+    prepared = grid.prepare(10 ** grid.log10_mass[node[3]], grid.q[node[0]], grid.chi1z[node[1]], grid.chi2z[node[2]])
+    amplitude = np.exp(0.5 * tables.log_norm[node])
+    expected = tables.table_ae[node] * amplitude[tables.pair_ae[:, 0]] * amplitude[tables.pair_ae[:, 1]]
+    assert np.allclose(prepared.gram_ae[0], expected, rtol=1e-6, atol=1e-7 * np.abs(expected).max())
+    rng = np.random.default_rng(8)
+    n = 200_000
+    ends = lambda axis: np.where(rng.uniform(size=n) < 0.1, rng.choice([axis[0], axis[-1]], n),  # noqa: E731
+                                 rng.uniform(axis[0], axis[-1], n))
+    mass = 10 ** ends(grid.log10_mass)
+    iota = np.where(rng.uniform(size=n) < 0.1, 0.0, np.arccos(rng.uniform(-1, 1, n)))
+    tot, mem = grid.snr(mass, ends(grid.q), ends(grid.chi1z), ends(grid.chi2z), 10 ** rng.uniform(3, 5, n), iota,
+                        rng.uniform(0, 2 * math.pi, n), rng.uniform(0, math.pi, n), rng.uniform(0, 2 * math.pi, n),
+                        np.arcsin(rng.uniform(-1, 1, n)), rng.uniform(0, 4 * YEAR_S, n))
+    assert np.all(np.isfinite(tot)) and np.all(np.isfinite(mem))
+    assert np.all(tot > 0) and np.all(mem >= 0)

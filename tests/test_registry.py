@@ -310,9 +310,9 @@ def test_report_systematics_section_names_every_grid(tiny_cache, catalog, tmp_pa
 def test_the_not_built_message_scales_the_build_time_with_the_configuration(tmp_path, monkeypatch):
     """A larger configuration (wide-q: 14 q nodes instead of 10) is announced as a longer build."""
     monkeypatch.setenv(registry.CACHE_ENV, str(tmp_path))
-    assert registry.build_minutes() == "3-4 min"
-    assert registry.build_minutes(2 * 770) == "6-8 min"
-    with pytest.raises(registry.GridNotBuiltError, match=r"about 4-6 min on 2 cores"):
+    assert registry.build_minutes() == "4-5 min"
+    assert registry.build_minutes(2 * 840) == "8-10 min"
+    with pytest.raises(registry.GridNotBuiltError, match=r"about 6-7 min on 2 cores"):
         registry.resolve("wide-q")
-    with pytest.raises(registry.GridNotBuiltError, match=r"about 3-4 min on 2 cores"):
+    with pytest.raises(registry.GridNotBuiltError, match=r"about 4-5 min on 2 cores"):
         registry.resolve("mrdv1")

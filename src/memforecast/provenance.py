@@ -30,6 +30,16 @@ SNR_RTOL = 1e-6
 #: The data of a grid rebuilt on another CPU (float32 Gram tables; measured: 2.1e-7).
 GRID_RTOL = 1e-5
 
+
+def grid_rtol(mantissa_bits=23):
+    """Relative tolerance of a grid's Gram tables rebuilt on another CPU, stored with ``mantissa_bits``.
+
+    :data:`GRID_RTOL`, or one step of the stored rounding, ``2**-mantissa_bits``, if that is larger: a
+    value that the other CPU computes ~2e-7 away can round to the neighbouring stored value
+    (``GridConfig.gram_mantissa_bits``; docs/reproducibility.md §2).
+    """
+    return max(GRID_RTOL, 2.0 ** -int(mantissa_bits))
+
 #: Distributions whose versions decide the bits of memforecast's outputs (numerics, Parquet
 #: encoding, figures).
 VERSIONED_PACKAGES = ("numpy", "scipy", "numba", "llvmlite", "pyarrow", "matplotlib")

@@ -216,7 +216,7 @@ def build_grid_file(out, config=None, *, resume=False, progress=None, executor=N
     """Build an SNR grid file: Gram tables over (M, q, chi1z, chi2z) from real waveforms and the LISA response.
 
     Needs the ``[build]`` extra; minutes on 2 cores, in proportion to the waveform nodes (the default
-    configuration's 770: 3-4 min, :func:`memforecast.grid.registry.build_minutes`; docs/grid.md §9).
+    configuration's 840: 4-5 min, :func:`memforecast.grid.registry.build_minutes`; docs/grid.md §9).
 
     Parameters
     ----------

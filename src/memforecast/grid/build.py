@@ -51,12 +51,12 @@ def _axis(spec):
 
 #: Default axes: those of the shipped grid, whose configuration grids/default.toml spells out (a test keeps
 #: the two equal; the named grids of the registry start from these).  Masses 12 per decade, 24 per decade in
-#: [10^4.375, 10^5] and 6 per decade above 10^5.5; q and chi1z denser where the memory varies fastest
-#: (grids/README.md, "How the layout was chosen").
+#: [10^4.375, 10^5] and 6 per decade above 10^5.5; q and chi1z denser where the memory varies fastest, with
+#: chi1z = 0.68 in the SEOBNRv5HM memory's bump at q > 7 (grids/README.md, "How the layout was chosen").
 DEFAULT_LOG10_MASS = tuple(np.round(np.r_[np.arange(4.0, 4.375, 1 / 12), np.arange(4.375, 5.0, 1 / 24),
                                           np.arange(5.0, 5.5, 1 / 12), np.arange(5.5, 8.0001, 1 / 6)], 6).tolist())
 DEFAULT_Q = (1.0, 1.15, 1.35, 1.6, 2.0, 2.7, 3.7, 5.2, 7.3, 10.0)
-DEFAULT_CHI1 = (-0.99, -0.75, -0.5, -0.2, 0.1, 0.4, 0.6, 0.76, 0.88, 0.95, 0.99)
+DEFAULT_CHI1 = (-0.99, -0.75, -0.5, -0.2, 0.1, 0.4, 0.6, 0.68, 0.76, 0.88, 0.95, 0.99)
 DEFAULT_CHI2 = (-0.99, -0.5, 0.0, 0.45, 0.75, 0.92, 0.99)
 
 
@@ -108,6 +108,12 @@ class GridConfig:
     sky : dict
         Factorisation sampling: ``n_sky``, ``n_f``, ``n_lon``, ``n_lat``, ``n_rotation``.
     nodes_per_chunk : int
+    gram_mantissa_bits : int
+        Mantissa bits the normalised Gram tables are stored with (:func:`memforecast.grid.schema.round_mantissa`).
+        11, the default, changed no SNR by more than 1.6e-4 of itself on 200,000 whole-range draws and stores
+        the tables in 56 % of the bytes (docs/grid.md §8); 23 keeps every float32 as computed, and is left out
+        of :meth:`to_dict`, so a configuration stored before the option existed (which held whole float32
+        tables) reads back as the same configuration, with the same digest.
     """
 
     waveform: str = DEFAULT_MODEL
@@ -132,11 +138,12 @@ class GridConfig:
     q: list = field(default_factory=lambda: list(DEFAULT_Q))
     chi1z: list = field(default_factory=lambda: list(DEFAULT_CHI1))
     chi2z: list = field(default_factory=lambda: list(DEFAULT_CHI2))
-    ranks: dict = field(default_factory=lambda: {"AE": {"22": 6, "memory": 5, "higher": 3, "21": 3, "43": 2},
+    ranks: dict = field(default_factory=lambda: {"AE": {"22": 6, "memory": 5, "higher": 5, "21": 5, "43": 2},
                                                  "T": {"22": 3, "memory": 2, "higher": 1}})
     sky: dict = field(default_factory=lambda: {"n_sky": 3000, "n_f": 1000, "n_lon": 96, "n_lat": 49,
                                                "n_rotation": 4096})
     nodes_per_chunk: int = 7
+    gram_mantissa_bits: int = 11
 
     @classmethod
     def from_toml(cls, path):
@@ -163,14 +170,19 @@ class GridConfig:
 
         A file with the Galactic noise but no ``galactic_convention`` was written before the
         convention was recorded, and was built with the one-channel projection
-        (:data:`memforecast.noise.LEGACY_GALACTIC_CONVENTION`): it is read as that.
+        (:data:`memforecast.noise.LEGACY_GALACTIC_CONVENTION`): it is read as that.  One without
+        ``gram_mantissa_bits`` holds whole float32 tables (23 bits).
         """
         data = dict(data)
         if data.get("galactic") and "galactic_convention" not in data:
             data["galactic_convention"] = LEGACY_GALACTIC_CONVENTION
+        # a stored configuration leaves the key out for whole float32 tables (to_dict), which every file
+        # of before the option held
+        data.setdefault("gram_mantissa_bits", schema.FLOAT32_MANTISSA_BITS)
         return cls.from_dict(data)
 
     def __post_init__(self):
+        schema.round_mantissa(np.zeros(1, dtype=np.float32), self.gram_mantissa_bits)  # 1..23, or a named error
         check_galactic_convention(self.galactic_convention)
         self.noise_budget = check_noise_budget(self.noise_budget)
         if self.noise_psd is not None:
@@ -206,6 +218,8 @@ class GridConfig:
         for key, default in self.NOISE_DEFAULTS.items():
             if out[key] == default:
                 del out[key]  # the SciRD default: the configuration (and digest) of before budgets existed
+        if out["gram_mantissa_bits"] == schema.FLOAT32_MANTISSA_BITS:
+            del out["gram_mantissa_bits"]  # full float32: the configuration of before the option existed
         return out
 
     def digest(self):
@@ -304,7 +318,7 @@ def compute_node(config, basis, iq, i1, i2, instrument=None):
     for group, name in (("AE", "gram_ae"), ("T", "gram_t")):
         amplitude = np.sqrt(power[:, by[layouts[group].slot_mode]])  # (n_mass, D)
         normalised = grams[group] / (amplitude[:, :, None] * amplitude[:, None, :])
-        rows[name] = pack_hermitian(normalised).astype(np.float32)
+        rows[name] = schema.round_mantissa(pack_hermitian(normalised).astype(np.float32), config.gram_mantissa_bits)
     return rows, signal.terms_used
 
 
@@ -443,7 +457,7 @@ def _sky_factorization(config, layouts):
 
 def _run_chunks(config, basis, chunks, todo, parts_dir, executor, workers, scheduler, progress):
     """Compute the chunks ``todo`` into parts (docs/grid.md §9, order of work), reporting each to ``progress``."""
-    from ..executors import resolve
+    from ..executors import ProcessExecutor, resolve
 
     config_dict = config.to_dict()
     finished = [len(chunks) - len(todo)]
@@ -453,9 +467,23 @@ def _run_chunks(config, basis, chunks, todo, parts_dir, executor, workers, sched
         if progress:
             progress(finished[0], len(chunks))
 
+    runner = resolve(executor, workers, scheduler)
+    if isinstance(runner, ProcessExecutor):
+        _warm_up(config, basis, chunks[todo[0]][0])
     # an interruption stops the workers at once (processes killed, Dask futures cancelled); finished parts stay
-    resolve(executor, workers, scheduler).run(
-        [(build_chunk, config_dict, basis, i, chunks[i], parts_dir) for i in todo], on_result=arrived)
+    runner.run([(build_chunk, config_dict, basis, i, chunks[i], parts_dir) for i in todo], on_result=arrived)
+
+
+def _warm_up(config, basis, node):
+    """Compute one node here and discard it, so that forked workers inherit a loaded waveform model.
+
+    A process's first node costs ~15 s more than the others (pyseobnr's import and its numba
+    functions, memforecast's kernels loaded from their caches); each chunk runs in a fresh fork of
+    this process (:class:`memforecast.executors.ProcessExecutor`), so without this every chunk paid
+    it again.  The numbers do not change: the same node is computed again, the same way, in its chunk.
+    """
+    with pinned_blas_threads():
+        compute_node(config, basis, *node)
 
 
 def merge_parts(config, out, parts_dir, n_chunks, factorization, layouts):

@@ -156,7 +156,13 @@ def grid_status(tables, log_mass, log_q, chi1, chi2, status, first, last):
 def prepare_events(tables, log_mass, log_q, chi1, chi2, out_ae, out_t, status, first, last):
     """Interpolate the packed Gram tables for each event, then restore each mode's power.
 
-    The normalised matrices are interpolated multilinearly.  The per-mode log
+    The normalised matrices are interpolated with a 4-node Lagrange cubic
+    (:func:`_cubic_weights`) along (ln q, u1, u2), a tensor product of up to
+    4^3 nodes, and linearly in log10 M (docs/grid.md §6).  A cubic, unlike the
+    multilinear weights, can leave a matrix slightly indefinite where it is
+    nearly singular; a quadratic form that comes out below zero there (an
+    SNR^2 of rounding size) is taken as 0 by the contraction, never a NaN.
+    The per-mode log
     powers ``log_norm`` are interpolated with a cubic (4-node Lagrange,
     :func:`_cubic_weights`) in log10 M, where they rise steeply as the signal
     enters the band; those of the modes flagged in ``tables.cubic_norm`` (the
@@ -223,6 +229,18 @@ def _prepare_range(tables, log_mass, log_q, chi1, chi2, out_ae, out_t, status, f
                         for j in range(n_modes):
                             if cubic_norm[j]:
                                 norm[j] += wm * log_norm[a, b, c, mass_index[t], j]
+                    # the normalised matrices: the same cubic along (ln q, u1, u2), linear in mass
+                    for dm in range(2):
+                        wl = w3 * (fm if dm else 1.0 - fm)
+                        if wl == 0.0:
+                            continue
+                        d = im + dm
+                        src_ae = table_ae[a, b, c, d]
+                        src_t = table_t[a, b, c, d]
+                        for k in range(p_ae):
+                            dst_ae[k] += wl * src_ae[k]
+                        for k in range(p_t):
+                            dst_t[k] += wl * src_t[k]
         for corner in range(8):
             dq = (corner >> 0) & 1
             d1 = (corner >> 1) & 1
@@ -236,17 +254,6 @@ def _prepare_range(tables, log_mass, log_q, chi1, chi2, out_ae, out_t, status, f
                 for j in range(n_modes):
                     if not cubic_norm[j]:
                         norm[j] += wm * log_norm[a, b, c, mass_index[t], j]
-            for dm in range(2):
-                wl = w * (fm if dm else 1.0 - fm)
-                if wl == 0.0:
-                    continue
-                d = im + dm
-                src_ae = table_ae[a, b, c, d]
-                src_t = table_t[a, b, c, d]
-                for k in range(p_ae):
-                    dst_ae[k] += wl * src_ae[k]
-                for k in range(p_t):
-                    dst_t[k] += wl * src_t[k]
         for j in range(n_modes):
             amplitude[j] = math.exp(0.5 * norm[j])
         for k in range(p_ae):

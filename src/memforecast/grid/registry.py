@@ -80,15 +80,17 @@ class GridNotBuiltError(InputError):
                          f"cores) or {how}")
 
 
-#: Waveform nodes (q x chi1z x chi2z) of the default configuration, which builds in 3-4 min on 2 cores.
-_DEFAULT_WAVEFORMS = 770
+#: Build time of the default configuration on 2 cores [min], low and high: 4 min 25 s measured on an AMD EPYC
+#: (2026-12-22, grids/README.md); a faster or a busier machine moves it either way.
+_DEFAULT_BUILD_MINUTES = (4, 5)
 
 
 def build_minutes(n_waveforms=None):
     """The build time a configuration with ``n_waveforms`` waveform nodes takes on 2 cores, as text:
-    the default's measured 3-4 min (770 nodes), scaled with the number of waveforms (None: the default's)."""
-    scale = 1.0 if n_waveforms is None else n_waveforms / _DEFAULT_WAVEFORMS
-    low, high = max(1, round(3 * scale)), max(1, round(4 * scale))
+    the default's measured time (:data:`_DEFAULT_BUILD_MINUTES`), scaled with the number of waveforms
+    against the default configuration's (None: the default's)."""
+    scale = 1.0 if n_waveforms is None else n_waveforms / _waveform_nodes(GridConfig())
+    low, high = (max(1, round(m * scale)) for m in _DEFAULT_BUILD_MINUTES)
     return f"{low}-{high} min" if high > low else f"{low} min"
 
 

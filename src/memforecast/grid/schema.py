@@ -48,6 +48,45 @@ class GridFileError(InputError):
     """A grid file that cannot be trusted or read."""
 
 
+#: Mantissa bits of a float32 (a table stored with this many keeps every value as computed).
+FLOAT32_MANTISSA_BITS = 23
+
+
+def round_mantissa(values, bits):
+    """float32 values rounded to ``bits`` mantissa bits (to nearest, ties away from zero), as float32.
+
+    The Gram tables are stored this way (``GridConfig.gram_mantissa_bits``): the dropped low bits
+    are zeros, which the byte-stream-split encoding and zstd store in almost nothing, while the
+    exponent keeps the full float32 range (float16 does not: its small entries underflow).  A value
+    moves by at most ``2**-(bits + 1)`` of itself; integer arithmetic on the bit patterns, so every
+    machine rounds alike.  ``bits = 23`` returns the values unchanged.
+
+    Parameters
+    ----------
+    values : array_like of float32
+    bits : int
+        Mantissa bits kept, 1 to 23.
+
+    Returns
+    -------
+    ndarray of float32
+    """
+    values = np.ascontiguousarray(values, dtype=np.float32)
+    bits = int(bits)
+    if not 1 <= bits <= FLOAT32_MANTISSA_BITS:
+        raise InputError(f"`gram_mantissa_bits={bits}`: a float32 has 1 to {FLOAT32_MANTISSA_BITS} mantissa bits",
+                         parameter="gram_mantissa_bits")
+    if bits == FLOAT32_MANTISSA_BITS:
+        return values
+    drop = FLOAT32_MANTISSA_BITS - bits
+    pattern = values.view(np.uint32)
+    finite = np.isfinite(values)
+    # adding half of the dropped range carries into the kept bits (and the exponent) when the
+    # dropped bits are at least half: round to nearest on the magnitude, the sign bit untouched
+    rounded = (pattern + np.uint32(1 << (drop - 1))) & np.uint32((0xFFFFFFFF << drop) & 0xFFFFFFFF)
+    return np.where(finite, rounded, pattern).view(np.float32)
+
+
 def encode_arrays(arrays):
     """Deterministic text encoding of named arrays (JSON header + base64 bytes)."""
     header = []
