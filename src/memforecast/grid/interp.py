@@ -51,7 +51,7 @@ class PreparedEvents:
     ----------
     gram_ae, gram_t : float32 ndarray, shape (n, D (D + 1))
         Gram matrices at 1 Mpc, packed upper triangles (:func:`memforecast.grid.layout.pack_hermitian`
-        order; NaN outside the grid): about 2.8 KB per event for the default grid.
+        order; NaN outside the grid): about 4.8 KB per event for the default grid.
     status : ndarray of int8
         0 inside; 1 + index into :data:`AXES` of the first axis out of range.
     """
