@@ -338,7 +338,8 @@ def test_odd_modes_are_normalised_by_the_22_power(small_grid):
     s21 = int(np.nonzero((lay.slot_mode == j21) & (lay.slot_rank == 0))[0][0])
     diagonal = grid.gram_ae[..., layout.packed_index(s21, s21, lay.size)]
     ratio = np.exp(grid.log_norm[..., j21] - grid.log_norm[..., 0])
-    assert np.allclose(diagonal, ratio, rtol=1e-5, atol=1e-9)
+    stored_bits = grid.meta["build"]["config"]["gram_mantissa_bits"]  # the tables' rounding (docs/grid.md §8)
+    assert np.allclose(diagonal, ratio, rtol=max(1e-5, 2.0 ** -stored_bits), atol=1e-9)
 
 
 def test_rounded_mantissas_move_each_value_by_at_most_half_a_step():
@@ -375,7 +376,7 @@ def test_a_node_stored_with_fewer_mantissa_bits_changes_its_snrs_by_less_than_th
     200,000 whole-range draws of the shipped grid the SNRs moved by at most 1.6e-4)."""
     from memforecast.grid.sky import build_factorization
 
-    config = GridConfig(**SMALL)
+    config = GridConfig(**{**SMALL, "gram_mantissa_bits": 23})
     rounded_config = GridConfig(**{**SMALL, "gram_mantissa_bits": 11})
     layouts = config.layouts()
     basis = build_factorization({g: max(layouts[g].ranks) for g in layouts}, **config.sky).basis
