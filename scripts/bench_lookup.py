@@ -132,7 +132,9 @@ def main():
     # coefficients (8 per slot-channel), sky lookup (8 rows x 4-term sums), mode factors, geometry
     pre_flops = 8 * (2 * dim_ae + dim_t) + 8 * grid.sky[0].shape[2] + 20 * grid.mode_m.size + 250
     bytes_event = prepared.gram_ae[0].nbytes + prepared.gram_t[0].nbytes
-    table_bytes = 128 * (grid.gram_ae.shape[-1] + grid.gram_t.shape[-1]) * 4
+    # stage 1 reads up to 4 x 4 x 4 nodes along q and the spins (the matrices' cubic) x 2 masses
+    table_rows = 4 * 4 * 4 * 2
+    table_bytes = table_rows * (grid.gram_ae.shape[-1] + grid.gram_t.shape[-1]) * 4
     one, many, previous = rates[1], rates[all_threads], rates["previous"]
     print(f"grid {grid.describe()}")
     print(f"two-stage, 1000 prepared events, draws grouped by event, blocks of {DRAW_BLOCK} draws per event:")
@@ -153,7 +155,7 @@ def main():
     print(f"per prepared event: {bytes_event / 1024:.2f} KiB of packed float32 Gram data "
           f"({1000 * bytes_event / 2**20:.1f} MiB for 1000 events)")
     print(f"stage 1 (prepare), {args.events} random events: {args.events / t_prepare:.3g} events/s on {all_threads} "
-          f"threads; each reads up to 4 x 4 x 4 x 2 = 128 table rows (the matrices' cubic along q and the spins, "
+          f"threads; each reads up to {table_rows} table rows (the matrices' cubic along q and the spins, "
           f"linear in mass; docs/grid.md §6) x {grid.gram_ae.shape[-1] + grid.gram_t.shape[-1]} float32 = "
           f"{table_bytes / 1024:.0f} KiB of tables at random places ({table_bytes * args.events / t_prepare / 1e9:.1f}"
           f" GB/s)")

@@ -339,7 +339,7 @@ def test_odd_modes_are_normalised_by_the_22_power(small_grid):
     diagonal = grid.gram_ae[..., layout.packed_index(s21, s21, lay.size)]
     ratio = np.exp(grid.log_norm[..., j21] - grid.log_norm[..., 0])
     stored_bits = grid.meta["build"]["config"]["gram_mantissa_bits"]  # the tables' rounding (docs/grid.md §8)
-    assert np.allclose(diagonal, ratio, rtol=max(1e-5, 2.0 ** -stored_bits), atol=1e-9)
+    assert np.allclose(diagonal, ratio, rtol=grid_rtol(stored_bits), atol=1e-9)
 
 
 def test_rounded_mantissas_move_each_value_by_at_most_half_a_step():

@@ -182,7 +182,7 @@ class GridConfig:
         return cls.from_dict(data)
 
     def __post_init__(self):
-        schema.round_mantissa(np.zeros(1, dtype=np.float32), self.gram_mantissa_bits)  # 1..23, or a named error
+        schema.check_mantissa_bits(self.gram_mantissa_bits)
         check_galactic_convention(self.galactic_convention)
         self.noise_budget = check_noise_budget(self.noise_budget)
         if self.noise_psd is not None:

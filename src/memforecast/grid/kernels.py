@@ -162,8 +162,7 @@ def prepare_events(tables, log_mass, log_q, chi1, chi2, out_ae, out_t, status, f
     multilinear weights, can leave a matrix slightly indefinite where it is
     nearly singular; a quadratic form that comes out below zero there (an
     SNR^2 of rounding size) is taken as 0 by the contraction, never a NaN.
-    The per-mode log
-    powers ``log_norm`` are interpolated with a cubic (4-node Lagrange,
+    The per-mode log powers ``log_norm`` are interpolated with a cubic (4-node Lagrange,
     :func:`_cubic_weights`) in log10 M, where they rise steeply as the signal
     enters the band; those of the modes flagged in ``tables.cubic_norm`` (the
     memory and the even-m modes, which never vanish) with a 4-node Lagrange

@@ -52,6 +52,15 @@ class GridFileError(InputError):
 FLOAT32_MANTISSA_BITS = 23
 
 
+def check_mantissa_bits(bits):
+    """``bits`` as an int if a float32 can keep that many mantissa bits (1 to 23), else a named :class:`InputError`."""
+    bits = int(bits)
+    if not 1 <= bits <= FLOAT32_MANTISSA_BITS:
+        raise InputError(f"`gram_mantissa_bits={bits}`: a float32 has 1 to {FLOAT32_MANTISSA_BITS} mantissa bits",
+                         parameter="gram_mantissa_bits")
+    return bits
+
+
 def round_mantissa(values, bits):
     """float32 values rounded to ``bits`` mantissa bits (to nearest, ties away from zero), as float32.
 
@@ -72,10 +81,7 @@ def round_mantissa(values, bits):
     ndarray of float32
     """
     values = np.ascontiguousarray(values, dtype=np.float32)
-    bits = int(bits)
-    if not 1 <= bits <= FLOAT32_MANTISSA_BITS:
-        raise InputError(f"`gram_mantissa_bits={bits}`: a float32 has 1 to {FLOAT32_MANTISSA_BITS} mantissa bits",
-                         parameter="gram_mantissa_bits")
+    bits = check_mantissa_bits(bits)
     if bits == FLOAT32_MANTISSA_BITS:
         return values
     drop = FLOAT32_MANTISSA_BITS - bits
