@@ -2,7 +2,7 @@
 
 The repository keeps the default SNR grid and the synthetic presets at its top level; a wheel
 must carry them inside ``memforecast`` so that an installed package finds them from any
-directory (``memforecast.resources.shipped_path``).  Everything else is in ``pyproject.toml``.
+directory (``memforecast.runtime.resources.shipped_path``).  Everything else is in ``pyproject.toml``.
 """
 
 import os

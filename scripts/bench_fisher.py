@@ -13,8 +13,8 @@ import argparse
 import statistics
 import time
 
-from memforecast import fisher, snr
-from memforecast.params import REFERENCE_BINARY
+from memforecast.physics import fisher, snr
+from memforecast.physics.params import REFERENCE_BINARY
 
 REFERENCE = dict(REFERENCE_BINARY)  # the paper's reference binary
 

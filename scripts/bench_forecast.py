@@ -26,7 +26,7 @@ import time
 import numpy as np
 import pyarrow.parquet as pq
 
-from memforecast import forecast as forecast_module
+from memforecast.population import forecast as forecast_module
 from memforecast.cli import main
 from memforecast.grid import SNRGrid, get_threads, reference, set_threads
 

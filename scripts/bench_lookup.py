@@ -115,7 +115,7 @@ def main():
 
     direct_per_s = math.nan
     if args.direct:
-        from memforecast.snr import compute_snr, prepare_signal
+        from memforecast.physics.snr import compute_snr, prepare_signal
 
         compute_snr(1e6, 1.5, 0.4, 0.4, 1e4, 1.0, 1.0, 0.0, ra=0.74, dec=0.29)
         start = time.perf_counter()

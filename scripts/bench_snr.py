@@ -13,9 +13,9 @@ import math
 import statistics
 import time
 
-from memforecast import memory, response, snr
-from memforecast.params import Binary
-from memforecast.waveforms import generate_modes
+from memforecast.physics import memory, response, snr
+from memforecast.physics.params import Binary
+from memforecast.physics.waveforms import generate_modes
 
 
 def timed(func, repeats):

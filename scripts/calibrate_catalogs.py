@@ -21,15 +21,15 @@ The fit (catalogs/README.md, "The fit"):
    isotropic: delays) ``--samples`` binaries are drawn from a broad proposal ``g``: ``z`` half
    log-uniform on [1e-3, 20], half uniform on (0, 20]; detector-frame ``log10 M`` uniform on the
    grid's [4, 8]; ``log10 q`` uniform on [0, 1]; spins from the preset law.  Each gets
-   ``--draws`` extrinsic draws (``memforecast.universes.draw_extrinsic``, 4 years) and its
+   ``--draws`` extrinsic draws (``memforecast.population.universes.draw_extrinsic``, 4 years) and its
    SNRs from the grid through the forecast's own ``grid.prepare`` / ``grid.evaluate``;
    grid drops (status != 0: q > 10, |chi| > 0.99, masses outside) count as never detected,
    exactly as in the forecast.  Per binary ``f_k`` = fraction of its draws passing row k of
-   ``ROWS``: the three counts (the thresholds of ``memforecast.stats``) and SNR_mem > x for
+   ``ROWS``: the three counts (the thresholds of ``memforecast.population.stats``) and SNR_mem > x for
    each level x of Table V.
 2. **Importance reweighting.**  For preset parameters theta the expected 4-year count of row
    k is ``mu_k = 4 rate mean_i[p_theta(x_i) / g(x_i) f_k(x_i)]`` with the preset's normalised
-   density ``memforecast.catalogs.synthetic.log_density``: a smooth, deterministic function of
+   density ``memforecast.population.catalogs.synthetic.log_density``: a smooth, deterministic function of
    theta (the sample never changes).  A universe is 4 distinct yearly files with fresh
    extrinsic draws: for the preset's own law (Poisson years, independent events) its count of
    events above x is Poisson(mu_x), so P(max SNR_mem > x) = 1 - exp(-mu_x) (``probabilities``).
@@ -48,7 +48,7 @@ The fit (catalogs/README.md, "The fit"):
    Barausse models put them.  Analytic gradient throughout (``log_density_gradient``).
    The paper's 2-sigma widths are not fitted: for a Poisson preset they follow from the medians.
 4. ``--write`` rewrites ``PRESET_TABLE`` and the record ``CALIBRATION`` (targets, grid
-   checksum, free parameters, the fit's expectations) in ``src/memforecast/catalogs/synthetic.py``,
+   checksum, free parameters, the fit's expectations) in ``src/memforecast/population/catalogs/synthetic.py``,
    and the calibration sentence of README.md and catalogs/README.md; then
    ``memforecast synth-catalogs --out catalogs``.
 5. ``--check`` draws the presets' files as ``synth-catalogs`` does (temporary directory) and
@@ -70,18 +70,19 @@ from pathlib import Path
 import numpy as np
 from scipy import optimize
 
-from memforecast import stats
-from memforecast.catalogs import read_model
-from memforecast.catalogs import synthetic
-from memforecast.catalogs.synthetic import (COUNT_TOLERANCE, MAX_SNR_TOLERANCE, PAPER_MAX_SNR_LEVELS,
-                                            PAPER_MAX_SNR_TABLE, PAPER_POPULATION_TABLE, PAPER_TABLE_YEARS,
-                                            ORDERED_PAIRS, PRESET_COLUMNS, PRESETS, log_density,
-                                            log_density_gradient, max_snr_order_violations as order_violations,
-                                            sample_tilt_cosine)
-from memforecast.forecast import forecast_model
+from memforecast.population import stats
+from memforecast.population.catalogs import read_model
+from memforecast.population.catalogs import synthetic
+from memforecast.population.catalogs.synthetic import (COUNT_TOLERANCE, MAX_SNR_TOLERANCE,
+                                                       PAPER_MAX_SNR_LEVELS, PAPER_MAX_SNR_TABLE,
+                                                       PAPER_POPULATION_TABLE, PAPER_TABLE_YEARS,
+                                                       ORDERED_PAIRS, PRESET_COLUMNS, PRESETS, log_density,
+                                                       log_density_gradient, max_snr_order_violations as
+                                                       order_violations, sample_tilt_cosine)
+from memforecast.population.forecast import forecast_model
 from memforecast.grid import load_grid
-from memforecast.params import distance_from_redshift
-from memforecast.universes import draw_extrinsic, prepare_population
+from memforecast.physics.params import distance_from_redshift
+from memforecast.population.universes import draw_extrinsic, prepare_population
 
 COLUMNS = ("n_detected", "n_snr_mem_gt_3", "n_snr_mem_gt_5")
 #: Table V's levels x (the forecast's P(max SNR_mem > x) levels).

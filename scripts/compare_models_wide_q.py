@@ -4,11 +4,11 @@
 Usage:  python scripts/compare_models_wide_q.py [--q 2 5 8 10 13 16 20 25 30] [--masses 1e6]
             [--spins 0,0 0.5,0.3 -0.5,0 0.9,0] [--scan-spin 0.5,0.3 --scan-step 0.5] [--extremes]
 
-Both models are conditioned as the grid's nodes are (:func:`memforecast.waveforms.generate_modes`:
+Both models are conditioned as the grid's nodes are (:func:`memforecast.physics.waveforms.generate_modes`:
 10 cycles before the (2,2) peak, dt = 0.5 M, Planck taper of the first cycle) and restricted to
 the modes they share, (2,2), (2,1), (3,3), (4,4) (SEOBNRv5HM here has no (5,5), IMRPhenomTHM no
 (3,2), (4,3)), so the memory has the three terms these modes give ("22", "21", "44"). The SNRs
-are those of :func:`memforecast.snr.snr_of_signal` (static constellation at t_c = 0, SciRD noise,
+are those of :func:`memforecast.physics.snr.snr_of_signal` (static constellation at t_c = 0, SciRD noise,
 TDI 2.0) at a fixed sky position and inclination and d_L = 1e4 Mpc. It prints, per (q, spins,
 mass), both models' SNR_tot and SNR_mem and the SEOBNRv5HM / IMRPhenomTHM ratios, then the
 spread of the ratios for q <= 10 and q > 10, the waveform generation times, an SEOBNRv5HM scan
@@ -24,9 +24,9 @@ import time
 
 import numpy as np
 
-from memforecast.params import Binary
-from memforecast.snr import snr_of_signal, tapered_signal
-from memforecast.waveforms import generate_modes
+from memforecast.physics.params import Binary
+from memforecast.physics.snr import snr_of_signal, tapered_signal
+from memforecast.physics.waveforms import generate_modes
 
 COMMON_MODES = ((2, 2), (2, 1), (3, 3), (4, 4))
 MODELS = ("SEOBNRv5HM", "IMRPhenomTHM")

@@ -14,9 +14,9 @@ import math
 
 import numpy as np
 
-from memforecast import fisher, snr
-from memforecast.params import REFERENCE_BINARY
-from memforecast.stats import amplitude_precision
+from memforecast.physics import fisher, snr
+from memforecast.physics.params import REFERENCE_BINARY
+from memforecast.population.stats import amplitude_precision
 
 REFERENCE = dict(REFERENCE_BINARY)  # the paper's reference binary
 APPENDIX = dict(mass_msun=1e6, q=1.5, chi1z=0.7, chi2z=0.7, distance_mpc=6e4, inclination=math.pi / 2, phase=1.0,

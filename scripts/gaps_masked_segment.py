@@ -6,7 +6,7 @@
 For each mass (detector frame; the paper's reference binary otherwise, q = 1.5, chi = 0.4,
 d_L = 10 Gpc) it computes ``compute_snr(..., gaps_s=...)`` with a gap over the merger, over the
 early inspiral, over the late inspiral and just after the ringdown, and prints the ratios
-``SNR / SNR(no gap)`` beside what the forecast's rule gives (:func:`memforecast.gaps.apply_rule`).
+``SNR / SNR(no gap)`` beside what the forecast's rule gives (:func:`memforecast.physics.gaps.apply_rule`).
 ``--edges`` also scans a gap's edge across the merger (the merger window's limits,
 docs/gaps.md §3).  Its output is the table of docs/gaps.md §4.
 """
@@ -15,10 +15,10 @@ import argparse
 
 import numpy as np
 
-from memforecast import gaps
+from memforecast.physics import gaps
 from memforecast.constants import MSUN_S
-from memforecast.params import REFERENCE_BINARY
-from memforecast.snr import compute_snr, prepare_signal
+from memforecast.physics.params import REFERENCE_BINARY
+from memforecast.physics.snr import compute_snr, prepare_signal
 
 BIG = 1e9  # [s], a gap edge far outside every segment
 
@@ -39,7 +39,7 @@ def main():
     parser.add_argument("--masses", type=float, nargs="+", default=[1e5, 1e6, 1e7])
     parser.add_argument("--edges", action="store_true", help="scan a gap edge across the merger")
     parser.add_argument("--profile", action="store_true",
-                        help="print the table memforecast.gaps.PROFILE (fraction of SNR_tot^2 before t) instead")
+                        help="print the table memforecast.physics.gaps.PROFILE (fraction of SNR_tot^2 before t) instead")
     args = parser.parse_args()
     if args.profile:
         print_profile()
@@ -73,7 +73,7 @@ def main():
 
 
 def print_profile():
-    """The rows of memforecast.gaps.PROFILE: the fraction of SNR_tot^2 before t, from one-sided gaps.
+    """The rows of memforecast.physics.gaps.PROFILE: the fraction of SNR_tot^2 before t, from one-sided gaps.
 
     ``[1 - (SNR_tot, gap over (-inf, t])^2 / SNR_tot^2 + (SNR_tot, gap over [t, inf))^2 / SNR_tot^2] / 2``:
     each gap's taper reaches one taper length past its edge, and the mean of the two centres it.

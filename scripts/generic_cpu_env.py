@@ -2,7 +2,7 @@
 
     eval "$(python scripts/generic_cpu_env.py [CACHE_DIR])"
 
-The variables and why each is needed: :func:`memforecast.provenance.generic_x86_64_v3_environment`
+The variables and why each is needed: :func:`memforecast.runtime.provenance.generic_x86_64_v3_environment`
 (docs/reproducibility.md §4). ``CACHE_DIR`` is numba's cache for the emulated target (default
 ``$TMPDIR/memforecast-numba-x86-64-v3``). Where nothing can be emulated (not x86-64, or a CPU
 without AVX2/FMA) it prints the reason on stderr and exits with status 3.
@@ -13,7 +13,7 @@ import shlex
 import sys
 import tempfile
 
-from memforecast.provenance import generic_x86_64_v3_environment
+from memforecast.runtime.provenance import generic_x86_64_v3_environment
 
 DEFAULT_CACHE = os.path.join(tempfile.gettempdir(), "memforecast-numba-x86-64-v3")
 

@@ -32,7 +32,7 @@ import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "src"))
-from memforecast.catalogs.readers import file_checksum  # noqa: E402  (SHA-256, as forecast.json has it)
+from memforecast.population.catalogs.readers import file_checksum  # noqa: E402  (SHA-256, as forecast.json has it)
 
 
 def forecast_command(out, seed, universes, extra=()):
@@ -153,10 +153,10 @@ def _group_memory(pgid):
 
 def measure(universes_list=(1000, 5000, 20000), years=4):
     """Wall time and peak memory of the default forecast at several ``--universes``, and the costs per
-    event draw and per universe they give (what :data:`memforecast.forecast.DRAW_COST` holds)."""
+    event draw and per universe they give (what :data:`memforecast.population.forecast.DRAW_COST` holds)."""
     import numpy as np
 
-    from memforecast.catalogs import load_models
+    from memforecast.population.catalogs import load_models
 
     models = load_models()
     per_universe_draws = sum(years * m.n_read / m.n_files for m in models)

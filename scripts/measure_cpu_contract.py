@@ -1,5 +1,5 @@
 """Measure the reproducibility contract (docs/reproducibility.md §3): native CPU against an emulated
-generic x86-64-v3 target (memforecast.provenance.generic_x86_64_v3_environment).
+generic x86-64-v3 target (memforecast.runtime.provenance.generic_x86_64_v3_environment).
 
     python scripts/measure_cpu_contract.py [--years 4 10] [--universes 1000] [--seed 0] [--work DIR]
 
@@ -32,12 +32,12 @@ import tempfile
 import numpy as np
 
 def dump(out, years_list, n_universes, seed):
-    from memforecast.catalogs import load_models, synthetic
-    from memforecast.catalogs.synthetic import PRESETS
-    from memforecast.forecast import run_forecasts
+    from memforecast.population.catalogs import load_models, synthetic
+    from memforecast.population.catalogs.synthetic import PRESETS
+    from memforecast.population.forecast import run_forecasts
     from memforecast.grid import load_grid
-    from memforecast.provenance import platform_fingerprint
-    from memforecast.universes import prepare_population, simulate
+    from memforecast.runtime.provenance import platform_fingerprint
+    from memforecast.population.universes import prepare_population, simulate
 
     os.makedirs(out, exist_ok=True)
     grid = load_grid()
@@ -69,16 +69,16 @@ def relative_difference(a, b):
 
 
 def compare(native, generic, years_list):
-    from memforecast.catalogs.readers import PARQUET_COLUMNS, read_parquet_columns
-    from memforecast.catalogs.synthetic import PRESETS, year_file_name
-    from memforecast.resources import default_catalog_root
-    from memforecast.stats import STATISTICS
+    from memforecast.population.catalogs.readers import PARQUET_COLUMNS, read_parquet_columns
+    from memforecast.population.catalogs.synthetic import PRESETS, year_file_name
+    from memforecast.runtime.resources import default_catalog_root
+    from memforecast.population.stats import STATISTICS
 
     for tag, path in (("native", native), ("generic", generic)):
         p = json.load(open(os.path.join(path, "platform.json")))
         print(f"{tag}: {p['cpu_model']}, numpy {p['numpy_simd']}, numba {p['numba_target']['cpu_name']} "
               f"(avx512f {p['numba_target']['avx512f']})")
-    cuts = {"tot": (), "mem": ()}   # every count's cut (memforecast.stats.STATISTICS)
+    cuts = {"tot": (), "mem": ()}   # every count's cut (memforecast.population.stats.STATISTICS)
     for count in STATISTICS.counts:
         cuts[count.quantity.removeprefix("snr_")] += (float(count.threshold),)
     worst = {"tot": 0.0, "mem": 0.0}
@@ -153,7 +153,7 @@ def main():
     if args.dump:
         dump(args.dump, args.years, args.universes, args.seed)
         return 0
-    from memforecast.provenance import CPU_ENVIRONMENT, generic_x86_64_v3_environment
+    from memforecast.runtime.provenance import CPU_ENVIRONMENT, generic_x86_64_v3_environment
 
     work = args.work or tempfile.mkdtemp(prefix="cpu-contract-")
     env, reason = generic_x86_64_v3_environment(os.path.join(work, "numba-cache-x86-64-v3"))

@@ -9,7 +9,7 @@ PSD ``S_h = 1e-40 (1e-3 Hz / f)^2`` with lisagwresponse's ``StochasticBackground
 X1, Y1, Z1 -> A, E, T on memforecast's static constellation
 (``lisaorbits.EqualArmlengthOrbits()`` at t = 0), estimates the A, E, T PSDs by
 Welch averaging, and compares them, in third-of-a-decade bands from 1e-4 to 1e-2 Hz,
-with the projection ``S_h R`` that ``memforecast.noise.galactic_psd`` applies to
+with the projection ``S_h R`` that ``memforecast.physics.noise.galactic_psd`` applies to
 a physical background ``S_h`` (``k S_gal`` for the TN fit, docs/galactic.md; target: every A and
 E band within 5 %).
 
@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from memforecast import response, validation
+from memforecast.physics import response, validation
 
 QUICK_RUNS = tuple((band, dt, duration / 10.0, segment) for band, dt, duration, segment in validation.STOCHASTIC_RUNS)
 

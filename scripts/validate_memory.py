@@ -15,9 +15,9 @@ import argparse
 
 import numpy as np
 
-from memforecast.memory import displacement_memory
-from memforecast.validation import gwmemory_h20
-from memforecast.waveforms import generate_modes
+from memforecast.physics.memory import displacement_memory
+from memforecast.physics.validation import gwmemory_h20
+from memforecast.physics.waveforms import generate_modes
 
 
 def main():

@@ -15,9 +15,9 @@ the oscillatory part and the memory (target: ratios within 3 %).
 
 import time
 
-from memforecast import response, validation
-from memforecast.params import Binary
-from memforecast.snr import prepare_signal
+from memforecast.physics import response, validation
+from memforecast.physics.params import Binary
+from memforecast.physics.snr import prepare_signal
 
 SKIES = [(0.74, 0.29), (3.0, -1.2), (5.0, 0.8)]
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from memforecast.params import REFERENCE_BINARY
+from memforecast.physics.params import REFERENCE_BINARY
 
 #: A tiny grid configuration (3 masses x 2 x 2 x 2 nodes, a coarse sky; a build takes ~20 s of one core),
 #: for the tests that build, register or measure a whole grid.

@@ -13,7 +13,7 @@ from memforecast.errors import InputError
 from memforecast.grid import accuracy, registry, schema
 from memforecast.grid.build import GridConfig, build_grid
 from memforecast.grid.interp import load_grid
-from memforecast.snr import compute_snr
+from memforecast.physics.snr import compute_snr
 
 TINY = TINY_GRID_TOML
 N = 9

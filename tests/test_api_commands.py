@@ -9,7 +9,7 @@ import pytest
 
 import memforecast as mf
 from memforecast.cli import main
-from memforecast.params import REFERENCE_BINARY
+from memforecast.physics.params import REFERENCE_BINARY
 
 from conftest import needs
 

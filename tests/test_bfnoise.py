@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from memforecast import bfnoise
-from memforecast.snr import ChannelSignals, inner_product
+from memforecast.physics import bfnoise
+from memforecast.physics.snr import ChannelSignals, inner_product
 
 
 def toy_channels(rng, n_f=400):
@@ -45,7 +45,7 @@ def test_delta_log_likelihood_is_the_difference_of_the_two_likelihoods(rng):
 @pytest.fixture(scope="module")
 def reference_study():
     pytest.importorskip("pyseobnr")
-    from memforecast.snr import binary_signal, channel_signals
+    from memforecast.physics.snr import binary_signal, channel_signals
 
     binary, signal, _ = binary_signal(1e6, 1.5, 0.4, 0.4, 1e4, math.pi / 3, 1.0, 0.0, ra=0.74, dec=0.29)
     return bfnoise.run_noise_study(channel_signals(signal, binary), 1e4, n_realisations=4000, seed=0,
@@ -87,7 +87,7 @@ def test_bf_noise_cli_json(tmp_path, capsys):
 
 def test_too_few_realisations_are_named_by_the_parameter():
     """The library names its own parameter, not a command-line flag (the CLI checks its flag first)."""
-    from memforecast.bfnoise import run_noise_study
+    from memforecast.physics.bfnoise import run_noise_study
     from memforecast.errors import InputError
 
     with pytest.raises(InputError, match=r"^n_realisations=5: give at least 10") as error:

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from conftest import needs
 
-from memforecast import noise
+from memforecast.physics import noise
 from memforecast.errors import InputError
 from memforecast.grid.build import GridConfig
-from memforecast.provenance import file_checksum
+from memforecast.runtime.provenance import file_checksum
 
 C = 299792458.0
 L = 2.5e9
@@ -195,7 +195,7 @@ def test_direct_options_and_contradictions_follow_the_record(tmp_path):
 
 @direct
 def test_snr_scales_as_inverse_root_psd_and_a_table_reproduces_the_budget(reference, tmp_path):
-    from memforecast.snr import compute_snr
+    from memforecast.physics.snr import compute_snr
 
     base = compute_snr(**reference, noise_budget="mrdv1")
     scaled = compute_snr(**reference, noise_budget={"budget": "mrdv1", "acc_scale": 1.6, "oms_scale": 1.6})
@@ -219,7 +219,7 @@ def test_a_budget_grid_records_its_noise_and_matches_the_direct_snr(tmp_path, rn
     from memforecast.grid.accuracy import direct_options
     from memforecast.grid.build import build_grid
     from memforecast.grid.interp import instrument_record, load_grid
-    from memforecast.snr import compute_snr
+    from memforecast.physics.snr import compute_snr
 
     meta = build_grid(GridConfig(**SMALL, noise_budget="mrdv1"), str(tmp_path / "mrdv1.parquet"), workers=2)
     grid = load_grid(str(tmp_path / "mrdv1.parquet"))

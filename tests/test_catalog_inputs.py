@@ -8,10 +8,11 @@ import numpy as np
 import pytest
 from conftest import needs
 
-from memforecast.catalogs import CatalogueError, load_models, parse_column_map, read_catalogue, read_model
-from memforecast.catalogs.readers import LOG10_MASS_LIMIT, REDSHIFT_LIMIT
+from memforecast.population.catalogs import (CatalogueError, load_models, parse_column_map, read_catalogue,
+                                             read_model)
+from memforecast.population.catalogs.readers import LOG10_MASS_LIMIT, REDSHIFT_LIMIT
 from memforecast.errors import InputError
-from memforecast.params import distance_from_redshift
+from memforecast.physics.params import distance_from_redshift
 
 HEADER = "z m1 m2 a1 a2 thS1 thS2 phS1 phS2\n"
 
@@ -280,9 +281,9 @@ def test_files_pandas_writes_with_pytables(tmp_path):
 
 def test_api_errors_on_bad_input_are_input_errors(monkeypatch):
     from memforecast.grid import threads
-    from memforecast.maps import plane, waterfall
-    from memforecast.resources import shipped_path
-    from memforecast.universes import draw_file_sets
+    from memforecast.population.maps import plane, waterfall
+    from memforecast.runtime.resources import shipped_path
+    from memforecast.population.universes import draw_file_sets
 
     with pytest.raises(InputError, match="`y_axis='mass'`"):
         plane("mass", 10, 10, {})

@@ -6,14 +6,16 @@ import shutil
 
 import numpy as np
 import pytest
+
+from memforecast.runtime.moved import new_name
 from conftest import needs
 from scipy import stats as sps
 
-from memforecast.catalogs import (CatalogueError, PRESETS, default_catalog_root, load_models, parse_column_map,
-                                  read_catalogue, read_model)
-from memforecast.catalogs import synthetic
-from memforecast.catalogs.readers import PARQUET_COLUMNS, read_parquet_columns
-from memforecast.provenance import CATALOGUE_RTOL, SNR_RTOL
+from memforecast.population.catalogs import (CatalogueError, PRESETS, default_catalog_root, load_models,
+                                             parse_column_map, read_catalogue, read_model)
+from memforecast.population.catalogs import synthetic
+from memforecast.population.catalogs.readers import PARQUET_COLUMNS, read_parquet_columns
+from memforecast.runtime.provenance import CATALOGUE_RTOL, SNR_RTOL
 
 LDC_HEADER = "z m1 m2 a1 a2 thS1 thS2 phS1 phS2\n"
 
@@ -239,8 +241,10 @@ def test_shipped_files_regenerate_within_the_contract(tmp_path, regenerated, nam
             assert ours[column].size == theirs[column].size
             np.testing.assert_allclose(ours[column], theirs[column], rtol=CATALOGUE_RTOL, atol=CATALOGUE_RTOL,
                                        err_msg=f"{path} {column}")
-        for key in ("preset", "seed", "year", "synthetic", "generator"):
+        for key in ("preset", "seed", "year", "synthetic"):
             assert ours_meta[key] == theirs_meta[key]
+        # the shipped files name the generator by its path of release 0.1 (memforecast.catalogs...), the same function
+        assert ours_meta["generator"] == (new_name(theirs_meta["generator"]) or theirs_meta["generator"])
     synthetic.write_preset(PRESETS[name], str(tmp_path), n_years=1)   # again, on this machine: the same bits
     first = os.path.join(name, synthetic.year_file_name(0))
     again, ours = (read_parquet_columns(str(root / first))[0] for root in (tmp_path, fresh))
@@ -251,7 +255,7 @@ def test_shipped_files_regenerate_within_the_contract(tmp_path, regenerated, nam
 @pytest.mark.stored_values
 def test_a_forecast_on_regenerated_presets_gives_the_shipped_files_counts(regenerated):
     """The counts of the contract: the same forecast on regenerated and on shipped files."""
-    from memforecast.forecast import run_forecasts
+    from memforecast.population.forecast import run_forecasts
     from memforecast.grid import load_grid
 
     fresh, shipped = regenerated
@@ -571,7 +575,7 @@ def test_parquet_generator_metadata_of_the_wrong_shape_is_refused_with_the_file(
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    from memforecast.catalogs.readers import CATALOGUE_META_KEY, CatalogueError, read_catalogue
+    from memforecast.population.catalogs.readers import CATALOGUE_META_KEY, CatalogueError, read_catalogue
 
     table = pa.table({"z": [1.0, 2.0], "m1": [2e6, 3e6], "m2": [1e6, 1e6], "chi1z": [0.1, 0.2], "chi2z": [0.0, 0.3]})
     path = tmp_path / "year_000.parquet"

@@ -316,7 +316,7 @@ def test_seed_range_is_the_same_for_every_command(capsys, tmp_path):
 
 
 def test_a_huge_run_is_refused_for_memory_with_its_estimate_and_the_fix(capsys, tmp_path):
-    from memforecast.forecast import available_memory_bytes
+    from memforecast.population.forecast import available_memory_bytes
 
     if available_memory_bytes() is None:
         pytest.skip("no MemAvailable here")
@@ -326,8 +326,8 @@ def test_a_huge_run_is_refused_for_memory_with_its_estimate_and_the_fix(capsys, 
     assert not os.path.exists(tmp_path / "out")
     # the suggested count fits: the estimate is linear in the universes
     suggested = int(err.split("(about ")[1].split(")")[0])
-    from memforecast.catalogs import load_models
-    from memforecast.forecast import run_cost
+    from memforecast.population.catalogs import load_models
+    from memforecast.population.forecast import run_cost
 
     assert run_cost(load_models(), [4], suggested)["memory_bytes"] < available_memory_bytes()
     assert run_cost(load_models(), [4], 2 * suggested)["memory_bytes"] > 0.8 * available_memory_bytes()
@@ -380,7 +380,7 @@ def test_forecast_json_records_each_models_stream_key_and_that_the_name_is_an_in
     import shutil
     import zlib
 
-    from memforecast.catalogs import default_catalog_root
+    from memforecast.population.catalogs import default_catalog_root
 
     src = os.path.join(default_catalog_root(), "heavy-short-sn")
     for name in ("modelA", "modelB"):

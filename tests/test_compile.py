@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from memforecast import resources
+from memforecast.runtime import resources
 
 ROOT = os.path.join(os.path.dirname(__file__), "..")
 

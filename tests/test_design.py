@@ -206,12 +206,18 @@ def row(module, section, graph):
 
 
 def _heading_names(module):
-    """What the §2 heading of a module must show: ``snr.py``, ``grid/``, ``__init__.py``."""
+    """What the §2 heading of a module may show: its file (``physics/snr.py``, ``constants.py``,
+    ``__init__.py`` for the package itself) or a package that holds it (``grid/`` for ``grid/interp``,
+    ``physics/waveforms/`` or ``physics/`` for ``physics/waveforms/segment``), most specific first."""
     if module == ROOT_NAME:
-        return "`__init__.py`"
-    if "/" in module:
-        return "`" + module.split("/")[0] + "/`"
-    return f"`{module}.py`"
+        return ("`__init__.py`",)
+    parts = module.rstrip("/").split("/")
+    own = ([f"`{'/'.join(parts)}/`"] if module.endswith("/") else [f"`{'/'.join(parts)}.py`"])
+    return tuple(own + [f"`{'/'.join(parts[:n])}/`" for n in range(len(parts) - 1, 0, -1)])
+
+
+def _names_heading(module, heading):
+    return any(name in heading for name in _heading_names(module))
 
 
 def _earliest_section(module, graph, order, table, seen=()):
@@ -244,7 +250,7 @@ def table_problems(text, graph, paths):
         problems.append(
             f"{os.path.relpath(paths[module], ROOT)} (`{module}`) is not in the import table of docs/design.md §3; "
             f"add the row\n    {row(module, section, graph)}\n  to §3's table, among the rows of the §2 section that "
-            f"describes it, and name {_heading_names(module)} in that section's heading (§{section} is the earliest "
+            f"describes it, and name {' or '.join(_heading_names(module))} in that section's heading (§{section} is the earliest "
             f"section its imports allow; a new stage gets a new `### 2.x` heading, in pipeline order)")
     for module in sorted(set(table) - set(graph)):
         problems.append(f"docs/design.md:{table[module][0]}: the import table has a row `{module}`, but there is no "
@@ -259,9 +265,10 @@ def table_problems(text, graph, paths):
             problems.append(f"docs/design.md:{line}: the row `{module}` (§{section}) comes after `{previous[0]}` "
                             f"(§{previous[1]}); keep the rows in the order of §2")
         previous = (module, section)
-        if _heading_names(module) not in headings[section]:
+        if not _names_heading(module, headings[section]):
             problems.append(f"docs/design.md:{line}: the row `{module}` gives §{section}, whose heading "
-                            f"({headings[section]}) does not name {_heading_names(module)}; give the § that describes it")
+                            f"({headings[section]}) does not name {' or '.join(_heading_names(module))}; give the § "
+                            f"that describes it")
         if module not in graph:
             continue
         real = {t for t, (_, is_lazy) in graph[module].items() if not is_lazy}

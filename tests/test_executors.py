@@ -10,8 +10,9 @@ from conftest import TINY_GRID_TOML, require
 from test_bfnoise import toy_channels
 from test_catalog_inputs import events, year
 
-from memforecast import bfnoise, executors, parallel
-from memforecast.catalogs import CatalogueError, default_catalog_root, read_model
+from memforecast.physics import bfnoise
+from memforecast.runtime import executors, parallel
+from memforecast.population.catalogs import CatalogueError, default_catalog_root, read_model
 from memforecast.errors import InputError
 
 KINDS = ["serial", "processes-1", "processes-2", "threads-2", "dask"]
@@ -115,7 +116,7 @@ def test_make_executor_is_where_workers_threads_and_scheduler_are_read():
     for bad in (0, -2, 1.5, "two"):
         with pytest.raises(InputError, match=f"workers must be a whole number >= 1, got {bad!r}"):
             executors.make_executor(workers=bad)
-    with pytest.raises(InputError, match="executor must be a memforecast.executors.Executor"):
+    with pytest.raises(InputError, match="executor must be a memforecast.runtime.executors.Executor"):
         executors.resolve(executor=4)
 
 

@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from memforecast import fisher, snr
+from memforecast.physics import fisher, snr
 from memforecast.constants import MSUN_S
 from memforecast.errors import InputError
-from memforecast.params import REFERENCE_BINARY
+from memforecast.physics.params import REFERENCE_BINARY
 
 from conftest import needs, require
 
@@ -75,7 +75,7 @@ def _pipeline(signal, binary, channels, **changes):
     """Channel spectra (oscillatory + memory) of a changed binary, on the frequencies of ``channels``."""
     b = binary.with_(**changes)
     h_plus, h_cross, m_plus, m_cross = snr.polarization_spectra(signal, b, channels.grid)
-    from memforecast import response
+    from memforecast.physics import response
 
     k, u, v = response.sky_basis(b.ecliptic_longitude, b.ecliptic_latitude)
     transfer = response.tdi_transfer(channels.f_hz, k, u, v, channels.constellation)
@@ -265,9 +265,9 @@ def test_fisher_agrees_with_emcee_on_the_extrinsic_set(prepared):
 
 def test_population_draws_reproduce_the_forecast_universes():
     """The loud draws' re-derived angles give back the grid SNR_mem the universes drew them with."""
-    from memforecast.catalogs import load_models
+    from memforecast.population.catalogs import load_models
     from memforecast.grid import load_grid
-    from memforecast.precision import SNR_MEM_CUT, draw_loud_events
+    from memforecast.population.precision import SNR_MEM_CUT, draw_loud_events
 
     grid = load_grid()
     model = load_models(names=["heavy-short-sn"])[0]
@@ -292,7 +292,7 @@ def test_precision_study_table(tmp_path, capsys):
     import pandas as pd
 
     from memforecast.cli import main
-    from memforecast.stats import PRECISION_LEVELS, amplitude_precision
+    from memforecast.population.stats import PRECISION_LEVELS, amplitude_precision
 
     out = tmp_path / "precision"
     assert main(["precision", "--model", "heavy-short-sn", "--events", "2", "--years", "4", "--universes", "10",

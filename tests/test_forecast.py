@@ -8,12 +8,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from memforecast.catalogs import default_catalog_root, load_models
-from memforecast.catalogs.synthetic import PAPER_POPULATION_TABLE, PAPER_TABLE_YEARS
+from memforecast.population.catalogs import default_catalog_root, load_models
+from memforecast.population.catalogs.synthetic import PAPER_POPULATION_TABLE, PAPER_TABLE_YEARS
 from memforecast.cli import main
-from memforecast.forecast import run_forecasts
+from memforecast.population.forecast import run_forecasts
 from memforecast.grid import load_grid
-from memforecast.provenance import platform_fingerprint
+from memforecast.runtime.provenance import platform_fingerprint
 
 COMPARED = ("forecast.csv", "forecast.parquet", "forecast.tex", "p_max_snr_mem.csv", "universes.parquet",
             "forecast.json")
@@ -117,7 +117,7 @@ def test_presets_reproduce_the_paper_population_table():
     lie within 15 % or 1 event (whichever is larger) of the paper's population table, every
     P(max SNR_mem > x) within 0.1 of its max-SNR table, and the short-delay curves keep the paper's
     order against the delayed ones; the presets were fitted on the shipped grid."""
-    from memforecast.catalogs import synthetic
+    from memforecast.population.catalogs import synthetic
 
     grid = load_grid()
     assert synthetic.CALIBRATION["grid"] == grid.checksum[:12], "refit the presets on this grid (catalogs/README.md)"
@@ -158,7 +158,7 @@ def test_changing_a_threshold_in_the_statistics_table_changes_every_output(tmp_p
     """One edit of stats.STATISTICS reaches the counter, the CSV/Parquet/LaTeX/text/Markdown tables and the figures."""
     import dataclasses
 
-    from memforecast import stats
+    from memforecast.population import stats
     from memforecast.report import tables
 
     assert run_cli(tmp_path, small_catalog, "--model", "heavy-delays-sn", out="default") == 0
@@ -194,7 +194,7 @@ def test_changing_a_threshold_in_the_statistics_table_changes_every_output(tmp_p
 def test_the_systematics_table_reads_its_columns_and_caption_from_the_statistics_table(monkeypatch):
     import dataclasses
 
-    from memforecast import stats, systematics
+    from memforecast.population import stats, systematics
 
     default_stems = [q.stem for q in systematics.quantities()]
     assert default_stems == ["detected", "mem_gt_3", "mem_gt_5", "n_det", f"p_max_gt_{systematics.P_MAX_LEVEL}"]
@@ -214,7 +214,7 @@ def test_the_systematics_table_reads_its_columns_and_caption_from_the_statistics
 def test_models_forecast_in_other_processes_give_the_serial_results():
     """run_forecasts with the models in forked processes: every per-universe value and summary is
     the serial run's, in the same order, and the progress callback sees every universe."""
-    from memforecast import parallel
+    from memforecast.runtime import parallel
 
     models = load_models()[:4]
     grid = load_grid()

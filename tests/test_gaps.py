@@ -8,7 +8,7 @@ import pytest
 from conftest import require
 from test_grid import small_grid  # noqa: F401  (the module's fixture: a small grid built here)
 
-from memforecast import gaps
+from memforecast.physics import gaps
 from memforecast.constants import MSUN_S, YEAR_S
 from memforecast.errors import InputError
 
@@ -20,7 +20,7 @@ def test_the_rule_matches_the_direct_snr_with_the_gap_masked(reference, mass):
     """A binary other than the profile's (q = 3, unequal spins): hour-long gaps over the merger, over the
     early inspiral and after the ringdown, direct masked SNRs against apply_rule."""
     require("pyseobnr")
-    from memforecast.snr import compute_snr, prepare_signal
+    from memforecast.physics.snr import compute_snr, prepare_signal
 
     binary = dict(reference, mass_msun=mass, q=3.0, chi1z=0.6, chi2z=-0.3)
     signal = prepare_signal(q=3.0, chi1z=0.6, chi2z=-0.3)
@@ -45,7 +45,7 @@ def test_the_rule_matches_the_direct_snr_with_the_gap_masked(reference, mass):
 
 def test_a_gap_outside_the_segment_changes_nothing_and_one_over_it_removes_everything(reference):
     require("pyseobnr")
-    from memforecast.snr import compute_snr
+    from memforecast.physics.snr import compute_snr
 
     base = compute_snr(**reference)
     far = compute_snr(**reference, gaps_s=[(1e5, 2e5)])
@@ -127,8 +127,8 @@ def gap_catalog(tmp_path_factory):
 
 
 def test_forecast_with_gaps(small_grid, gap_catalog, tmp_path):  # noqa: F811
-    from memforecast.catalogs import load_models
-    from memforecast.forecast import run_forecasts
+    from memforecast.population.catalogs import load_models
+    from memforecast.population.forecast import run_forecasts
     from memforecast.grid import load_grid
 
     grid, models = load_grid(small_grid[0]), load_models(gap_catalog)

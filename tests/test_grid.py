@@ -15,8 +15,8 @@ from memforecast.errors import InputError
 from memforecast.grid import layout, schema
 from memforecast.grid.build import GridConfig, build_grid, compute_node
 from memforecast.grid.interp import GridRangeWarning, load_grid
-from memforecast.provenance import grid_rtol, platform_fingerprint
-from memforecast.snr import compute_snr
+from memforecast.runtime.provenance import grid_rtol, platform_fingerprint
+from memforecast.physics.snr import compute_snr
 
 SMALL = dict(log10_mass={"start": 4.0, "stop": 8.0, "num": 5}, q=[1.5, 3.0], chi1z=[0.0, 0.5], chi2z=[-0.3, 0.3],
              nodes_per_chunk=1, sky={"n_sky": 1200, "n_f": 500, "n_lon": 96, "n_lat": 49, "n_rotation": 1024})
@@ -92,7 +92,7 @@ def test_exact_scalings(small_grid):
 def test_two_stage_equals_one_shot(small_grid):
     grid = load_grid(small_grid[0])
     tot, mem = grid.snr(3e6, 2.2, 0.1, 0.0, 5e3, 1.2, 0.4, 0.9, 2.0, -0.4, 5e7)
-    from memforecast.response import equatorial_to_ecliptic
+    from memforecast.physics.response import equatorial_to_ecliptic
 
     lon, lat = equatorial_to_ecliptic(2.0, -0.4)
     prepared = grid.prepare(3e6, 2.2, 0.1, 0.0)
@@ -281,7 +281,7 @@ def test_segment_bounds_are_the_nodes_segments_scaled_by_mass(small_grid):
     at a node it is the direct waveform's first and last sample times M; it scales linearly with
     the detector-frame mass; between nodes it lies between the nodes' values; outside, NaN."""
     from memforecast.constants import MSUN_S
-    from memforecast.waveforms import generate_modes
+    from memforecast.physics.waveforms import generate_modes
 
     grid = load_grid(small_grid[0])
     times, _ = generate_modes("SEOBNRv5HM", 3.0, 0.5, -0.3)
@@ -308,7 +308,7 @@ def test_a_galactic_grid_builds_and_matches_the_direct_snr(tmp_path):
     """The Galactic grids build (the A/E group takes A's PSD: the foreground's A and E projections differ
     only by the numerical sky average) and reproduce the direct SNR with the foreground at a node."""
     require("pyseobnr", "lisaorbits")
-    from memforecast.snr import compute_snr
+    from memforecast.physics.snr import compute_snr
 
     small = dict(SMALL, log10_mass={"start": 5.5, "stop": 6.5, "num": 3}, galactic=True, observation_years=4.0)
     out = tmp_path / "galactic.parquet"

@@ -13,9 +13,9 @@ import time
 
 import pytest
 
-from memforecast import executors, parallel
+from memforecast.runtime import executors, parallel
 from memforecast.errors import InputError, Interrupted
-from memforecast.staging import StagedOutput, deferred_interrupts, interrupt_handlers
+from memforecast.runtime.staging import StagedOutput, deferred_interrupts, interrupt_handlers
 
 SCRIPT = os.path.join(os.path.dirname(__file__), "..", "scripts", "interrupt_forecast.py")
 linux = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="fork, signals and /proc: Linux")
@@ -194,7 +194,7 @@ def test_the_watchdog_ends_a_process_stuck_in_compiled_code_within_a_second(tmp_
     the watchdog, a thread woken by the signal's wakeup fd, does not."""
     import subprocess
 
-    code = ("import sys\nfrom memforecast.staging import StagedOutput, interrupt_handlers\n"
+    code = ("import sys\nfrom memforecast.runtime.staging import StagedOutput, interrupt_handlers\n"
             f"stage = StagedOutput({str(tmp_path / 'out')!r}, 'forecast')\n"
             "import numba\n"
             "@numba.njit(nogil=True)\n"

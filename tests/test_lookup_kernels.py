@@ -103,7 +103,7 @@ def test_evaluate_takes_views_copies_and_scalars_alike_and_rejects_any_bad_value
 
 
 def test_closed_bounds_are_the_parameter_ranges():
-    from memforecast.params import FINITE_PARAMETERS, PARAMETER_RANGES, closed_bounds, in_range
+    from memforecast.physics.params import FINITE_PARAMETERS, PARAMETER_RANGES, closed_bounds, in_range
 
     for name in list(PARAMETER_RANGES) + list(FINITE_PARAMETERS):
         low, high = closed_bounds(name)

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from conftest import needs, require
 
-from memforecast.memory import MEMORY_TERMS, displacement_memory, memory_rate, memory_terms_used
-from memforecast.validation import gwmemory_h20
-from memforecast.waveforms import generate_modes
+from memforecast.physics.memory import MEMORY_TERMS, displacement_memory, memory_rate, memory_terms_used
+from memforecast.physics.validation import gwmemory_h20
+from memforecast.physics.waveforms import generate_modes
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,7 @@ import os
 import numpy as np
 import pytest
 
-from memforecast.catalogs import CatalogueError, parse_column_map, read_catalogue
+from memforecast.population.catalogs import CatalogueError, parse_column_map, read_catalogue
 from memforecast.cli import main
 from memforecast.errors import InputError
 
@@ -55,9 +55,9 @@ def test_library_errors_name_their_parameter_and_the_command_line_shows_its_flag
 
     from memforecast.cli import PARAMETER_FLAGS
     from memforecast.errors import name_parameters, named_parameters
-    from memforecast.gaps import gap_setting
-    from memforecast.staging import StagedOutput
-    from memforecast.threads import set_threads
+    from memforecast.physics.gaps import gap_setting
+    from memforecast.runtime.staging import StagedOutput
+    from memforecast.runtime.threads import set_threads
 
     path = text_file(tmp_path / "year_0.csv", header="z,m1,m2,chi1z,m1")
     errors = []
@@ -136,7 +136,7 @@ def test_a_windows_1252_file_gets_the_conversion_as_its_fix(tmp_path):
 
 def test_a_cache_variable_naming_a_file_is_refused_by_every_command_that_uses_the_cache(tmp_path, monkeypatch,
                                                                                         capsys):
-    from memforecast.resources import cache_dir
+    from memforecast.runtime.resources import cache_dir
 
     not_a_directory = tmp_path / "cache"
     not_a_directory.write_text("")
@@ -161,7 +161,7 @@ def test_a_cache_variable_naming_a_file_is_refused_by_every_command_that_uses_th
     ("seed", 1.5, r"seed 1.5: a seed is a whole number"),
 ])
 def test_run_forecasts_refuses_bad_run_values_as_input_errors(keyword, value, message):
-    from memforecast.forecast import run_forecasts
+    from memforecast.population.forecast import run_forecasts
 
     kwargs = {"years_list": [1], "n_universes": 5, "seed": 0, "n_orderings": 10, keyword: value}
     # no model or grid is touched: the values are refused first (a model list that would fail later is given)
@@ -170,7 +170,7 @@ def test_run_forecasts_refuses_bad_run_values_as_input_errors(keyword, value, me
 
 
 def test_run_forecasts_refuses_an_empty_model_list_and_takes_one_duration_as_a_number():
-    from memforecast.forecast import check_run_values, run_forecasts
+    from memforecast.population.forecast import check_run_values, run_forecasts
 
     with pytest.raises(InputError, match="no models to forecast"):
         run_forecasts([], None, [1], 5)

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from memforecast import noise
+from memforecast.physics import noise
 
 C = 299792458.0
 L = 2.5e9
@@ -104,7 +104,7 @@ def test_galactic_noise_raises_a_and_e_not_t():
 
 
 def test_common_tdi_factor_is_the_squared_modulus_of_the_complex_one():
-    from memforecast import response
+    from memforecast.physics import response
 
     f = np.geomspace(1e-5, 0.5, 400)
     for tdi in ("1.5", "2.0"):
@@ -168,7 +168,7 @@ FREQUENCIES = np.geomspace(2e-5, 2.4e-2, 37)  # below the first TDI 2.0 zero, 0.
 
 def test_independent_sky_average_is_the_tn_response():
     """The test's own average: <F+^2> -> 3/20 at low f (TN Eq. 39-40), and memforecast's table agrees."""
-    from memforecast import response
+    from memforecast.physics import response
 
     r = independent_sky_averaged_responses(FREQUENCIES)
     x = 2 * np.pi * FREQUENCIES * L / C
@@ -252,7 +252,7 @@ def test_projection_matches_a_simulated_isotropic_background():
     pytest.importorskip("pytdi")
     pytest.importorskip("healpy")
     pytest.importorskip("lisaorbits")
-    from memforecast import response, validation
+    from memforecast.physics import response, validation
 
     runs = tuple((band, dt, duration / 10.0, segment) for band, dt, duration, segment in validation.STOCHASTIC_RUNS)
     check = validation.stochastic_projection_check(response.constellation_at(0.0), runs=runs, seed=3)

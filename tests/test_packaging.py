@@ -9,7 +9,7 @@ import zipfile
 
 import pytest
 
-from memforecast import resources
+from memforecast.runtime import resources
 
 ROOT = os.path.normpath(os.path.join(os.path.dirname(__file__), ".."))
 has_data = pytest.mark.skipif(not os.path.isfile(os.path.join(ROOT, "grids", "default.parquet")),
@@ -65,7 +65,7 @@ def unpacked(wheel, tmp_path):
 def test_installed_wheel_finds_its_data_from_an_empty_directory(wheel, tmp_path):
     """Outside the source tree: the packaged grid and presets are found, with no third-party warning."""
     site, empty, env = unpacked(wheel, tmp_path)
-    code = ("import json, memforecast, memforecast.resources as r; from memforecast.catalogs import load_models; "
+    code = ("import json, memforecast, memforecast.runtime.resources as r; from memforecast.population.catalogs import load_models; "
             "from memforecast.grid.schema import read_grid; "
             "print(json.dumps({'package': memforecast.__file__, 'grid': r.default_grid_path(), "
             "'catalogs': r.default_catalog_root(), 'models': len(load_models()), "
@@ -82,7 +82,7 @@ def test_installed_wheel_finds_its_data_from_an_empty_directory(wheel, tmp_path)
     moved = tmp_path / "other.parquet"
     shutil.copyfile(found["grid"], moved)
     env_override = dict(env, MEMFORECAST_GRID=str(moved), MEMFORECAST_CATALOGS=str(empty))
-    override = subprocess.run([sys.executable, "-c", "import memforecast.resources as r; "
+    override = subprocess.run([sys.executable, "-c", "import memforecast.runtime.resources as r; "
                                "print(r.default_grid_path()); print(r.default_catalog_root())"],
                               cwd=empty, env=env_override, capture_output=True, text=True, timeout=120)
     assert override.stdout.split() == [str(moved), str(empty)]

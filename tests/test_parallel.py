@@ -4,7 +4,7 @@ import os
 
 import pytest
 
-from memforecast import executors, parallel
+from memforecast.runtime import executors, parallel
 
 
 def _square_and_pid(x):
@@ -47,7 +47,7 @@ def test_one_thread_keeps_every_job_in_this_process():
 
 
 def _bad_input(x):
-    from memforecast.catalogs.readers import CatalogueError
+    from memforecast.population.catalogs.readers import CatalogueError
 
     raise CatalogueError(f"year_{x:03d}.parquet: column 'z' is missing; name it with --columns")
 
@@ -55,7 +55,7 @@ def _bad_input(x):
 @pytest.mark.skipif(not parallel.can_fork(), reason="fork is used on Linux only")
 def test_bad_input_in_a_child_reaches_the_caller_as_the_same_error():
     """An InputError keeps its class and one-line message (the CLI prints it and exits 2)."""
-    from memforecast.catalogs.readers import CatalogueError
+    from memforecast.population.catalogs.readers import CatalogueError
 
     with pytest.raises(CatalogueError, match=r"^year_007.parquet: column 'z' is missing"):
         executors.run_all([(_square_and_pid, 1), (_bad_input, 7)], processes=2)

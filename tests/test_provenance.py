@@ -12,8 +12,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from memforecast import provenance
-from memforecast.provenance import SNR_RTOL, generic_x86_64_v3_environment, platform_fingerprint
+from memforecast.runtime import provenance
+from memforecast.runtime.provenance import SNR_RTOL, generic_x86_64_v3_environment, platform_fingerprint
 
 GENERIC_CACHE = os.path.join(tempfile.gettempdir(), "memforecast-numba-x86-64-v3")
 
@@ -43,7 +43,7 @@ def test_fingerprint_follows_the_cpu_environment_variables():
     """Under the emulated x86-64-v3 target numpy runs no AVX-512 loop, numba compiles without
     AVX-512 and OpenBLAS runs its Haswell kernels, and the fingerprint says so."""
     env = generic_environment()
-    code = "import json; from memforecast.provenance import platform_fingerprint as f; print(json.dumps(f()))"
+    code = "import json; from memforecast.runtime.provenance import platform_fingerprint as f; print(json.dumps(f()))"
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
     generic = json.loads(out.stdout)
     assert not any(n == "X86_V4" or n.startswith("AVX512") for n in generic["numpy_simd_enabled"])
@@ -72,7 +72,7 @@ def test_snr_lookups_on_a_generic_x86_64_v3_target_agree_within_the_contract(tmp
     target (numpy's and numba's other SIMD paths): SNRs within SNR_RTOL, the same NaNs and the
     same side of every cut."""
     from memforecast.grid.interp import default_grid_path
-    from memforecast.stats import STATISTICS
+    from memforecast.population.stats import STATISTICS
 
     if not os.path.isfile(default_grid_path()):
         pytest.skip("no shipped grid in this checkout")

@@ -9,7 +9,7 @@ import pytest
 
 from conftest import TINY_GRID_TOML
 
-from memforecast.catalogs import default_catalog_root
+from memforecast.population.catalogs import default_catalog_root
 from memforecast.cli import main
 from memforecast.errors import InputError
 from memforecast.grid import registry
@@ -221,7 +221,7 @@ def test_grids_with_other_q_axes_say_what_each_could_not_place(tiny_cache, catal
     """A grid with a shorter q axis keeps fewer events; the summary and systematics.json count, per grid,
     the events outside its axes, and the difference is exactly the first grid's events above the cut."""
     from memforecast.commands import run_systematics
-    from memforecast.systematics import differing_events, outside_grid
+    from memforecast.population.systematics import differing_events, outside_grid
 
     narrow = tmp_path / "narrow.toml"
     narrow.write_text(TINY.replace("q = [1.0, 4.0]", "q = [1.0, 2.0]"))

@@ -7,7 +7,7 @@ import os
 import numpy as np
 import pytest
 
-from memforecast import maps
+from memforecast.population import maps
 from memforecast.cli import main
 from memforecast.grid import load_grid
 from memforecast.report import tables
@@ -104,7 +104,7 @@ def test_grid_waterfall_agrees_with_the_direct_computation(grid):
 
 def test_report_on_a_reduced_configuration_writes_every_file_it_names(tmp_path, capsys):
     catalog = tmp_path / "cat"
-    from memforecast.catalogs import default_catalog_root
+    from memforecast.population.catalogs import default_catalog_root
     import shutil
 
     for name in ("heavy-short-sn", "light-short-nosn"):
@@ -128,7 +128,7 @@ def test_report_on_a_reduced_configuration_writes_every_file_it_names(tmp_path, 
                    "synthetic", load_grid().checksum[:12], "seed 0"):
         assert needle in text
     # what the presets are fitted to comes from the calibration record, not from words of the report's own
-    from memforecast.catalogs.synthetic import calibration_sentence
+    from memforecast.population.catalogs.synthetic import calibration_sentence
 
     assert f"**{calibration_sentence()}**" in text
 
@@ -152,7 +152,7 @@ def test_reference_binary_is_one_fact_read_by_cli_maps_and_report():
     import re
 
     from memforecast.cli import REFERENCE_POINT, create_parser
-    from memforecast.params import REFERENCE_BINARY
+    from memforecast.physics.params import REFERENCE_BINARY
     from memforecast.report.bundle import reference_description
 
     text = reference_description()
@@ -209,7 +209,7 @@ def test_the_index_forecast_command_redoes_the_report_forecast(tmp_path):
 
     import shutil
 
-    from memforecast.catalogs import default_catalog_root
+    from memforecast.population.catalogs import default_catalog_root
 
     catalog = tmp_path / "cat"
     shutil.copytree(os.path.join(default_catalog_root(), "heavy-delays-sn"), catalog / "heavy-delays-sn")
@@ -229,7 +229,7 @@ def test_the_index_forecast_command_redoes_the_report_forecast(tmp_path):
 def _one_model_catalog(tmp_path, name="heavy-delays-sn"):
     import shutil
 
-    from memforecast.catalogs import default_catalog_root
+    from memforecast.population.catalogs import default_catalog_root
 
     catalog = tmp_path / "cat"
     shutil.copytree(os.path.join(default_catalog_root(), name), catalog / name)
@@ -274,10 +274,10 @@ def test_a_bad_systematics_model_is_refused_before_any_work(tmp_path):
 
 
 def test_write_systematics_checks_its_figure_model_before_writing(tmp_path, grid):
-    from memforecast.catalogs import load_models
+    from memforecast.population.catalogs import load_models
     from memforecast.errors import InputError
     from memforecast.report.systematics_outputs import systematics_frame, write_systematics
-    from memforecast.systematics import run_systematics
+    from memforecast.population.systematics import run_systematics
 
     models = load_models(_one_model_catalog(tmp_path))
     srun = run_systematics(models, [grid, grid], ["a", "b"], [{}, {}], [1], 5)

@@ -7,7 +7,7 @@ import pytest
 
 from conftest import needs, require
 
-from memforecast import noise, response
+from memforecast.physics import noise, response
 from memforecast.constants import LISA_ARM_LENGTH_M, SPEED_OF_LIGHT
 
 SKIES = [(0.74, 0.29), (3.0, -1.2), (5.0, 0.8)]
@@ -120,9 +120,9 @@ def test_fast_response_agrees_with_lisagwresponse_and_pytdi(mass, sky, constella
     pytest.importorskip("pytdi")
     pytest.importorskip("lisagwresponse")
     pytest.importorskip("pyseobnr")
-    from memforecast import validation
-    from memforecast.params import Binary
-    from memforecast.snr import prepare_signal
+    from memforecast.physics import validation
+    from memforecast.physics.params import Binary
+    from memforecast.physics.snr import prepare_signal
 
     signal = prepare_signal("SEOBNRv5HM", 1.5, 0.4, 0.4, "all", "all")
     binary = Binary.from_equatorial(*sky, mass_msun=mass, q=1.5, chi1z=0.4, chi2z=0.4, distance_mpc=1e4,

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from conftest import needs
 
-from memforecast import snr as snr_module
+from memforecast.physics import snr as snr_module
 from memforecast.constants import LN10
-from memforecast.snr import compute_snr, frequency_grid, log10_bayes_factor
+from memforecast.physics.snr import compute_snr, frequency_grid, log10_bayes_factor
 
 #: The direct computation: SEOBNRv5HM (pyseobnr) and the constellation's orbits (lisaorbits).
 direct = needs("pyseobnr", "lisaorbits")
@@ -102,7 +102,7 @@ def test_source_frame_mass_is_redshifted(reference):
 
 @direct
 def test_ecliptic_and_equatorial_sky_agree(reference):
-    from memforecast.response import equatorial_to_ecliptic
+    from memforecast.physics.response import equatorial_to_ecliptic
 
     lam, beta = equatorial_to_ecliptic(reference["ra"], reference["dec"])
     eq = compute_snr(**reference)

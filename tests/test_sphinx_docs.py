@@ -75,7 +75,7 @@ def test_every_page_is_on_the_site_and_links_between_pages_resolve(site):
 
 def test_the_api_reference_documents_every_public_function_and_class(site):
     modules = _api_modules()
-    assert {"memforecast.snr", "memforecast.forecast", "memforecast.grid.interp", "memforecast.report"} <= set(modules)
+    assert {"memforecast.physics.snr", "memforecast.population.forecast", "memforecast.grid.interp", "memforecast.report"} <= set(modules)
     for name in modules:
         module = importlib.import_module(name)
         public = getattr(module, "__all__", None)
@@ -85,7 +85,7 @@ def test_the_api_reference_documents_every_public_function_and_class(site):
         page = _text(site / "api" / f"{name}.html")
         missing = [n for n in members if f'id="{name}.{n}"' not in page]
         assert not missing, f"{name}: no entry for {missing} (a public member without a docstring?)"
-    snr = html.unescape(re.sub(r"<[^>]+>", "", _text(site / "api" / "memforecast.snr.html")))
+    snr = html.unescape(re.sub(r"<[^>]+>", "", _text(site / "api" / "memforecast.physics.snr.html")))
     # compute_snr's numpydoc sections are rendered, not shown as raw text
     assert "compute_snr(mass_msun, q, chi1z" in snr and "Parameters" in snr and "-------" not in snr
 

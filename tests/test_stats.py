@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from memforecast import stats
-from memforecast.dispersion import DISPERSION_MODELS, dispersion_model
+from memforecast.population import stats
+from memforecast.physics.dispersion import DISPERSION_MODELS, dispersion_model
 from memforecast.errors import InputError
-from memforecast.universes import UniverseBatch
+from memforecast.population.universes import UniverseBatch
 
 
 def test_amplitude_precision_law_and_its_inverse():
@@ -97,7 +97,7 @@ def test_a_new_dispersion_model_is_one_class_with_an_sd():
     """Drawing, detection probability and thresholds follow from sd alone: a constant sd of 0.5 in log10 B."""
     from scipy.special import ndtr
 
-    from memforecast.dispersion import DispersionModel
+    from memforecast.physics.dispersion import DispersionModel
 
     class ConstantSpread(DispersionModel):
         name = "constant"

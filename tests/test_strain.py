@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from conftest import time_shift_overlap
-from memforecast import strain
+from memforecast.physics import strain
 
 
 
@@ -43,7 +43,7 @@ def test_polarization_rotation_preserves_power_and_composes():
 def test_edge_on_aligned_spin_has_no_cross_polarization():
     """Reflection symmetry of a non-precessing binary: hx = 0 in the orbital plane, any phi_ref."""
     pytest.importorskip("lalsimulation")
-    from memforecast.waveforms import phenom
+    from memforecast.physics.waveforms import phenom
 
     _, modes = phenom.raw_modes(2.0, 0.3, -0.1, 0.022, 0.5)
     for phi in (0.0, 0.9, -2.2):
@@ -87,7 +87,7 @@ def test_mode_sum_reproduces_pyseobnr_polarizations(iota, phi):
 def test_mode_sum_reproduces_lalsimulation_polarizations(iota, phi):
     ls = pytest.importorskip("lalsimulation")
     lal = pytest.importorskip("lal")
-    from memforecast.waveforms import phenom
+    from memforecast.physics.waveforms import phenom
 
     mass = 100.0
     m_s = mass * lal.MTSUN_SI
@@ -110,7 +110,7 @@ def test_mode_sum_reproduces_lalsimulation_polarizations(iota, phi):
 def test_wrong_convention_would_be_caught():
     """The overlap test is sensitive: the azimuth phi instead of pi/2 - phi drops it well below 0.9999."""
     pytest.importorskip("lalsimulation")
-    from memforecast.waveforms import phenom
+    from memforecast.physics.waveforms import phenom
 
     _, modes = phenom.raw_modes(2.0, 0.3, -0.1, 0.022, 0.5)
     hp, _ = strain.polarizations(modes, 1.0, 1.0)

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 from scipy import stats as sps
 
-from memforecast.catalogs.readers import Catalogue, PopulationModel
+from memforecast.population.catalogs.readers import Catalogue, PopulationModel
 from memforecast.constants import YEAR_S
 from memforecast.grid import load_grid
-from memforecast import universes
-from memforecast.universes import (UNIVERSE_BATCH, draw_extrinsic, draw_extrinsic_slice, draw_file_sets, grouped_draws,
-                                   prepare_population, simulate)
+from memforecast.population import universes
+from memforecast.population.universes import (UNIVERSE_BATCH, draw_extrinsic, draw_extrinsic_slice,
+                                              draw_file_sets, grouped_draws, prepare_population, simulate)
 
 
 def hand_model(n_files=6, events_per_file=4, name="hand"):
@@ -91,7 +91,7 @@ def test_events_outside_the_grid_are_dropped_and_counted(grid):
     # the detector-frame mass and luminosity distance of the kept events
     kept = model.years[1]
     np.testing.assert_allclose(pop.mass_msun, (kept.m1 + kept.m2) * (1 + kept.z))
-    from memforecast.params import distance_from_redshift
+    from memforecast.physics.params import distance_from_redshift
     np.testing.assert_allclose(pop.distance_mpc, distance_from_redshift(kept.z), rtol=1e-7)
 
 
@@ -170,7 +170,7 @@ def test_distance_table_matches_a_precise_integral_and_astropy():
     (spline error), and against astropy's luminosity_distance (its quad tolerance)."""
     from scipy.integrate import quad
     from astropy.cosmology import Planck15
-    from memforecast.params import distance_from_redshift, distance_from_redshift_table
+    from memforecast.physics.params import distance_from_redshift, distance_from_redshift_table
 
     rng = np.random.default_rng(2)
     z = np.concatenate([10 ** rng.uniform(-4, 2, 40), [0.0, 1e-6, 99.9, 150.0]])
@@ -190,7 +190,7 @@ def test_distance_nodes_cache_round_trips_and_refuses_a_damaged_file(tmp_path, m
     """The cached comoving distances are astropy's, bit for bit; a damaged cache file is recomputed."""
     import glob
 
-    from memforecast import params
+    from memforecast.physics import params
 
     monkeypatch.setenv("MEMFORECAST_CACHE", str(tmp_path))
     computed = params.comoving_distance_nodes(use_cache=False)
@@ -213,7 +213,7 @@ def test_distance_table_evaluates_scipys_spline_bit_for_bit(tmp_path, monkeypatc
     (nodes, edges and 10^5 random redshifts), so a forecast needs no scipy import."""
     from scipy.interpolate import CubicSpline
 
-    from memforecast import params
+    from memforecast.physics import params
 
     monkeypatch.setenv("MEMFORECAST_CACHE", str(tmp_path))
     params._spline.cache_clear()   # the coefficients this test computes, not a table made earlier in the process

@@ -7,8 +7,8 @@ import pytest
 
 from conftest import needs
 
-from memforecast import waveforms
-from memforecast.waveforms import generate_modes, segment, surrogate
+from memforecast.physics import waveforms
+from memforecast.physics.waveforms import generate_modes, segment, surrogate
 
 #: Comparisons and conventions of the two installed backends (SEOBNRv5HM: pyseobnr; IMRPhenomTHM: lalsimulation).
 both_backends = needs("pyseobnr", "lalsimulation")
@@ -83,7 +83,7 @@ def test_seobnr_modes_are_lal_modes():
                   phi_ref=0.0, f22_start=omega / (math.pi * m_s), f_ref=omega / (math.pi * m_s), deltaT=0.5 * m_s,
                   approximant="SEOBNRv5HM", ModeArray=[(2, 2), (2, 1), (3, 3), (3, 2), (4, 4), (4, 3)])
     _, lal_modes = GenerateWaveform(params).generate_td_modes()
-    from memforecast.waveforms import seobnr
+    from memforecast.physics.waveforms import seobnr
 
     _, ours = seobnr.raw_modes(1.5, 0.4, 0.4, omega, 0.5)
     scale = mass * lal.MRSUN_SI / (distance * 1e6 * lal.PC_SI)

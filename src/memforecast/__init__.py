@@ -22,7 +22,8 @@ names below are imported on first use.
 
 import logging
 
-from . import resources as _resources
+from .runtime import moved as _moved
+from .runtime import resources as _resources
 
 __version__ = "0.1.0"
 
@@ -30,12 +31,14 @@ logging.getLogger(__name__).addHandler(logging.NullHandler())
 # before any module imports numba: its cache of our kernels goes to the user's cache directory
 # where the package directory is read-only (resources.configure_numba_cache)
 _resources.configure_numba_cache()
+# the flat module names of 0.1 (memforecast.snr, ...) still import, with a DeprecationWarning
+_moved.install()
 
 #: The top-level API: name -> (module, attribute), imported on first use (PEP 562), so that
 #: ``import memforecast`` stays light.
 _API = {
-    "compute_snr": ("memforecast.snr", "compute_snr"),
-    "SNRResult": ("memforecast.snr", "SNRResult"),
+    "compute_snr": ("memforecast.physics.snr", "compute_snr"),
+    "SNRResult": ("memforecast.physics.snr", "SNRResult"),
     "load_grid": ("memforecast.commands", "load_grid"),
     "resolve_grid": ("memforecast.commands", "resolve_grid"),
     "GridChoice": ("memforecast.commands", "GridChoice"),
@@ -51,8 +54,8 @@ _API = {
     "Accuracy": ("memforecast.commands", "Accuracy"),
     "snr_from_grid": ("memforecast.commands", "snr_from_grid"),
     "GridSNR": ("memforecast.commands", "GridSNR"),
-    "load_models": ("memforecast.catalogs", "load_models"),
-    "PopulationModel": ("memforecast.catalogs", "PopulationModel"),
+    "load_models": ("memforecast.population.catalogs", "load_models"),
+    "PopulationModel": ("memforecast.population.catalogs", "PopulationModel"),
     "run_forecasts": ("memforecast.commands", "run_forecasts"),
     "Forecast": ("memforecast.commands", "Forecast"),
     "run_systematics": ("memforecast.commands", "run_systematics"),
@@ -73,8 +76,8 @@ _API = {
     "Compilation": ("memforecast.commands", "Compilation"),
     "run_report": ("memforecast.commands", "run_report"),
     "Report": ("memforecast.commands", "Report"),
-    "fisher_matrix": ("memforecast.fisher", "fisher_matrix"),
-    "FisherResult": ("memforecast.fisher", "FisherResult"),
+    "fisher_matrix": ("memforecast.physics.fisher", "fisher_matrix"),
+    "FisherResult": ("memforecast.physics.fisher", "FisherResult"),
     "InputError": ("memforecast.errors", "InputError"),
 }
 
@@ -87,6 +90,13 @@ def __getattr__(name):
         value = getattr(importlib.import_module(module), attribute)
         globals()[name] = value
         return value
+    if name in _moved.MOVED:  # memforecast.snr after a bare `import memforecast`: the moved module, warned
+        import importlib
+
+        new = _moved.new_name(f"{__name__}.{name}")
+        _moved.warn(f"{__name__}.{name}", new)
+        globals()[name] = importlib.import_module(new)  # warned once
+        return globals()[name]
     raise AttributeError(f"module 'memforecast' has no attribute {name!r}")
 
 

@@ -4,7 +4,7 @@ The only package that parses arguments or prints.  ``main(argv)`` returns the
 exit status, so it can be tested directly (gwpy's ``create_parser`` + ``main``
 pattern).  Each command's parser and the mapping of its arguments onto
 :mod:`memforecast.commands` sit together in one module of this package
-(docs/design.md §2.21); what they share is in :mod:`memforecast.cli.common`.
+(docs/design.md §2.26); what they share is in :mod:`memforecast.cli.common`.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ import warnings
 
 from .. import __version__
 from ..errors import InputError, MemforecastWarning, name_parameters, named_parameters
-from ..staging import INTERRUPTED_STATUS
+from ..runtime.staging import INTERRUPTED_STATUS
 from .catalogs import _add_synth_catalogs_parser
 from .common import (BINARY_FLAGS, BINARY_SKY_FLAGS, PARAMETER_FLAGS, PHYSICS_FLAGS, PHYSICS_OPTIONS,  # noqa: F401
                      REFERENCE_POINT, CliError, _command_exits, _command_name, _interrupted_state, _print_warning,
@@ -77,7 +77,7 @@ def main(argv=None):
             show_warning(message, category, filename, lineno, file, line)
 
     warnings.showwarning = show_package_warning
-    from .. import parallel, staging
+    from ..runtime import parallel, staging
 
     def report_interrupt():
         print(f"memforecast {_command_name(args)}: interrupted; {_interrupted_state(args)}", file=sys.stderr,

@@ -7,11 +7,11 @@ from .common import CliError, _check_seed, _staged
 
 
 def _add_synth_catalogs_parser(subparsers):
-    from ..catalogs.synthetic import DEFAULT_YEARS, calibration_sentence
+    from ..population.catalogs.synthetic import DEFAULT_YEARS, calibration_sentence
 
     p = subparsers.add_parser(
         "synth-catalogs", help="write the synthetic population presets' 1-year catalogue files",
-        description="Draw the synthetic presets {light,heavy}-{short,delays}-{sn,nosn} (memforecast.catalogs."
+        description="Draw the synthetic presets {light,heavy}-{short,delays}-{sn,nosn} (memforecast.population.catalogs."
                     "synthetic) as 1-year Parquet files, one directory per model. The defaults regenerate the "
                     "shipped catalogs/ (bit for bit on an AVX-512 CPU, within 1e-14 relative on others; "
                     "docs/reproducibility.md). " + calibration_sentence(),

@@ -7,9 +7,10 @@ import sys
 
 from ..commands.snr import PHYSICS_DEFAULTS
 from ..errors import InputError
-from ..noise import DEFAULT_GALACTIC_CONVENTION, DEFAULT_NOISE_BUDGET, GALACTIC_CONVENTIONS, NOISE_BUDGETS
-from ..params import REFERENCE_BINARY
-from ..waveforms import DEFAULT_MODEL
+from ..physics.noise import (DEFAULT_GALACTIC_CONVENTION, DEFAULT_NOISE_BUDGET, GALACTIC_CONVENTIONS,
+                             NOISE_BUDGETS)
+from ..physics.params import REFERENCE_BINARY
+from ..physics.waveforms import DEFAULT_MODEL
 
 
 class CliError(InputError):
@@ -25,7 +26,7 @@ PARAMETER_FLAGS = {"threads": "--threads", "out": "--out", "catalog": "--catalog
                    "strict": "--strict", "gaps": "--gaps", "duty_cycle": "--duty-cycle", "y_axis": "--y",
                    "n_events": "--events", "n_universes": "--universes", "fix": "--fix", "f_start_hz": "--f-start",
                    "resume": "--resume", "replace": "--replace",
-                   # the binary (keywords of memforecast.snr.compute_snr and memforecast.params)
+                   # the binary (keywords of memforecast.physics.snr.compute_snr and memforecast.physics.params)
                    "mass_msun": "--mass", "q": "--q", "chi1z": "--chi1", "chi2z": "--chi2", "distance_mpc": "--distance",
                    "inclination": "--inclination", "phase": "--phase", "psi": "--psi", "t_c": "--tc",
                    "ra": "--ra", "dec": "--dec", "ecliptic_longitude": "--lambda", "ecliptic_latitude": "--beta",
@@ -35,7 +36,7 @@ PARAMETER_FLAGS = {"threads": "--threads", "out": "--out", "catalog": "--catalog
                    "store=False": "--no-store",
                    # the runs of universes (memforecast.commands.forecast.check_run_bounds, check_run_size)
                    "universes": "--universes", "years": "--years"}
-#: Keyword (of :func:`memforecast.snr.compute_snr` and :mod:`memforecast.params`) of each binary flag.
+#: Keyword (of :func:`memforecast.physics.snr.compute_snr` and :mod:`memforecast.physics.params`) of each binary flag.
 BINARY_FLAGS = {key: PARAMETER_FLAGS[key] for key in ("mass_msun", "q", "chi1z", "chi2z", "distance_mpc", "inclination",
                                                       "phase", "psi", "t_c")}
 #: Physics options of ``snr`` and ``bf-noise`` (attribute, flag, default of the direct computation), from
@@ -58,7 +59,7 @@ def _dest(flag):
     return flag.lstrip("-").replace("-", "_")
 
 
-#: The paper's reference binary (:data:`memforecast.params.REFERENCE_BINARY`) under the options' attribute names.
+#: The paper's reference binary (:data:`memforecast.physics.params.REFERENCE_BINARY`) under the options' attribute names.
 REFERENCE_POINT = {_dest(flag): REFERENCE_BINARY[key] for key, flag in BINARY_SKY_FLAGS.items()}
 
 
@@ -113,15 +114,15 @@ def _add_noise_budget_arguments(p):
 
 
 def _instrument_from_options(options):
-    """The :class:`memforecast.noise.InstrumentNoise` of the noise options given (:data:`NOISE_OPTIONS`)."""
+    """The :class:`memforecast.physics.noise.InstrumentNoise` of the noise options given (:data:`NOISE_OPTIONS`)."""
     from ..commands.snr import instrument_from_options
 
     return instrument_from_options(options)
 
 
 def _executor_from_args(args):
-    """The executor of ``--workers``, ``--threads`` and ``--scheduler`` (:func:`memforecast.executors.make_executor`)."""
-    from ..executors import make_executor
+    """The executor of ``--workers``, ``--threads`` and ``--scheduler`` (:func:`memforecast.runtime.executors.make_executor`)."""
+    from ..runtime.executors import make_executor
 
     return make_executor(workers=getattr(args, "workers", None), threads=getattr(args, "threads", None),
                          scheduler=getattr(args, "scheduler", None))
@@ -130,10 +131,10 @@ def _executor_from_args(args):
 def _binary_from_args(args):
     """The binary's checked parameters (:data:`BINARY_FLAGS` keywords) and its sky position, as keyword arguments.
 
-    One check for every command: :func:`memforecast.params.check_parameters`, the rules of
-    :class:`~memforecast.params.Binary`, with messages naming the flag.
+    One check for every command: :func:`memforecast.physics.params.check_parameters`, the rules of
+    :class:`~memforecast.physics.params.Binary`, with messages naming the flag.
     """
-    from ..params import check_parameters
+    from ..physics.params import check_parameters
 
     values = {key: getattr(args, _dest(flag)) for key, flag in BINARY_FLAGS.items()}
     check_parameters(values, flags=BINARY_FLAGS)
@@ -159,7 +160,7 @@ def _physics_options(args):
 
 
 def _check_seed(args, flag="--seed"):
-    from ..params import check_seed
+    from ..physics.params import check_seed
 
     try:
         check_seed(args.seed, flag)
@@ -207,7 +208,7 @@ def _watch_compilation():
     """
     if not _command_exits or getattr(_command_exits[-1], "watching", False):
         return
-    from ..forecast import compile_notice
+    from ..population.forecast import compile_notice
     from ..grid.jit import on_first_compile
 
     def say():
@@ -266,8 +267,8 @@ def _interrupted_state(args):
 
 
 def _staged(args, command=None, mode="replace"):
-    """The command's :class:`~memforecast.staging.StagedOutput` for ``--out`` (checked now, before any work)."""
-    from ..staging import StagedOutput
+    """The command's :class:`~memforecast.runtime.staging.StagedOutput` for ``--out`` (checked now, before any work)."""
+    from ..runtime.staging import StagedOutput
 
     args.stage = StagedOutput(args.out, command or args.command, mode)
     return args.stage

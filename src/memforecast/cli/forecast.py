@@ -40,7 +40,7 @@ def _add_forecast_parser(subparsers):
 
 def _print_population_summary(run, models):
     """What validation and the grid's range did to each model's events: drops, swaps, paths not read."""
-    from ..catalogs import describe_skipped
+    from ..population.catalogs import describe_skipped
 
     if getattr(models, "skipped", None):
         print(f"{models.root}: not read: {describe_skipped(models.skipped)}")

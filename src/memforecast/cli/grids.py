@@ -7,7 +7,7 @@ import sys
 
 from ..commands.snr import NOISE_OPTIONS
 from ..errors import InputError
-from ..waveforms import DEFAULT_MODEL
+from ..physics.waveforms import DEFAULT_MODEL
 from .common import (CliError, _add_galactic_convention_argument, _add_noise_budget_arguments, _executor_from_args,
                      _grid_bar, _resolve_grid)
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..waveforms import DEFAULT_MODEL
+from ..physics.waveforms import DEFAULT_MODEL
 from .common import BINARY_SKY_FLAGS, REFERENCE_POINT, CliError, _dest, _resolve_grid, _staged
 
 
@@ -44,8 +44,8 @@ def _add_waterfall_parser(subparsers):
 
 
 def _waterfall_fixed(args):
-    """The parameters given off the map's axes, checked as every binary is (:func:`memforecast.params.check_parameters`)."""
-    from ..params import check_parameters
+    """The parameters given off the map's axes, checked as every binary is (:func:`memforecast.physics.params.check_parameters`)."""
+    from ..physics.params import check_parameters
 
     fixed = {"t_c": args.tc}
     for key, flag in BINARY_SKY_FLAGS.items():

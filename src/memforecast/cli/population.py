@@ -53,8 +53,8 @@ def _population_inputs(args):
     -------
     root, columns, models, grid
     """
-    from ..catalogs import default_catalog_root, load_models, parse_column_map
-    from ..forecast import check_durations, shared_file_warnings
+    from ..population.catalogs import default_catalog_root, load_models, parse_column_map
+    from ..population.forecast import check_durations, shared_file_warnings
     from ..grid import set_threads
 
     _check_population_values(args)
@@ -112,8 +112,8 @@ LONG_RUN_SECONDS = 60.0
 
 
 def _gap_setting(args):
-    """The :class:`memforecast.gaps.GapSetting` of ``--gaps`` / ``--duty-cycle`` (None: no gaps)."""
-    from ..gaps import gap_setting
+    """The :class:`memforecast.physics.gaps.GapSetting` of ``--gaps`` / ``--duty-cycle`` (None: no gaps)."""
+    from ..physics.gaps import gap_setting
 
     if not hasattr(args, "gap_setting"):
         args.gap_setting = gap_setting(getattr(args, "gaps", None), getattr(args, "duty_cycle", None))

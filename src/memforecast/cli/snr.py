@@ -1,5 +1,5 @@
 """``memforecast snr``: one binary's SNRs, computed directly or looked up in a grid
-(:func:`memforecast.snr.compute_snr`, :func:`memforecast.commands.snr_from_grid`)."""
+(:func:`memforecast.physics.snr.compute_snr`, :func:`memforecast.commands.snr_from_grid`)."""
 
 from __future__ import annotations
 
@@ -28,7 +28,7 @@ def _add_snr_parser(subparsers):
 
 
 def _run_snr(args):
-    from ..snr import compute_snr
+    from ..physics.snr import compute_snr
 
     values, sky = _binary_from_args(args)
     if args.grid is not None:
@@ -57,9 +57,9 @@ def _run_snr(args):
 
 def _check_physics_values(args):
     """The physics options given, checked as the direct computation checks them (before a grid is read)."""
-    from ..memory import MEMORY_TERM_SETS
-    from ..noise import TDI_GENERATIONS
-    from ..waveforms import model_modes
+    from ..physics.memory import MEMORY_TERM_SETS
+    from ..physics.noise import TDI_GENERATIONS
+    from ..physics.waveforms import model_modes
 
     options = _physics_options(args)
     model_modes(options["waveform"], options["modes"])  # unknown model or mode selection: InputError

@@ -68,7 +68,7 @@ def _add_bf_noise_parser(subparsers):
 def _run_bf_noise(args):
     from tqdm import tqdm
 
-    from ..bfnoise import DEFAULT_SNR_MEM_SERIES, MIN_REALISATIONS
+    from ..physics.bfnoise import DEFAULT_SNR_MEM_SERIES, MIN_REALISATIONS
     from ..commands import run_noise_study
 
     values, sky = _binary_from_args(args)
@@ -109,7 +109,7 @@ def _run_bf_noise(args):
 
 
 def _add_fisher_parser(subparsers):
-    from ..params import FISHER_PARAMETERS as PARAMETERS
+    from ..physics.params import FISHER_PARAMETERS as PARAMETERS
 
     p = subparsers.add_parser(
         "fisher", help="Fisher matrix of one binary: memory-amplitude precision delta_gamma and correlations",

@@ -7,7 +7,7 @@ import json
 import os
 from dataclasses import dataclass
 
-from ..waveforms import DEFAULT_MODEL
+from ..physics.waveforms import DEFAULT_MODEL
 
 
 @dataclass
@@ -16,7 +16,7 @@ class NoiseStudyResult:
 
     Attributes
     ----------
-    study : memforecast.bfnoise.NoiseStudy
+    study : memforecast.physics.bfnoise.NoiseStudy
     title : str
         What the figure's title says of the binary and the run.
     """
@@ -65,32 +65,32 @@ def run_noise_study(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase
 
     ``realisations`` Gaussian noise realisations at each distance of a series give the mean and spread of
     Delta log10 L against SNR_mem, the memory-free data's false detections, and their fits
-    (:func:`memforecast.bfnoise.run_noise_study`; docs/physics.md §9).
+    (:func:`memforecast.physics.bfnoise.run_noise_study`; docs/physics.md §9).
 
     Parameters
     ----------
     mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi, ra, dec, ecliptic_longitude, ecliptic_latitude, t_c
-        The binary, as :func:`memforecast.snr.compute_snr` takes it.
+        The binary, as :func:`memforecast.physics.snr.compute_snr` takes it.
     realisations : int
         Noise realisations per distance (>= 10).
     seed : int
     distances_mpc : sequence of float, optional
         The distance series [Mpc] (default: the distances of SNR_mem in
-        :data:`memforecast.bfnoise.DEFAULT_SNR_MEM_SERIES`).
+        :data:`memforecast.physics.bfnoise.DEFAULT_SNR_MEM_SERIES`).
     model, modes, memory_terms, mass_frame, n_cycles, f_start_hz
-        Waveform options (:func:`memforecast.snr.binary_signal`).
+        Waveform options (:func:`memforecast.physics.snr.binary_signal`).
     galactic, observation_years, galactic_convention, noise_budget
-        Noise options (:func:`memforecast.snr.channel_signals`).
+        Noise options (:func:`memforecast.physics.snr.channel_signals`).
     progress : callable, optional
         ``progress(n)`` after each distance.
-    executor : memforecast.executors.Executor, optional
+    executor : memforecast.runtime.executors.Executor, optional
 
     Returns
     -------
     NoiseStudyResult
     """
-    from ..bfnoise import run_noise_study as noise_study
-    from ..snr import binary_signal, channel_signals
+    from ..physics.bfnoise import run_noise_study as noise_study
+    from ..physics.snr import binary_signal, channel_signals
 
     binary, signal, _ = binary_signal(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi, ra=ra,
                                       dec=dec, ecliptic_longitude=ecliptic_longitude,

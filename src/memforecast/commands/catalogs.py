@@ -12,7 +12,7 @@ class SyntheticCatalogs:
 
     Attributes
     ----------
-    presets : tuple of memforecast.catalogs.synthetic.PopulationPreset
+    presets : tuple of memforecast.population.catalogs.synthetic.PopulationPreset
     years : int
         One-year files per preset.
     seed : int
@@ -24,7 +24,7 @@ class SyntheticCatalogs:
 
     @property
     def table(self):
-        """One row per preset: its parameters (:class:`~memforecast.catalogs.synthetic.PopulationPreset`)."""
+        """One row per preset: its parameters (:class:`~memforecast.population.catalogs.synthetic.PopulationPreset`)."""
         import pandas as pd
 
         return pd.DataFrame([asdict(p) for p in self.presets])
@@ -33,9 +33,9 @@ class SyntheticCatalogs:
         """Draw and write ``out_dir/<preset>/`` with :attr:`years` one-year Parquet files each; return the paths.
 
         ``recorded_out`` is the directory each file's command records (default ``out_dir``;
-        :func:`memforecast.catalogs.synthetic.write_preset`).
+        :func:`memforecast.population.catalogs.synthetic.write_preset`).
         """
-        from ..catalogs.synthetic import write_preset
+        from ..population.catalogs.synthetic import write_preset
 
         return [path for preset in self.presets
                 for path in write_preset(preset, out_dir, self.years, self.seed, recorded_out=recorded_out)]
@@ -48,8 +48,8 @@ class SyntheticCatalogs:
 def run_synth_catalogs(names=None, years=None, seed=None):
     """The synthetic presets ``{light,heavy}-{short,delays}-{sn,nosn}`` to draw as one-year catalogue files.
 
-    The defaults regenerate the shipped catalogs/ (:data:`memforecast.catalogs.synthetic.DEFAULT_YEARS`
-    files per preset, seed :data:`~memforecast.catalogs.synthetic.DEFAULT_SEED`).
+    The defaults regenerate the shipped catalogs/ (:data:`memforecast.population.catalogs.synthetic.DEFAULT_YEARS`
+    files per preset, seed :data:`~memforecast.population.catalogs.synthetic.DEFAULT_SEED`).
 
     >>> cats = mf.run_synth_catalogs(["heavy-short-sn"], years=4)
     >>> cats.table, cats.write("my-catalogs/")
@@ -57,7 +57,7 @@ def run_synth_catalogs(names=None, years=None, seed=None):
     Parameters
     ----------
     names : sequence of str, optional
-        Presets (:data:`memforecast.catalogs.synthetic.PRESETS`; default all eight).
+        Presets (:data:`memforecast.population.catalogs.synthetic.PRESETS`; default all eight).
     years : int, optional
         One-year files per preset (>= 1).
     seed : int, optional
@@ -71,9 +71,9 @@ def run_synth_catalogs(names=None, years=None, seed=None):
     memforecast.errors.InputError
         For an unknown preset, a number of years below 1 or a bad seed.
     """
-    from ..catalogs.synthetic import DEFAULT_SEED, DEFAULT_YEARS, PRESETS
+    from ..population.catalogs.synthetic import DEFAULT_SEED, DEFAULT_YEARS, PRESETS
     from ..errors import InputError, whole_number
-    from ..params import check_seed
+    from ..physics.params import check_seed
 
     names = list(PRESETS) if names is None else list(names)
     unknown = [n for n in names if n not in PRESETS]

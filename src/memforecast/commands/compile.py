@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 #: What a forecast imports besides the kernels: imported once, so that their byte code is written and read once.
-FORECAST_IMPORTS = ("memforecast.catalogs", "memforecast.report.outputs", "memforecast.report.figures", "pandas",
+FORECAST_IMPORTS = ("memforecast.population.catalogs", "memforecast.report.outputs", "memforecast.report.figures", "pandas",
                     "pyarrow.parquet", "matplotlib.backends.backend_agg", "matplotlib.backends.backend_pdf")
 
 
@@ -20,7 +20,7 @@ class Compilation:
         Of the compilation and the imports (the grid given already loaded).
     cache_path : str or None
         numba's cache directory; ``None``: beside the package's modules
-        (:func:`memforecast.resources.numba_cache_location`).
+        (:func:`memforecast.runtime.resources.numba_cache_location`).
     cache_reason : str
         Why that directory.
     """
@@ -42,7 +42,7 @@ class Compilation:
 
 def run_compile(grid="default"):
     """Compile (or load from numba's cache) every kernel of forecasts and reports, build matplotlib's font list,
-    and import what a forecast imports (:func:`memforecast.forecast.compile_kernels`).
+    and import what a forecast imports (:func:`memforecast.population.forecast.compile_kernels`).
 
     Parameters
     ----------
@@ -57,8 +57,8 @@ def run_compile(grid="default"):
     import importlib
     import time
 
-    from ..forecast import compile_kernels
-    from ..resources import numba_cache_location
+    from ..population.forecast import compile_kernels
+    from ..runtime.resources import numba_cache_location
     from .grids import load_grid
 
     start = time.perf_counter()

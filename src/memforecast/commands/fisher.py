@@ -7,7 +7,7 @@ import json
 import os
 from dataclasses import dataclass
 
-from ..waveforms import DEFAULT_MODEL, PAPER_N_CYCLES
+from ..physics.waveforms import DEFAULT_MODEL, PAPER_N_CYCLES
 
 
 @dataclass
@@ -16,10 +16,10 @@ class Fisher:
 
     Attributes
     ----------
-    result : memforecast.fisher.FisherResult
+    result : memforecast.physics.fisher.FisherResult
         The matrices, errors, correlations and SNRs.
     delta_gamma_law : float
-        ``2.5 SNR_mem^-1.1`` (:func:`memforecast.stats.amplitude_precision`), the paper's law at this SNR_mem.
+        ``2.5 SNR_mem^-1.1`` (:func:`memforecast.population.stats.amplitude_precision`), the paper's law at this SNR_mem.
     """
 
     result: object
@@ -38,7 +38,7 @@ class Fisher:
                              "gamma_correlation": [correlations.get(p, float("nan")) for p in r.parameters]})
 
     def to_dict(self):
-        """:meth:`memforecast.fisher.FisherResult.to_dict` with ``delta_gamma_law`` (what ``memforecast fisher
+        """:meth:`memforecast.physics.fisher.FisherResult.to_dict` with ``delta_gamma_law`` (what ``memforecast fisher
         --json`` prints)."""
         return {**self.result.to_dict(), "delta_gamma_law": self.delta_gamma_law}
 
@@ -83,16 +83,16 @@ def run_fisher(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi
     Parameters
     ----------
     mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi, ra, dec, ecliptic_longitude, ecliptic_latitude, t_c
-        The binary, as :func:`memforecast.snr.compute_snr` takes it (give ``ra``, ``dec`` or the ecliptic pair).
+        The binary, as :func:`memforecast.physics.snr.compute_snr` takes it (give ``ra``, ``dec`` or the ecliptic pair).
     fix : sequence of str
-        Parameters held known (names of :data:`memforecast.params.FISHER_PARAMETERS`).
+        Parameters held known (names of :data:`memforecast.physics.params.FISHER_PARAMETERS`).
     memory : bool
         With the memory in the model (``gamma`` a parameter); ``False`` for the oscillatory signal alone.
     model, modes, memory_terms, mass_frame, n_cycles
-        Waveform options (:func:`memforecast.snr.binary_signal`); the segment is always the paper's
+        Waveform options (:func:`memforecast.physics.snr.binary_signal`); the segment is always the paper's
         ``n_cycles`` cycles before the peak (docs/fisher.md).
     galactic, observation_years, galactic_convention, noise_budget
-        Noise options (:func:`memforecast.snr.channel_signals`).
+        Noise options (:func:`memforecast.physics.snr.channel_signals`).
 
     Returns
     -------
@@ -102,10 +102,10 @@ def run_fisher(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi
     ------
     memforecast.errors.InputError
         For bad parameters, a pole of the inclination or sky with that angle free, or a singular or
-        ill-conditioned matrix (:func:`memforecast.fisher.fisher_matrix`).
+        ill-conditioned matrix (:func:`memforecast.physics.fisher.fisher_matrix`).
     """
-    from ..fisher import fisher_matrix
-    from ..stats import amplitude_precision
+    from ..physics.fisher import fisher_matrix
+    from ..population.stats import amplitude_precision
 
     result = fisher_matrix(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi, ra=ra, dec=dec,
                            ecliptic_longitude=ecliptic_longitude, ecliptic_latitude=ecliptic_latitude, t_c=t_c,

@@ -1,7 +1,7 @@
 """Population forecasts and the systematics table: what ``memforecast forecast`` runs (docs/design.md §4).
 
 :func:`run_forecasts` reads the models and the grid it is given by name (or takes them loaded),
-runs the universes (:func:`memforecast.forecast.run_forecasts`) and returns a :class:`Forecast`:
+runs the universes (:func:`memforecast.population.forecast.run_forecasts`) and returns a :class:`Forecast`:
 its tables as pandas DataFrames, its figures as matplotlib Figures, and :meth:`Forecast.write`,
 which writes exactly the files of ``memforecast forecast --out DIR``.  :func:`run_systematics`
 does the same for several grids on the same universes.
@@ -11,14 +11,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from ..stats import N_ORDERINGS
-from ..universes import DEFAULT_UNIVERSES
+from ..population.stats import N_ORDERINGS
+from ..population.universes import DEFAULT_UNIVERSES
 
 
 def _population(models, catalog, names, columns, strict, years, gaps, duty_cycle):
     """What a run forecasts, checked before any work: ``(models, catalogue root, sorted durations, gap setting)``."""
-    from ..catalogs import default_catalog_root, load_models
-    from ..forecast import check_durations
+    from ..population.catalogs import default_catalog_root, load_models
+    from ..population.forecast import check_durations
 
     setting = _gap_setting(gaps, duty_cycle)
     if models is not None:
@@ -55,12 +55,12 @@ def check_run_bounds(universes, years):
 
 
 def check_run_size(models, years, universes, n_grids=1):
-    """What a run will cost (:func:`memforecast.forecast.run_cost`), refused when its memory estimate passes
+    """What a run will cost (:func:`memforecast.population.forecast.run_cost`), refused when its memory estimate passes
     the available memory.
 
     Parameters
     ----------
-    models : sequence of memforecast.catalogs.Model
+    models : sequence of memforecast.population.catalogs.Model
         The models the run forecasts.
     years : sequence of int
         Its durations.
@@ -72,7 +72,7 @@ def check_run_size(models, years, universes, n_grids=1):
     Returns
     -------
     cost : dict
-        :func:`memforecast.forecast.run_cost` (``draws``, ``memory_bytes``, ``seconds``).
+        :func:`memforecast.population.forecast.run_cost` (``draws``, ``memory_bytes``, ``seconds``).
     size : str
         The run's size in words (``"3.1e+06 event draws over 8 model(s) x 1 duration(s) x 1000 universes"``).
 
@@ -82,7 +82,7 @@ def check_run_size(models, years, universes, n_grids=1):
         The memory estimate passes the available memory; the message says how many ``universes`` fit.
     """
     from ..errors import InputError
-    from ..forecast import available_memory_bytes, run_cost
+    from ..population.forecast import available_memory_bytes, run_cost
 
     cost = run_cost(models, years, universes, n_grids)
     available = available_memory_bytes()
@@ -98,7 +98,7 @@ def check_run_size(models, years, universes, n_grids=1):
 
 def _universes_within(n_universes, memory_bytes, budget_bytes):
     """The universes whose memory estimate fits ``budget_bytes`` (the estimate is linear in them)."""
-    from ..forecast import DRAW_COST
+    from ..population.forecast import DRAW_COST
 
     base = DRAW_COST["base_bytes"]
     return max(1, int(n_universes * (budget_bytes - base) / (memory_bytes - base)))
@@ -114,7 +114,7 @@ def forecast_options(models, root, columns, strict, years, universes, seed, bf_n
 
 
 def _gap_setting(gaps, duty_cycle):
-    from ..gaps import GapSetting, gap_setting
+    from ..physics.gaps import GapSetting, gap_setting
 
     if isinstance(gaps, GapSetting):
         if duty_cycle is not None:
@@ -131,11 +131,11 @@ class Forecast:
 
     Attributes
     ----------
-    run : memforecast.forecast.ForecastRun
+    run : memforecast.population.forecast.ForecastRun
         The per-model results (``run.results``) and the time per stage.
     grid : GridChoice
         The grid, its label and provenance.
-    models : list of memforecast.catalogs.PopulationModel
+    models : list of memforecast.population.catalogs.PopulationModel
     options : dict
         What ``forecast.json`` records under ``options``.
     """
@@ -148,7 +148,7 @@ class Forecast:
 
     @property
     def results(self):
-        """The :class:`memforecast.forecast.ForecastResult` of each model and duration."""
+        """The :class:`memforecast.population.forecast.ForecastResult` of each model and duration."""
         return self.run.results
 
     def _frame(self, name):
@@ -240,8 +240,8 @@ def run_forecasts(models=None, grid="default", years=(4,), universes=DEFAULT_UNI
 
     Parameters
     ----------
-    models : list of memforecast.catalogs.PopulationModel, optional
-        Models already read (:func:`memforecast.catalogs.load_models`); default: read ``catalog``.
+    models : list of memforecast.population.catalogs.PopulationModel, optional
+        Models already read (:func:`memforecast.population.catalogs.load_models`); default: read ``catalog``.
     grid : str, os.PathLike or SNRGrid
         ``"default"``, a registered name or a path (:func:`memforecast.commands.load_grid`).
     years : sequence of int
@@ -254,7 +254,7 @@ def run_forecasts(models=None, grid="default", years=(4,), universes=DEFAULT_UNI
         The memory Bayes factor's noise model (docs/physics.md §10).
     orderings : int
         Random orderings of the detected events per universe, for N_det (log10 B > 2).
-    gaps : str, os.PathLike or memforecast.gaps.GapSetting, optional
+    gaps : str, os.PathLike or memforecast.physics.gaps.GapSetting, optional
         Data gaps: a named gap model (``"lisa-gap-realistic"``) or a file of gaps (docs/gaps.md).
     duty_cycle : float, optional
         Random gaps scaled to this duty cycle instead (e.g. 0.75).
@@ -263,7 +263,7 @@ def run_forecasts(models=None, grid="default", years=(4,), universes=DEFAULT_UNI
     names : list of str, optional
         Models of ``catalog`` to forecast (default: all).
     columns : dict, optional
-        Column map of the catalogue files (:func:`memforecast.catalogs.parse_column_map`).
+        Column map of the catalogue files (:func:`memforecast.population.catalogs.parse_column_map`).
     strict : bool
         Refuse, instead of dropping and counting, events with unphysical values.
     progress : callable, optional
@@ -275,7 +275,7 @@ def run_forecasts(models=None, grid="default", years=(4,), universes=DEFAULT_UNI
     -------
     Forecast
     """
-    from ..forecast import run_forecasts as forecast_models
+    from ..population.forecast import run_forecasts as forecast_models
     from .grids import resolve_grid
 
     models, root, years, setting = _population(models, catalog, names, columns, strict, years, gaps, duty_cycle)
@@ -293,7 +293,7 @@ class Systematics:
 
     Attributes
     ----------
-    run : memforecast.systematics.SystematicsRun
+    run : memforecast.population.systematics.SystematicsRun
     grids : list of GridChoice
     models : list
     options : dict
@@ -355,7 +355,7 @@ def run_systematics(grids, models=None, years=(4,), universes=DEFAULT_UNIVERSES,
     -------
     Systematics
     """
-    from ..systematics import run_systematics as systematics_run
+    from ..population.systematics import run_systematics as systematics_run
     from .grids import resolve_grid
 
     models, root, years, setting = _population(models, catalog, names, columns, strict, years, gaps, duty_cycle)

@@ -132,7 +132,7 @@ def grid_config(config=None, *, waveform=None, modes=None, memory_terms=None, ga
     """
     from ..errors import InputError
     from ..grid.build import GridConfig
-    from ..noise import DEFAULT_NOISE_BUDGET
+    from ..physics.noise import DEFAULT_NOISE_BUDGET
 
     if isinstance(config, GridConfig):
         config = dataclasses.replace(config)
@@ -228,7 +228,7 @@ def build_grid_file(out, config=None, *, resume=False, progress=None, executor=N
         Continue an interrupted build of ``out``, keeping its finished chunks.
     progress : callable, optional
         ``progress(done, total)`` in chunks.
-    executor : memforecast.executors.Executor, optional
+    executor : memforecast.runtime.executors.Executor, optional
         Where the chunks are computed (default: local processes on all cores); the checksum does not
         depend on it.
     **options
@@ -409,7 +409,7 @@ def validate_grid(grid="default", points=500, seed=0, workers=None, store=True, 
         the work.
     progress : callable, optional
         ``progress(done, total)`` in points.
-    executor : memforecast.executors.Executor, optional
+    executor : memforecast.runtime.executors.Executor, optional
         Where the direct SNRs are computed (replaces ``workers``).
     on_start : callable, optional
         ``on_start(choice)`` with the :class:`GridChoice`, after the checks and before the measurement.
@@ -474,7 +474,7 @@ class GridList:
     def text(self):
         """What ``memforecast grids list`` prints."""
         from ..grid.accuracy import summary_line
-        from ..resources import CACHE_ENV
+        from ..runtime.resources import CACHE_ENV
 
         width = max(14, *(len(r["name"]) for r in self.rows))  # the name column fits the longest name
         pad = f"{'':<{width}} {'':<8} {'':<14} {'':>8}  "

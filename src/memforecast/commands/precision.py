@@ -14,7 +14,7 @@ class Precision:
 
     Attributes
     ----------
-    study : memforecast.precision.PrecisionStudy
+    study : memforecast.population.precision.PrecisionStudy
     grid_checksum : str
         The data checksum of the grid the events were drawn on.
     """
@@ -35,14 +35,14 @@ class Precision:
 
     def plot(self):
         """Fisher ``delta_gamma`` against SNR_mem with the law, and their ratio: a matplotlib Figure."""
-        from ..precision import SNR_MEM_CUT
+        from ..population.precision import SNR_MEM_CUT
         from ..report.figures import precision_figure
 
         return precision_figure(self.study, SNR_MEM_CUT)
 
     def write(self, out_dir):
         """Write ``precision_{model}.csv``, ``.json``, ``.png`` and ``.pdf`` into ``out_dir``; return the paths."""
-        from ..precision import SNR_MEM_CUT
+        from ..population.precision import SNR_MEM_CUT
         from ..report.figures import plot_precision
 
         os.makedirs(out_dir, exist_ok=True)
@@ -59,24 +59,24 @@ def run_precision(model, grid="default", events=None, years=4, universes=None, s
 
     Parameters
     ----------
-    model : memforecast.catalogs.PopulationModel
+    model : memforecast.population.catalogs.PopulationModel
     grid : str, os.PathLike or SNRGrid
         Where the events' SNRs are looked up (:func:`memforecast.commands.load_grid`).
     events : int, optional
-        Loud draws to compute (default :data:`memforecast.precision.DEFAULT_EVENTS`).
+        Loud draws to compute (default :data:`memforecast.population.precision.DEFAULT_EVENTS`).
     years, universes, seed
         The universes the draws come from.
     progress : callable, optional
         ``progress(n)`` after each event.
-    executor : memforecast.executors.Executor, optional
+    executor : memforecast.runtime.executors.Executor, optional
         Where the Fisher matrices are computed (they need the waveform model); the numbers do not depend on it.
 
     Returns
     -------
     Precision
     """
-    from ..precision import DEFAULT_EVENTS, precision_study
-    from ..universes import DEFAULT_UNIVERSES
+    from ..population.precision import DEFAULT_EVENTS, precision_study
+    from ..population.universes import DEFAULT_UNIVERSES
     from .grids import load_grid
 
     grid = load_grid(grid)

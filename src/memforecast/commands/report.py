@@ -17,8 +17,8 @@ import os
 import time
 from dataclasses import dataclass, field, replace
 
-from ..stats import N_ORDERINGS
-from ..universes import DEFAULT_UNIVERSES
+from ..population.stats import N_ORDERINGS
+from ..population.universes import DEFAULT_UNIVERSES
 from .bfnoise import run_noise_study
 from .forecast import _population, run_forecasts, run_systematics
 from .grids import resolve_grid
@@ -106,7 +106,7 @@ def run_report(out_dir, models=None, grid="default", years=(4, 10), universes=DE
     ----------
     out_dir : str
         The bundle's directory (made if missing; files already there are replaced).
-    models : list of memforecast.catalogs.PopulationModel, optional
+    models : list of memforecast.population.catalogs.PopulationModel, optional
         Models already read; default: read ``catalog`` (the shipped presets).
     grid : str, os.PathLike, SNRGrid or GridChoice
         ``"default"``, a registered name or a path (:func:`memforecast.commands.resolve_grid`).
@@ -127,7 +127,7 @@ def run_report(out_dir, models=None, grid="default", years=(4, 10), universes=DE
         Models of ``catalog`` to read (default: all).
     columns : str or dict, optional
         Column map of the catalogue files (the text of ``--columns``, or
-        :func:`memforecast.catalogs.parse_column_map`'s dict).
+        :func:`memforecast.population.catalogs.parse_column_map`'s dict).
     strict : bool
         Refuse, instead of dropping and counting, events with unphysical values.
     systematics : list, optional
@@ -147,7 +147,7 @@ def run_report(out_dir, models=None, grid="default", years=(4, 10), universes=DE
     InputError
         For a bad option (before any work), e.g. a ``systematics_model`` that is not one of the models.
     """
-    from ..catalogs import parse_column_map
+    from ..population.catalogs import parse_column_map
     from ..report import bundle
     from ..report.systematics_outputs import check_figure_model
 
@@ -212,7 +212,7 @@ class _ReportRun:
 
     def waterfalls(self):
         """``waterfalls/`` and ``detectability/``: one plane per y axis (:func:`run_waterfall`)."""
-        from ..maps import Y_AXES
+        from ..population.maps import Y_AXES
         from ..report import bundle
 
         self.results["waterfalls"] = planes = [
@@ -227,9 +227,9 @@ class _ReportRun:
 
     def noise(self):
         """``bf-noise/``: the noise study at the reference binary; (section, result or None)."""
-        from ..params import REFERENCE_BINARY
+        from ..physics.params import REFERENCE_BINARY
         from ..report import bundle
-        from ..waveforms import DEFAULT_MODEL
+        from ..physics.waveforms import DEFAULT_MODEL
 
         try:
             result = run_noise_study(**REFERENCE_BINARY, realisations=self.realisations, seed=self.seed)
@@ -257,7 +257,7 @@ class _ReportRun:
 def _run_stages(stages, run, step):
     """Run the report's stages in order, the background ones in a second process beside the others;
     returns (seconds per stage, the index sections in order)."""
-    from .. import parallel
+    from ..runtime import parallel
 
     # the noise study (single-threaded waveform code) runs in a second process beside the others
     background = {name: _start_stage(run.index, stages[name]) for name in BACKGROUND_STAGES
@@ -287,7 +287,7 @@ def _start_stage(index, run_stage):
     The index's file list is the child's copy, so the files come back with the text and the caller
     adds them when the stage's turn comes: the index is the same as a serial run's.
     """
-    from .. import parallel
+    from ..runtime import parallel
 
     def job():
         start = time.perf_counter()

@@ -7,16 +7,16 @@ import warnings
 from dataclasses import asdict, dataclass
 
 from ..errors import InputError
-from ..noise import DEFAULT_GALACTIC_CONVENTION
-from ..waveforms import DEFAULT_MODEL
+from ..physics.noise import DEFAULT_GALACTIC_CONVENTION
+from ..physics.waveforms import DEFAULT_MODEL
 
 #: The physics options a grid fixes when it is built, with the direct computation's defaults
-#: (:func:`memforecast.snr.compute_snr`); ``memforecast snr`` takes each as ``--name-with-dashes``.
+#: (:func:`memforecast.physics.snr.compute_snr`); ``memforecast snr`` takes each as ``--name-with-dashes``.
 PHYSICS_DEFAULTS = {"waveform": DEFAULT_MODEL, "modes": "all", "memory_terms": "all", "tdi": "2.0", "galactic": False,
                     "years": 4.0, "galactic_convention": DEFAULT_GALACTIC_CONVENTION, "n_cycles": 10.0, "f_start": None,
                     "noise_budget": None, "acc_amplitude": None, "oms_amplitude": None, "acc_scale": None,
                     "oms_scale": None, "noise_psd": None}
-#: The instrument-noise options among them (keyword of :func:`memforecast.noise.instrument_noise`).
+#: The instrument-noise options among them (keyword of :func:`memforecast.physics.noise.instrument_noise`).
 NOISE_OPTIONS = {"noise_budget": "budget", "acc_amplitude": "acc_amplitude", "oms_amplitude": "oms_amplitude",
                  "acc_scale": "acc_scale", "oms_scale": "oms_scale", "noise_psd": "psd_file"}
 
@@ -48,7 +48,7 @@ class GridSNR:
     ----------
     snr_tot, snr_mem : float
     log10_bayes_factor : float
-        Mean log10 Bayes factor of the memory (:func:`memforecast.dispersion.log10_bayes_factor`).
+        Mean log10 Bayes factor of the memory (:func:`memforecast.physics.dispersion.log10_bayes_factor`).
     mass_msun : float
         Detector-frame total mass [Msun] that was looked up.
     redshift : float
@@ -72,8 +72,8 @@ class GridSNR:
 
 
 def instrument_from_options(options):
-    """The :class:`memforecast.noise.InstrumentNoise` of the noise options (:data:`NOISE_OPTIONS`) in ``options``."""
-    from ..noise import instrument_noise
+    """The :class:`memforecast.physics.noise.InstrumentNoise` of the noise options (:data:`NOISE_OPTIONS`) in ``options``."""
+    from ..physics.noise import instrument_noise
 
     return instrument_noise(**{keyword: options.get(name) for name, keyword in NOISE_OPTIONS.items()},
                             tdi=str(options.get("tdi") or "2.0"))
@@ -162,7 +162,7 @@ def snr_from_grid(grid, mass_msun, q, chi1z, chi2z, distance_mpc, inclination, p
                   ecliptic_longitude=None, ecliptic_latitude=None, t_c=0.0, mass_frame="detector"):
     """SNR_tot, SNR_mem and the mean log10 Bayes factor of one binary, looked up in a grid.
 
-    The same binary as :func:`memforecast.snr.compute_snr` takes, with the grid's waveform and noise
+    The same binary as :func:`memforecast.physics.snr.compute_snr` takes, with the grid's waveform and noise
     (:func:`grid_contradictions` says which options a grid fixes).
 
     Parameters
@@ -170,7 +170,7 @@ def snr_from_grid(grid, mass_msun, q, chi1z, chi2z, distance_mpc, inclination, p
     grid : memforecast.grid.SNRGrid or str
         A loaded grid, or what :func:`memforecast.commands.load_grid` takes (a name or a path).
     mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi, t_c
-        As :func:`memforecast.snr.compute_snr` (mass detector-frame unless ``mass_frame="source"``).
+        As :func:`memforecast.physics.snr.compute_snr` (mass detector-frame unless ``mass_frame="source"``).
     ra, dec : float, optional
         ICRS sky position [rad] (converted to ecliptic coordinates with astropy).
     ecliptic_longitude, ecliptic_latitude : float, optional
@@ -189,10 +189,10 @@ def snr_from_grid(grid, mass_msun, q, chi1z, chi2z, distance_mpc, inclination, p
     InputError
         For a parameter outside its range, or an incomplete or double sky position.
     """
-    from ..dispersion import log10_bayes_factor
+    from ..physics.dispersion import log10_bayes_factor
     from ..grid.interp import GridRangeWarning, SNRGrid
-    from ..params import check_parameters, redshift_from_distance
-    from ..response import equatorial_to_ecliptic
+    from ..physics.params import check_parameters, redshift_from_distance
+    from ..physics.response import equatorial_to_ecliptic
     from .grids import load_grid
 
     if not isinstance(grid, SNRGrid):

@@ -13,7 +13,7 @@ class Thresholds:
     Attributes
     ----------
     bf_noise : str
-        The dispersion model of ``log10 B`` (:data:`memforecast.dispersion.DISPERSION_MODELS`).
+        The dispersion model of ``log10 B`` (:data:`memforecast.physics.dispersion.DISPERSION_MODELS`).
     table : pandas.DataFrame
         Table III: per mass (``mass_msun``) and criterion, the SNR_mem below which ``log10 B > 2`` happens with
         probability < Phi(-z) and above which it fails with that probability, the paper's values beside
@@ -67,7 +67,7 @@ def run_thresholds(bf_noise="paper"):
     ----------
     bf_noise : str
         The spread of ``log10 B``: ``"paper"`` (its measured ``k(M) SNR_mem``), ``"gaussian"``
-        (``SNR_mem / ln 10``) or another name of :data:`memforecast.dispersion.DISPERSION_MODELS`.
+        (``SNR_mem / ln 10``) or another name of :data:`memforecast.physics.dispersion.DISPERSION_MODELS`.
 
     Returns
     -------
@@ -78,7 +78,7 @@ def run_thresholds(bf_noise="paper"):
     memforecast.errors.InputError
         For a name that is not a dispersion model.
     """
-    from ..dispersion import dispersion_model
+    from ..physics.dispersion import dispersion_model
     from ..errors import InputError
     from ..report import tables
 

@@ -6,9 +6,9 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
-from ..waveforms import DEFAULT_MODEL
+from ..physics.waveforms import DEFAULT_MODEL
 
-#: The quantities a map holds (:meth:`memforecast.maps.WaterfallMap.quantity`).
+#: The quantities a map holds (:meth:`memforecast.population.maps.WaterfallMap.quantity`).
 QUANTITIES = ("snr_mem", "snr_tot", "p_detect")
 
 
@@ -18,7 +18,7 @@ class Waterfall:
 
     Attributes
     ----------
-    map : memforecast.maps.WaterfallMap
+    map : memforecast.population.maps.WaterfallMap
         The plane's axes, SNRs and detection probability.
     """
 
@@ -89,13 +89,13 @@ def run_waterfall(y_axis="q", grid="default", direct=False, points=None, bf_nois
     grid : str, os.PathLike or SNRGrid
         Where to look the SNRs up (:func:`memforecast.commands.load_grid`); ignored with ``direct``.
     direct : bool
-        Compute every point with :func:`memforecast.snr.compute_snr` (minutes) instead.
+        Compute every point with :func:`memforecast.physics.snr.compute_snr` (minutes) instead.
     points : (int, int), optional
         Points along mass and y (default 61 x 36 on a grid, 21 x 12 direct).
     bf_noise : {"gaussian", "paper", "mean"}
         Dispersion model of the detection probability.
     fixed : dict, optional
-        Parameters held off the axes (default the paper's reference binary, :data:`memforecast.params.REFERENCE_BINARY`).
+        Parameters held off the axes (default the paper's reference binary, :data:`memforecast.physics.params.REFERENCE_BINARY`).
     model : str
         Waveform model of ``direct``.
     progress : callable, optional
@@ -105,7 +105,7 @@ def run_waterfall(y_axis="q", grid="default", direct=False, points=None, bf_nois
     -------
     Waterfall
     """
-    from ..maps import waterfall
+    from ..population.maps import waterfall
     from .grids import load_grid
 
     n_x, n_y = check_points(points or ((21, 12) if direct else (61, 36)))

@@ -3,7 +3,7 @@
 :func:`measure_accuracy` draws binaries over the grid's whole range (:data:`SAMPLE_LAW`: log-uniform
 detector-frame mass over the mass axis, q and the spins uniform over their axes, isotropic sky and
 inclination, uniform phase, polarisation and merger time, log-uniform distance), computes SNR_tot and
-SNR_mem of each with :func:`memforecast.snr.compute_snr` under exactly the grid's settings
+SNR_mem of each with :func:`memforecast.physics.snr.compute_snr` under exactly the grid's settings
 (:func:`direct_options`: waveform model, modes, memory terms, sampling, segment, noise, TDI, band) and
 looks them up in the grid.  The relative error ``|grid / direct - 1|`` is summarised over the points
 loud enough to matter (:data:`THRESHOLDS`) against the targets (:data:`TARGETS`).
@@ -61,7 +61,7 @@ DIRECT_POINTS_PER_SECOND = 4.0
 
 
 def direct_options(meta):
-    """Keyword arguments of :func:`memforecast.snr.compute_snr` that reproduce a grid's settings.
+    """Keyword arguments of :func:`memforecast.physics.snr.compute_snr` that reproduce a grid's settings.
 
     Parameters
     ----------
@@ -90,14 +90,14 @@ def direct_options(meta):
                "dt": float(waveform["dt_M"]), "n_cycles": float(config["n_cycles"]), "mass_frame": "detector",
                "f_min_hz": float(meta["band_hz"][0]), "f_max_hz": float(meta["band_hz"][1])}
     noise.pop("model", None)  # a label of the instrument noise, which "instrument" records
-    from ..noise import as_instrument_noise
+    from ..physics.noise import as_instrument_noise
 
     instrument = noise.pop("instrument", None)  # files without it: the SciRD budget (interp.instrument_record)
     if instrument is not None and not as_instrument_noise(instrument, tdi=str(noise.get("tdi", "2.0"))).is_default:
         options["noise_budget"] = {k: v for k, v in instrument.items() if k != "source"}
     import inspect
 
-    from ..snr import compute_snr
+    from ..physics.snr import compute_snr
 
     accepted = inspect.signature(compute_snr).parameters
     unknown = sorted(set(noise) - set(accepted))
@@ -151,8 +151,8 @@ def direct_snrs(options, points, first, last):
 
     One BLAS thread, so that the numbers do not depend on the process (or worker count) that computes them.
     """
-    from ..snr import compute_snr, prepare_signal
-    from ..threads import limited_blas_threads
+    from ..physics.snr import compute_snr, prepare_signal
+    from ..runtime.threads import limited_blas_threads
 
     out = np.empty((last - first, 2))
     with limited_blas_threads(1):
@@ -172,7 +172,7 @@ class GridAccuracy:
     points : dict of ndarray
         The sampled binaries (:data:`PARAMETERS`).
     direct, looked_up : ndarray, shape (n, 2)
-        SNR_tot and SNR_mem from :func:`memforecast.snr.compute_snr` and from the grid.
+        SNR_tot and SNR_mem from :func:`memforecast.physics.snr.compute_snr` and from the grid.
     record : dict
         The summary, as stored in the grid's metadata (:func:`store_accuracy`): sample law, points,
         seed, thresholds, targets, per quantity ``count, median, p95, max, passed, worst``, ``passed``,
@@ -225,7 +225,7 @@ def _summary(points, direct, looked_up, j, name):
 
 def _direct_and_looked_up(grid, options, points, n, workers, progress, executor):
     """Direct SNRs of the points in workers while the grid looks them up here (docs/grid.md §10), each (n, 2)."""
-    from ..executors import resolve
+    from ..runtime.executors import resolve
 
     direct = np.empty((n, 2))
     # the first point here: the waveform package, orbits and compiled functions are loaded once and
@@ -274,12 +274,12 @@ def measure_accuracy(grid, n_points=500, seed=0, workers=None, progress=None, ex
     seed : int
         Seed of the sample: the same seed gives the same binaries and the same numbers.
     workers : int, optional
-        Processes for the direct SNRs (:class:`memforecast.executors.ProcessExecutor`; default:
-        the package's threads, :func:`memforecast.threads.get_threads`). The numbers do not depend on it.
+        Processes for the direct SNRs (:class:`memforecast.runtime.executors.ProcessExecutor`; default:
+        the package's threads, :func:`memforecast.runtime.threads.get_threads`). The numbers do not depend on it.
     progress : callable, optional
         ``progress(done, total)`` in points, after each finished batch.
-    executor : memforecast.executors.Executor, optional
-        Where the direct SNRs are computed (default: :func:`memforecast.executors.make_executor`
+    executor : memforecast.runtime.executors.Executor, optional
+        Where the direct SNRs are computed (default: :func:`memforecast.runtime.executors.make_executor`
         of ``workers``, which it replaces). The numbers do not depend on it.
 
     Returns
@@ -292,7 +292,7 @@ def measure_accuracy(grid, n_points=500, seed=0, workers=None, progress=None, ex
         For ``n_points`` < 1, ``workers`` < 1, or a grid whose settings cannot be reproduced directly.
     """
     from .. import __version__
-    from ..provenance import platform_fingerprint
+    from ..runtime.provenance import platform_fingerprint
 
     n = whole_number(n_points, "the number of points")
     if workers is not None:

@@ -5,7 +5,7 @@ node every mass of the mass axis (modes in geometric units serve all
 masses).  Work is split into chunks of nodes; each chunk is written as its
 own Parquet part in ``<out>.parts/`` as soon as it is done, so a killed build
 resumes (``resume=True``) without recomputing finished chunks.  Chunks run on
-an executor (:mod:`memforecast.executors`: local forked processes or, given a
+an executor (:mod:`memforecast.runtime.executors`: local forked processes or, given a
 scheduler address, a Dask cluster); the merged file depends on the content
 only (same data checksum either way).
 """
@@ -26,15 +26,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import __version__
-from ..provenance import file_checksum, platform_fingerprint
-from ..waveforms import DEFAULT_MODEL
+from ..runtime.provenance import file_checksum, platform_fingerprint
+from ..physics.waveforms import DEFAULT_MODEL
 from . import schema
 from .layout import make_layout, normalising_modes, pack_hermitian
 from .sky import GROUPS
-from ..threads import limited_blas_threads
+from ..runtime.threads import limited_blas_threads
 from ..errors import InputError
-from ..noise import (DEFAULT_GALACTIC_CONVENTION, DEFAULT_NOISE_BUDGET, LEGACY_GALACTIC_CONVENTION,
-                     check_galactic_convention, check_noise_budget, instrument_noise)
+from ..physics.noise import (DEFAULT_GALACTIC_CONVENTION, DEFAULT_NOISE_BUDGET, LEGACY_GALACTIC_CONVENTION,
+                             check_galactic_convention, check_noise_budget, instrument_noise)
 
 logger = logging.getLogger(__name__)
 
@@ -79,19 +79,19 @@ class GridConfig:
     galactic : bool
         Include the Galactic confusion noise (for ``observation_years``).
     galactic_convention : {"tn-6link", "one-channel"}
-        What the Galactic fit is a term of (:data:`memforecast.noise.GALACTIC_CONVENTIONS`;
+        What the Galactic fit is a term of (:data:`memforecast.physics.noise.GALACTIC_CONVENTIONS`;
         docs/galactic.md).  Part of the content only with ``galactic``: :meth:`to_dict` leaves it
         out otherwise, so grids without the foreground keep their configuration and digest.
     observation_years : float
     noise_budget : str
-        The instrument's analytic noise budget, a name of :data:`memforecast.noise.NOISE_BUDGETS`
+        The instrument's analytic noise budget, a name of :data:`memforecast.physics.noise.NOISE_BUDGETS`
         (default ``"scirdv1"``, the SciRD requirement; docs/noise.md).
     acc_amplitude, oms_amplitude : float or None
         Replace the budget's acceleration [m s^-2 Hz^-1/2] or OMS [m Hz^-1/2] amplitude.
     acc_scale, oms_scale : float
         Multiply the acceleration or OMS amplitude (pessimistic > 1, optimistic < 1).
     noise_psd : str or None
-        A tabulated PSD file per channel (:func:`memforecast.noise.load_psd_table`; PSDs for TDI
+        A tabulated PSD file per channel (:func:`memforecast.physics.noise.load_psd_table`; PSDs for TDI
         ``tdi``) instead of an analytic budget; a relative path in a TOML file is relative to it.
     noise_psd_sha256 : str or None
         The table's SHA-256, filled in from the file: part of the content, so that an edited file
@@ -170,7 +170,7 @@ class GridConfig:
 
         A file with the Galactic noise but no ``galactic_convention`` was written before the
         convention was recorded, and was built with the one-channel projection
-        (:data:`memforecast.noise.LEGACY_GALACTIC_CONVENTION`): it is read as that.  One without
+        (:data:`memforecast.physics.noise.LEGACY_GALACTIC_CONVENTION`): it is read as that.  One without
         ``gram_mantissa_bits`` holds whole float32 tables (23 bits).
         """
         data = dict(data)
@@ -201,7 +201,7 @@ class GridConfig:
             self.instrument()  # amplitudes and scales checked now
 
     def instrument(self):
-        """The configuration's instrument noise (:class:`memforecast.noise.InstrumentNoise`; reads a table)."""
+        """The configuration's instrument noise (:class:`memforecast.physics.noise.InstrumentNoise`; reads a table)."""
         if self.noise_psd is not None:
             return instrument_noise(psd_file=self.noise_psd, tdi=self.tdi, psd_sha256=self.noise_psd_sha256)
         return instrument_noise(self.noise_budget, self.acc_amplitude, self.oms_amplitude, self.acc_scale,
@@ -239,7 +239,7 @@ class GridConfig:
         return axes
 
     def layouts(self):
-        from ..waveforms import model_modes
+        from ..physics.waveforms import model_modes
 
         modes = model_modes(self.waveform, self.modes)
         layouts = {}
@@ -289,7 +289,7 @@ def compute_node(config, basis, iq, i1, i2, instrument=None):
     last sample times [M] relative to the (2,2) peak, ``(t_start, t_end)``: the node's entry of
     the grid's ``segment_bounds_m`` table (what a gap must miss, :meth:`SNRGrid.segment_bounds_s`).
     """
-    from ..snr import prepare_signal
+    from ..physics.snr import prepare_signal
     from .tables import gram_tables
 
     log_mass, q_axis, c1_axis, c2_axis = config.axes()
@@ -390,8 +390,8 @@ def build_grid(config, out, workers=None, scheduler=None, resume=False, progress
         Local processes (default: all cores); ignored with ``scheduler``.
     scheduler : str, optional
         Address of a dask.distributed scheduler.
-    executor : memforecast.executors.Executor, optional
-        Where the chunks are computed (default: :func:`memforecast.executors.make_executor` of
+    executor : memforecast.runtime.executors.Executor, optional
+        Where the chunks are computed (default: :func:`memforecast.runtime.executors.make_executor` of
         ``workers`` and ``scheduler``, which it replaces); the grid does not depend on it.
     resume : bool
         Keep finished parts of an interrupted build of the same configuration.
@@ -457,7 +457,7 @@ def _sky_factorization(config, layouts):
 
 def _run_chunks(config, basis, chunks, todo, parts_dir, executor, workers, scheduler, progress):
     """Compute the chunks ``todo`` into parts (docs/grid.md §9, order of work), reporting each to ``progress``."""
-    from ..executors import ProcessExecutor, resolve
+    from ..runtime.executors import ProcessExecutor, resolve
 
     config_dict = config.to_dict()
     finished = [len(chunks) - len(todo)]
@@ -479,7 +479,7 @@ def _warm_up(config, basis, node):
 
     A process's first node costs ~15 s more than the others (pyseobnr's import and its numba
     functions, memforecast's kernels loaded from their caches); each chunk runs in a fresh fork of
-    this process (:class:`memforecast.executors.ProcessExecutor`), so without this every chunk paid
+    this process (:class:`memforecast.runtime.executors.ProcessExecutor`), so without this every chunk paid
     it again.  The numbers do not change: the same node is computed again, the same way, in its chunk.
     """
     with pinned_blas_threads():
@@ -552,7 +552,7 @@ def _grid_metadata(config, layouts, instrument, axes, factorization, platforms, 
     """The file's metadata: provenance, waveform, noise, axes, layout and representation (docs/grid.md §8)."""
     import lisaorbits
 
-    from ..waveforms import model_version
+    from ..physics.waveforms import model_version
 
     log_mass, q_axis, c1_axis, c2_axis = axes
     return {

@@ -24,11 +24,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import strain
+from ..physics import strain
 from ..errors import InputError, MemforecastWarning
-from ..noise import DEFAULT_INSTRUMENT, LEGACY_GALACTIC_CONVENTION
-from ..params import check_parameters, closed_bounds
-from ..resources import default_grid_path
+from ..physics.noise import DEFAULT_INSTRUMENT, LEGACY_GALACTIC_CONVENTION
+from ..physics.params import check_parameters, closed_bounds
+from ..runtime.resources import default_grid_path
 from . import kernels, threads
 from .jit import TILE
 from .layout import GroupLayout
@@ -88,7 +88,7 @@ def _harmonic_tables(modes, n_iota=2049):
 
 
 def galactic_convention(meta):
-    """What a grid's Galactic fit was read as a term of (:data:`memforecast.noise.GALACTIC_CONVENTIONS`).
+    """What a grid's Galactic fit was read as a term of (:data:`memforecast.physics.noise.GALACTIC_CONVENTIONS`).
 
     Parameters
     ----------
@@ -101,7 +101,7 @@ def galactic_convention(meta):
         ``meta["noise"]["galactic_convention"]``; None for a grid without the foreground.  A
         file with the foreground but without the field was written before the convention was
         recorded, with the one-channel projection: it is read as
-        :data:`memforecast.noise.LEGACY_GALACTIC_CONVENTION` (``"one-channel"``).
+        :data:`memforecast.physics.noise.LEGACY_GALACTIC_CONVENTION` (``"one-channel"``).
     """
     noise = meta["noise"]
     if not noise.get("galactic"):
@@ -110,7 +110,7 @@ def galactic_convention(meta):
 
 
 def instrument_record(meta):
-    """A grid's instrument noise as recorded (:meth:`memforecast.noise.InstrumentNoise.to_dict`).
+    """A grid's instrument noise as recorded (:meth:`memforecast.physics.noise.InstrumentNoise.to_dict`).
 
     Parameters
     ----------
@@ -123,7 +123,7 @@ def instrument_record(meta):
         ``meta["noise"]["instrument"]``: budget name, amplitudes and scales, source (a table's
         path, SHA-256 and TDI generation).  A file without the field was written before the budget
         was recorded, with the SciRD budget: it reads as that
-        (:data:`memforecast.noise.DEFAULT_INSTRUMENT`).
+        (:data:`memforecast.physics.noise.DEFAULT_INSTRUMENT`).
     """
     return dict(meta["noise"].get("instrument") or DEFAULT_INSTRUMENT.to_dict())
 
@@ -449,7 +449,7 @@ class SNRGrid:
             q or spin that is not a finite number, or a draw's input out of its range (as
             :meth:`evaluate`).
         """
-        from ..response import equatorial_to_ecliptic
+        from ..physics.response import equatorial_to_ecliptic
 
         arrays = [np.asarray(a, dtype=float) for a in
                   (mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi, ra, dec, t_c)]

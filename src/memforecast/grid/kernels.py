@@ -638,7 +638,7 @@ def evaluate_draws(tables, prep_ae, prep_t, blocks, order, event, distance, incl
     the indirection).  ``blocks`` (:func:`draw_blocks`) cuts that sequence into
     runs of at most :data:`DRAW_BLOCK` draws of one event.  ``bounds[p] = (low, high)`` is the
     allowed closed interval of input ``p`` (distance, inclination, phase, psi, lon, lat, t_c;
-    :func:`memforecast.params.closed_bounds`): the kernel returns how many of its draws have an
+    :func:`memforecast.physics.params.closed_bounds`): the kernel returns how many of its draws have an
     input outside (or NaN), checked as it reads them, so that the caller can reject them without
     a pass of its own (those draws' results are meaningless, but every table index stays inside
     its table).  Per run, the draws' geometry,

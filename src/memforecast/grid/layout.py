@@ -74,7 +74,7 @@ def normalising_modes(modes):
 
     Even-m modes and the memory are normalised by their own power.  The odd-m modes by the
     (2,2) mode's: their amplitudes pass through zero (at q = 1 with equal spins, and where the
-    (2,1) spin term cancels ``delta``, Eq. S1 of :mod:`memforecast.waveforms.segment`), where their
+    (2,1) spin term cancels ``delta``, Eq. S1 of :mod:`memforecast.physics.waveforms.segment`), where their
     own log power has no smooth extension while their entries over the (2,2) power go smoothly
     through zero (linearly in the amplitude, quadratically on the diagonal).
 

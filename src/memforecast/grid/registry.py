@@ -24,7 +24,7 @@ import time
 from dataclasses import dataclass
 
 from ..errors import InputError
-from ..resources import CACHE_ENV, cache_dir  # noqa: F401  (re-exported: the registry's cache)
+from ..runtime.resources import CACHE_ENV, cache_dir  # noqa: F401  (re-exported: the registry's cache)
 from .schema import BUILD_REVISION, GridFileError, build_revision
 from .accuracy import stored_accuracy
 from .build import DEFAULT_Q, GridConfig
@@ -133,8 +133,8 @@ class NamedGrid:
 
 
 def shipped_default_path():
-    """The shipped default grid (:func:`memforecast.resources.default_grid_path`: packaged copy or source tree)."""
-    from ..resources import default_grid_path
+    """The shipped default grid (:func:`memforecast.runtime.resources.default_grid_path`: packaged copy or source tree)."""
+    from ..runtime.resources import default_grid_path
 
     return default_grid_path()
 

@@ -1,7 +1,7 @@
 """Low-rank factorisation of the static TDI response over the sky (docs/grid.md §2).
 
 With spacecraft positions relative to the constellation centre, the reduced
-transfer functions ``T_{alpha,p}(f, k)`` of :mod:`memforecast.response` are
+transfer functions ``T_{alpha,p}(f, k)`` of :mod:`memforecast.physics.response` are
 very nearly of low rank as a matrix over (channel, pattern, sky) x frequency:
 
     T_{alpha,p}(f, k) ~= sum_{n < R} U_{alpha,p,n}(k) V_n(f)
@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import response
+from ..physics import response
 from ..constants import F_MAX_HZ, F_MIN_HZ
 
 #: Channel groups sharing a frequency basis (and a PSD).
@@ -80,7 +80,7 @@ class SkyFactorization:
         Table nodes [rad] in the reference constellation's ecliptic frame.
     table : dict of complex ndarray, shape (n_lon, n_lat, n_channels, 2, Rmax)
         ``U_{alpha,p,n}`` at the nodes for the canonical basis of
-        :func:`memforecast.response.sky_basis`.
+        :func:`memforecast.physics.response.sky_basis`.
     reference_positions_m : ndarray, shape (3, 3)
     arm_length_m : float
     rotation_times_s : ndarray, shape (N,)
@@ -115,7 +115,7 @@ def compute_basis(constellation, ranks, n_sky=3000, n_f=1000, f_min_hz=F_MIN_HZ,
 
     Parameters
     ----------
-    constellation : memforecast.response.Constellation
+    constellation : memforecast.physics.response.Constellation
         The reference constellation.
     ranks : dict
         Largest rank kept per group, e.g. ``{"AE": 6, "T": 4}``.

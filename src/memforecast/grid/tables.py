@@ -33,8 +33,8 @@ import numba
 
 from ..constants import MSUN_S
 from ..errors import InputError
-from ..noise import LISA_ARM_LENGTH_M, as_instrument_noise
-from ..snr import fourier_transform, frequency_grid, noise_psd_reduced, spectrum_scale
+from ..physics.noise import LISA_ARM_LENGTH_M, as_instrument_noise
+from ..physics.snr import fourier_transform, frequency_grid, noise_psd_reduced, spectrum_scale
 from .sky import GROUPS
 
 REFERENCE_DISTANCE_MPC = 1.0
@@ -86,15 +86,15 @@ def gram_tables(signal, masses_msun, basis, layouts, galactic=False, observation
 
     Parameters
     ----------
-    signal : memforecast.snr.GeometricSignal
+    signal : memforecast.physics.snr.GeometricSignal
     masses_msun : array_like
         Detector-frame total masses [Msun].
     basis : memforecast.grid.sky.FrequencyBasis
     layouts : dict
         ``{"AE": GroupLayout, "T": GroupLayout}``.
     galactic, observation_years, galactic_convention
-        The Galactic confusion noise (:func:`memforecast.snr.noise_psd_reduced`).
-    noise_budget : str, dict or memforecast.noise.InstrumentNoise, optional
+        The Galactic confusion noise (:func:`memforecast.physics.snr.noise_psd_reduced`).
+    noise_budget : str, dict or memforecast.physics.noise.InstrumentNoise, optional
         The instrument noise (default SciRD).  The A/E group weighs both channels with A's PSD,
         so a noise whose A and E PSDs differ is refused.
 

@@ -5,16 +5,16 @@ items; :func:`run_split` cuts ``range(n)`` into one contiguous range per thread
 and runs them at once.  Every item is computed by one thread in a fixed order,
 so the results do not depend on the number of threads.
 
-How many threads there are is the package's thread policy, :func:`memforecast.threads.get_threads`
-and :func:`memforecast.threads.set_threads` (re-exported here and in :mod:`memforecast.grid`).
+How many threads there are is the package's thread policy, :func:`memforecast.runtime.threads.get_threads`
+and :func:`memforecast.runtime.threads.set_threads` (re-exported here and in :mod:`memforecast.grid`).
 """
 
 from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
 
-from ..threads import (_default_threads, available_cores, get_threads, limited_blas_threads,  # noqa: F401
-                         on_release, set_threads)
+from ..runtime.threads import (_default_threads, available_cores, get_threads, limited_blas_threads,
+                               on_release, set_threads)
 
 #: Fewest items per thread worth a thread of their own.
 MIN_ITEMS_PER_THREAD = 64

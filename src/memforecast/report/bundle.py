@@ -27,10 +27,11 @@ import math
 import os
 from fractions import Fraction
 
-from .. import __version__, stats
-from ..dispersion import dispersion_model
+from .. import __version__
+from ..population import stats
+from ..physics.dispersion import dispersion_model
 from ..grid.interp import default_grid_path
-from ..params import REFERENCE_BINARY
+from ..physics.params import REFERENCE_BINARY
 from . import figures, tables
 from .systematics_outputs import markdown as systematics_markdown
 
@@ -131,8 +132,8 @@ def header(grid, models, seed, catalog=None):
 
 def preset_calibration_sentence(models):
     """What the synthetic presets forecast were fitted to: the sentence their files record (the calibration
-    record that made them, ``memforecast.catalogs.synthetic.CALIBRATION``), or the installed record's."""
-    from ..catalogs.synthetic import calibration_sentence
+    record that made them, ``memforecast.population.catalogs.synthetic.CALIBRATION``), or the installed record's."""
+    from ..population.catalogs.synthetic import calibration_sentence
 
     recorded = {((m.years[0].meta or {}).get("calibration") or {}).get("sentence") for m in models if m.years}
     recorded.discard(None)
@@ -168,7 +169,7 @@ def map_sections(index, grid, waterfalls, map_points):
     """Write the waterfalls (SNR_mem, SNR_tot) and detectability maps of each plane; their two sections.
 
     ``waterfalls`` are the :class:`memforecast.commands.Waterfall` of each plane of
-    :data:`memforecast.maps.Y_AXES`, with the Gaussian spread; each plane's table is written once, its
+    :data:`memforecast.population.maps.Y_AXES`, with the Gaussian spread; each plane's table is written once, its
     figures are drawn together at the end (several processes at once).
     """
     ref_tot, ref_mem = (float(v) for v in grid.snr(**REFERENCE_BINARY))
@@ -265,7 +266,7 @@ def noise_study_section(index, result, realizations, seed, model):
 def systematics_section(index, srun, paths, model, years, n_universes, seed, bf_noise):
     """The ``## Systematics`` section of ``memforecast report --systematics NAME...``.
 
-    ``srun`` is the :class:`memforecast.systematics.SystematicsRun`, ``paths`` the files its writer
+    ``srun`` is the :class:`memforecast.population.systematics.SystematicsRun`, ``paths`` the files its writer
     (:func:`memforecast.report.systematics_outputs.write_systematics`) wrote into ``systematics/``,
     ``model`` the figure's model.
     """

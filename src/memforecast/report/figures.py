@@ -1,7 +1,7 @@
 """Forecast figures (matplotlib, Agg backend), written as PNG and PDF without timestamps.
 
 * :func:`plot_memory_count_histograms`: per model, the distribution over universes of the
-  loud-memory counts of ``memforecast.stats.STATISTICS.memory`` (``SNR_mem > 3`` and ``> 5``).
+  loud-memory counts of ``memforecast.population.stats.STATISTICS.memory`` (``SNR_mem > 3`` and ``> 5``).
 * :func:`plot_p_max_snr_mem`: per duration, ``P(a universe has an event with SNR_mem > x)``
   against x, one curve per model, with binomial error bars.
 
@@ -18,8 +18,8 @@ import math
 
 import numpy as np
 
-from .. import stats
-from .. import executors, parallel
+from ..population import stats
+from ..runtime import executors, parallel
 from .tables import ordered
 
 #: Colours of the loud-memory counts, in the order of ``STATISTICS.memory``.
@@ -54,7 +54,7 @@ def draw_figures(jobs, processes=None):
     """Run figure jobs ``(function, *args)`` (each returns its list of paths) and return all paths, in job order.
 
     Up to ``processes`` jobs (default: the cores the lookups use) run at once, each in a forked
-    process (:func:`memforecast.executors.run_all`); a figure is the same file whichever
+    process (:func:`memforecast.runtime.executors.run_all`); a figure is the same file whichever
     process draws it.
     """
     jobs = list(jobs)
@@ -219,7 +219,7 @@ def plot_waterfall(wmap, quantity, path_stem, title=None):
 
 
 def waterfall_figure(wmap, quantity, title=None):
-    """Filled contours of a :class:`memforecast.maps.WaterfallMap` quantity, with labelled iso-lines.
+    """Filled contours of a :class:`memforecast.population.maps.WaterfallMap` quantity, with labelled iso-lines.
 
     SNRs are drawn on a logarithmic colour scale with decade iso-lines; ``p_detect`` on a
     linear one with iso-lines at 2.5, 16, 50, 84 and 97.5 %.  The SNR_mem = 3 contour
@@ -299,7 +299,7 @@ def plot_noise_study(study, path_stem, title=""):
 
 
 def noise_study_figure(study, title=""):
-    """The Bayes-factor noise study (:class:`memforecast.bfnoise.NoiseStudy`), a matplotlib Figure.
+    """The Bayes-factor noise study (:class:`memforecast.physics.bfnoise.NoiseStudy`), a matplotlib Figure.
 
     Left: mean Delta log10 L against SNR_mem with its spread (±1 sd band and error bars),
     the fitted ``a SNR_mem^2`` and the Gaussian-noise expectation ``SNR_mem^2 / (2 ln 10)``,
@@ -358,7 +358,7 @@ def plot_precision(study, stem, snr_mem_cut):
 
 
 def precision_figure(study, snr_mem_cut):
-    """The precision study (:func:`memforecast.precision.precision_study`): Fisher ``delta_gamma`` against SNR_mem
+    """The precision study (:func:`memforecast.population.precision.precision_study`): Fisher ``delta_gamma`` against SNR_mem
     with the law, and the distribution of their ratio, for the events with SNR_mem > ``snr_mem_cut``.
 
     Returns

@@ -25,9 +25,9 @@ import json
 import os
 
 from .. import __version__
-from ..catalogs.readers import file_checksum
-from ..provenance import platform_fingerprint
-from ..universes import STREAM_RULE, stream_key
+from ..population.catalogs.readers import file_checksum
+from ..runtime.provenance import platform_fingerprint
+from ..population.universes import STREAM_RULE, stream_key
 from . import figures, tables
 
 

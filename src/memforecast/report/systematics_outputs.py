@@ -1,7 +1,7 @@
 """The files of a systematics table (the same universes on several grids): its tables, figure and record.
 
-:mod:`memforecast.systematics` runs the forecasts; this module turns a
-:class:`~memforecast.systematics.SystematicsRun` into the table (:func:`systematics_frame`) and writes
+:mod:`memforecast.population.systematics` runs the forecasts; this module turns a
+:class:`~memforecast.population.systematics.SystematicsRun` into the table (:func:`systematics_frame`) and writes
 it (:func:`write_systematics`):
 
 ==========================================  =============================================
@@ -23,10 +23,11 @@ import json
 import math
 import os
 
-from .. import __version__, stats
-from ..provenance import platform_fingerprint
+from .. import __version__
+from ..population import stats
+from ..runtime.provenance import platform_fingerprint
 from ..errors import InputError
-from ..systematics import P_MAX_LEVEL, caption, outside_grid, outside_grid_text, quantities
+from ..population.systematics import P_MAX_LEVEL, caption, outside_grid, outside_grid_text, quantities
 from . import figures, tables
 from .outputs import OutputFiles
 
@@ -42,7 +43,7 @@ def systematics_frame(srun):
 
     Rows in the order of the forecast tables (:func:`memforecast.report.tables.ordered`). Columns:
     ``model``, ``label``, ``years``, ``universes``, then for each quantity of
-    :func:`memforecast.systematics.quantities` and each grid ``<stem>[<grid>]``, and for each later
+    :func:`memforecast.population.systematics.quantities` and each grid ``<stem>[<grid>]``, and for each later
     grid ``<stem>[<grid>]/[<first>]``.
     """
     import pandas as pd
@@ -153,7 +154,7 @@ def plot_p_max_per_grid(srun, model_name, path_stem):
 
 def default_figure_model(srun):
     """The model whose P(max SNR_mem > x) differs most between grids at the table's level x
-    (:data:`memforecast.systematics.P_MAX_LEVEL`; the first model if none differ)."""
+    (:data:`memforecast.population.systematics.P_MAX_LEVEL`; the first model if none differ)."""
     p_max_key = stats.STATISTICS.p_max_keys(P_MAX_LEVEL)[0]
     best, spread = srun.first.results[0].model.name, -1.0
     for r in srun.first.results:
@@ -183,7 +184,7 @@ def write_systematics(srun, out_dir, options, figure_model=None):
 
     Parameters
     ----------
-    srun : memforecast.systematics.SystematicsRun
+    srun : memforecast.population.systematics.SystematicsRun
     out_dir : str
     options : dict
         What ``systematics.json`` records under ``options``.

@@ -2,7 +2,7 @@
 
 The text and LaTeX layouts follow the paper's population table: SN feedback, delays and
 seeds, then median [2.5 %, 97.5 %] over universes of each statistic in
-``memforecast.stats.STATISTICS.population_columns`` (the detected events, ``SNR_tot > 8``;
+``memforecast.population.stats.STATISTICS.population_columns`` (the detected events, ``SNR_tot > 8``;
 the events with ``SNR_mem > 3`` and ``> 5``; the number of detected events the cumulative
 Bayes factor needs to reach ``log10 B > 2``), titled from that table.  Synthetic presets
 are labelled as such in the table and its caption.
@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from .. import stats
+from ..population import stats
 
 #: Row order of the paper's population table: (sn_feedback, delays, seeds).
 PAPER_ROW_ORDER = [(sn, d, s) for sn in (True, False) for d in ("short", "delays") for s in ("light", "heavy")]
@@ -37,7 +37,7 @@ def ordered(results):
 
 
 def summary_frame(results):
-    """One row per (model, duration): inputs, drops and every statistic of :func:`memforecast.stats.summarise`."""
+    """One row per (model, duration): inputs, drops and every statistic of :func:`memforecast.population.stats.summarise`."""
     import pandas as pd
 
     rows = []

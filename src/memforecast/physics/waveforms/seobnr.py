@@ -1,0 +1,62 @@
+"""SEOBNRv5HM through pyseobnr (Pompili et al. 2023, arXiv:2303.18039).
+
+``pyseobnr.generate_waveform.generate_modes_opt`` returns the m > 0 modes as
+``r h / M`` against time in ``M`` in pyseobnr's internal convention, which
+differs from LAL's by an overall sign: ``GenerateWaveform.generate_td_modes``
+multiplies them by ``-M/d_L`` "to satisfy LAL convention".  We apply the same
+sign, so that the modes here are LAL's.  We keep the six modes
+22, 21, 33, 32, 44, 43 (the paper's set; its (5,5) is not calibrated).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...errors import MissingDependencyError
+
+NAME = "SEOBNRv5HM"
+MODES = ((2, 2), (2, 1), (3, 3), (3, 2), (4, 4), (4, 3))
+
+
+def package_version():
+    """Version string of pyseobnr."""
+    import pyseobnr
+
+    return str(pyseobnr.__version__)
+
+
+def raw_modes(q, chi1z, chi2z, omega_start, dt, modes=MODES):
+    """Modes from pyseobnr starting at orbital frequency ``omega_start`` [1/M].
+
+    Parameters
+    ----------
+    q, chi1z, chi2z : float
+        Mass ratio ``m1/m2 >= 1`` and aligned spins.
+    omega_start : float
+        Initial orbital angular frequency ``M omega``.
+    dt : float
+        Sampling step [M].
+    modes : tuple of (l, m)
+
+    Returns
+    -------
+    times : ndarray
+        Uniform times [M] (pyseobnr's own origin).
+    modes : dict
+        ``{(l, m): complex ndarray}``.
+    """
+    try:
+        from pyseobnr.generate_waveform import generate_modes_opt
+    except ImportError as error:  # pragma: no cover - depends on the install
+        raise MissingDependencyError(
+            "SEOBNRv5HM needs pyseobnr; install it with `bash scripts/install_pyseobnr.sh` "
+            "(it builds pygsl_lite, which PyPI ships only as a broken sdist)"
+        ) from error
+    # pyseobnr takes dt in seconds together with a total mass M in Msun; any M
+    # gives the same geometric waveform, so use M = 1 and dt [s] = dt [M] * M_sun [s].
+    import lal
+
+    settings = {"M": 1.0, "dt": float(dt) * lal.MTSUN_SI, "return_modes": list(modes)}
+    times, raw = generate_modes_opt(float(q), float(chi1z), float(chi2z), float(omega_start), settings=settings)
+    # the minus sign of GenerateWaveform.generate_td_modes (LAL convention)
+    return np.asarray(times, dtype=float), {lm: -np.asarray(raw[f"{lm[0]},{lm[1]}"]) for lm in modes}

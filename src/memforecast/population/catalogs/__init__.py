@@ -1,0 +1,45 @@
+"""Population catalogues: readers of 1-year files and the synthetic presets.
+
+``read_model(directory)`` reads one population model (a directory of 1-year files);
+``load_models(root=None, names=None)`` reads several, by default the shipped synthetic
+presets under ``catalogs/`` (``$MEMFORECAST_CATALOGS`` overrides the location).
+"""
+
+import os
+
+from ...runtime.resources import default_catalog_root
+from .readers import (CatalogueError, Catalogue, ModelList, PopulationModel, catalog_layout, describe_skipped,
+                      parse_column_map, read_catalogue, read_model)
+from .synthetic import PRESETS
+
+def load_models(root=None, names=None, columns=None, strict=False, executor=None):
+    """Read population models.
+
+    Parameters
+    ----------
+    root : str, optional
+        A model directory, or a directory of model directories (default: the shipped presets).
+    names : list of str, optional
+        Models to keep (default: all found under ``root``).
+    columns, strict, executor
+        See :func:`memforecast.population.catalogs.readers.read_model`.
+
+    Returns
+    -------
+    ModelList
+        A list of :class:`PopulationModel`; its ``skipped`` names the root's entries that are neither
+        models nor read, with the reason (see :func:`memforecast.population.catalogs.readers.catalog_layout`).
+    """
+    root = root or default_catalog_root()
+    directories, skipped = catalog_layout(root)
+    found = {os.path.basename(os.path.normpath(d)): d for d in directories}
+    if names:
+        unknown = [n for n in names if n not in found]
+        if unknown:
+            raise CatalogueError(f"no model {unknown} under {root}; models there: {sorted(found)}")
+        directories = [found[n] for n in names]
+    return ModelList([read_model(d, columns=columns, strict=strict, executor=executor) for d in directories], root=root, skipped=skipped)
+
+
+__all__ = ["Catalogue", "CatalogueError", "ModelList", "PopulationModel", "describe_skipped", "PRESETS", "default_catalog_root", "load_models",
+           "parse_column_map", "read_catalogue", "read_model"]

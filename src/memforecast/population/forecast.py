@@ -1,0 +1,354 @@
+"""The forecast of population models: universes -> per-universe statistics -> summaries.
+
+:func:`run_forecasts` is what ``memforecast forecast`` runs: for each model, its events
+are prepared once on the grid, then for each duration its universes are simulated
+(:mod:`memforecast.population.universes`) and summarised (:mod:`memforecast.population.stats`).
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass, field, replace
+
+from . import stats
+from .universes import DEFAULT_UNIVERSES, prepare_population, simulate
+from ..errors import InputError, MemforecastWarning
+
+#: Durations of the paper's forecasts [yr].
+DEFAULT_YEARS = (4,)
+
+
+@dataclass
+class ForecastResult:
+    """One model's forecast for one duration.
+
+    Attributes
+    ----------
+    population : memforecast.population.universes.PopulationEvents
+    years, n_universes, seed : int
+    bf_noise : str
+    per_universe : dict of ndarray
+        Per-universe values (:func:`memforecast.population.stats.summarise_batch`).
+    summary : dict
+        Over-universe statistics (:func:`memforecast.population.stats.summarise`).
+    gaps : memforecast.physics.gaps.GapSetting, optional
+        The data gaps applied (None: none, the paper's convention).
+    """
+
+    population: object
+    years: int
+    n_universes: int
+    seed: int
+    bf_noise: str
+    per_universe: dict
+    summary: dict
+    gaps: object = None
+
+    @property
+    def model(self):
+        return self.population.model
+
+
+@dataclass
+class ForecastRun:
+    """All forecasts of one run, with the time spent per stage [s]."""
+
+    results: list
+    grid: object
+    timings: dict = field(default_factory=dict)
+
+
+def check_durations(models, years_list):
+    """Refuse, before any work, a duration longer than a model's number of 1-year files."""
+    short = [(m.name, m.n_files) for m in models for y in years_list if y > m.n_files]
+    if short:
+        details = ", ".join(f"{name} has {n}" for name, n in sorted(set(short)))
+        raise InputError(f"a {max(years_list)}-year forecast needs that many distinct 1-year files per model; "
+                         f"{details}: add files or forecast fewer years")
+
+
+def _whole_number(name, value):
+    """``value`` as an ``int`` >= 1, or :class:`InputError` naming ``name``: never truncated (1.5 is not 1)."""
+    import numbers
+
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) and not (
+            isinstance(value, numbers.Real) and float(value).is_integer()):
+        raise InputError(f"{name} {value!r}: give a whole number >= 1")
+    if value < 1:
+        raise InputError(f"{name} {value!r}: give a whole number >= 1")
+    return int(value)
+
+
+def check_run_values(years_list, n_universes, seed, bf_noise, n_orderings):
+    """The run values of the Python API, refused before any work (as the command line's are).
+
+    Returns
+    -------
+    tuple of int
+        The durations (a single number is one duration).
+
+    Raises
+    ------
+    InputError
+        Naming the value: a duration, ``n_universes`` or ``n_orderings`` that is not a whole
+        number >= 1, a seed outside numpy's range, an unknown ``bf_noise``.
+    """
+    from ..physics.params import check_seed
+
+    if isinstance(years_list, (int, float)) and not isinstance(years_list, bool):
+        years_list = (years_list,)
+    years_list = tuple(_whole_number("years", y) for y in years_list)
+    if not years_list:
+        raise InputError("years_list is empty; give at least one mission duration, e.g. [4]")
+    _whole_number("n_universes", n_universes)
+    _whole_number("n_orderings", n_orderings)
+    check_seed(seed)
+    if bf_noise not in stats.BF_NOISE_MODELS:
+        raise InputError(f"unknown bf_noise={bf_noise!r}; choose one of {stats.BF_NOISE_MODELS}")
+    return years_list
+
+
+def forecast_model(population, grid, years, n_universes=DEFAULT_UNIVERSES, seed=0, bf_noise="mean",
+                   n_orderings=stats.N_ORDERINGS, progress=None, timings=None, gaps=None):
+    """Simulate and summarise the universes of one prepared model for one duration.
+
+    Parameters
+    ----------
+    population : memforecast.population.universes.PopulationEvents
+    grid : memforecast.grid.SNRGrid
+    years, n_universes, seed : int
+    bf_noise : {"mean", "gaussian", "paper"}
+    n_orderings : int
+        Random orderings per universe for the cumulative Bayes factor.
+    progress : callable, optional
+        Called with the number of universes finished after each batch.
+    timings : dict, optional
+        Accumulates seconds per stage (``draws``, ``evaluate``, ``stats``).
+    gaps : memforecast.physics.gaps.GapSetting, optional
+        Data gaps (:func:`memforecast.physics.gaps.gap_setting`); default none (the paper's convention).
+
+    Returns
+    -------
+    ForecastResult
+    """
+    (years,) = check_run_values([years], n_universes, seed, bf_noise, n_orderings)
+    timings = {} if timings is None else timings
+    summaries = []
+    for batch in simulate(population, grid, years, n_universes, seed, timings=timings, gaps=gaps):
+        start = time.perf_counter()
+        summaries.append(stats.summarise_batch(batch, population.mass_msun, bf_noise, n_orderings))
+        timings["stats"] = timings.get("stats", 0.0) + time.perf_counter() - start
+        if progress is not None:
+            progress(batch.n_universes)
+    start = time.perf_counter()
+    per_universe = stats.concatenate_batches(summaries)
+    summary = stats.summarise(per_universe)
+    timings["stats"] = timings.get("stats", 0.0) + time.perf_counter() - start
+    return ForecastResult(population=population, years=int(years), n_universes=int(n_universes), seed=int(seed),
+                          bf_noise=bf_noise, per_universe=per_universe, summary=summary, gaps=gaps)
+
+
+def run_forecasts(models, grid, years_list=DEFAULT_YEARS, n_universes=DEFAULT_UNIVERSES, seed=0, bf_noise="mean",
+                  n_orderings=stats.N_ORDERINGS, progress=None, processes=None, while_waiting=None, gaps=None):
+    """Forecasts of several models and durations on one grid.
+
+    Parameters
+    ----------
+    models : list of memforecast.population.catalogs.PopulationModel
+    grid : memforecast.grid.SNRGrid
+    years_list : sequence of int, or int
+        Mission durations (whole years); refused with their values by :func:`check_run_values`.
+    n_universes, seed, bf_noise, n_orderings
+        See :func:`forecast_model`.
+    progress : callable, optional
+        ``progress(n_done, label)`` after each batch of universes (after each model when the
+        models run in other processes).
+    processes : int, optional
+        Models forecast at once, each in a forked process (:mod:`memforecast.runtime.parallel`) with
+        its share of the lookup threads; default: the lookup threads, when there are several
+        models and the platform forks. Every model's universes, draws and results are the same
+        whichever process computes them.
+    while_waiting : callable, optional
+        Run here once while the models' processes work (e.g. setting up the figure drawing).
+    gaps : memforecast.physics.gaps.GapSetting, optional
+        Data gaps (:func:`forecast_model`); the grid must store its segments' bounds.
+
+    Returns
+    -------
+    ForecastRun
+        Results ordered model by model, duration by duration.
+    """
+    from ..runtime import executors, parallel
+    from ..grid import threads
+
+    years_list = check_run_values(years_list, n_universes, seed, bf_noise, n_orderings)
+    if not models:
+        raise InputError("no models to forecast; give a list of models, e.g. memforecast.population.catalogs.load_models()")
+    check_durations(models, years_list)
+    if gaps is not None:
+        grid.segment_bounds_s([1e6], [1.0], [0.0], [0.0])  # a grid without segment bounds stops here, by name
+    noise = grid.meta.get("noise", {})
+    for years in years_list:
+        if noise.get("galactic") and float(noise.get("observation_years", years)) != float(years):
+            warnings.warn(f"the grid's Galactic confusion noise is for {noise['observation_years']} years of "
+                          f"observation; this forecast is for {years} years", MemforecastWarning, stacklevel=2)
+    processes = min(threads.get_threads() if processes is None else int(processes), len(models))
+    if processes <= 1 or not parallel.can_fork():
+        outcomes = [_model_forecasts(model, grid, years_list, n_universes, seed, bf_noise, n_orderings, progress,
+                                     gaps=gaps) for model in models]
+    else:
+        _load_compiled_code(grid)
+        # largest models first, so that the last one to finish is a small one
+        order = sorted(range(len(models)), key=lambda i: -models[i].n_read)
+        share = max(1, threads.get_threads() // processes)
+        jobs = [(_model_forecasts, models[i], grid, years_list, n_universes, seed, bf_noise, n_orderings, None, share,
+                 gaps) for i in order]
+
+        def done(number, outcome):
+            if progress is not None:
+                for result in outcome[0]:
+                    progress(result.n_universes, f"{result.model.name} {result.years} yr")
+
+        outcomes = [None] * len(models)
+        for i, outcome in zip(order, executors.run_all(jobs, processes, on_result=done, while_waiting=while_waiting)):
+            outcomes[i] = outcome
+    results, timings = [], {}
+    for model_results, model_timings in outcomes:
+        results.extend(model_results)
+        for key, seconds in model_timings.items():
+            timings[key] = timings.get(key, 0.0) + seconds
+    return ForecastRun(results=results, grid=grid, timings=timings)
+
+
+def _load_compiled_code(grid):
+    """Load here, once, what every forecast loads on first use: the compiled lookup and statistics
+    kernels (from numba's cache) and the distance table, so that forked processes inherit them
+    instead of each loading its own (about 0.5 s per process)."""
+    import numpy as np
+
+    from ..physics.params import distance_from_redshift_table
+
+    prepared = grid.prepare([1e6, 1e6], [2.0, 2.0], [0.0, 0.0], [0.0, 0.0], warn=False)
+    grid.locate([1e6], [2.0], [0.0], [0.0])
+    grid.evaluate(prepared, [0], 1e4, 1.0, 1.0, 1.0, 1.0, 0.3, 0.0)
+    grid.evaluate(prepared, [1, 0], 1e4, 1.0, 1.0, 1.0, 1.0, 0.3, 0.0)  # draws not grouped: a forecast's order
+    stats.cumulative_bayes_factor_events(np.array([0, 1], dtype=np.int64), np.array([3.0]),
+                                         np.array([1], dtype=np.uint64), 1, 2.0, np.empty(1))
+    distance_from_redshift_table(np.array([1.0]))
+
+
+#: Seconds the kernels of a forecast and a report take to compile on a 2-core 2.6 GHz machine
+#: (measured there: docs/performance.md §"The first run"); the first run's notice quotes it.
+COMPILE_SECONDS = 25
+
+
+def compile_notice():
+    """The one line a run prints when numba starts compiling its kernels (they were not in its cache).
+
+    The CLI prints it through :func:`memforecast.grid.jit.on_first_compile`, so exactly when a
+    compilation starts.
+    """
+    from ..runtime.resources import numba_cache_location
+
+    path, reason = numba_cache_location()
+    where = "beside the package's modules" if path is None else f"in {path} ({reason})"
+    return (f"compiling the grid kernels for this machine, once: about {COMPILE_SECONDS} s (later runs load them "
+            f"from numba's cache {where}; `memforecast compile` does this ahead)")
+
+
+def compile_kernels(grid):
+    """Compile (or load from numba's cache) every kernel of forecasts and reports; build matplotlib's font list.
+
+    What ``memforecast compile`` (and ``scripts/install.sh``) runs, so that the first forecast or
+    report waits for no compiler.
+    """
+    _load_compiled_code(grid)
+    grid.snr(1e6, 2.0, 0.0, 0.0, 1e4, 1.0, 1.0, 1.0, 1.0, 0.3, 0.0)
+    import matplotlib.font_manager  # noqa: F401  (its first import writes the font list cache)
+
+
+def _model_forecasts(model, grid, years_list, n_universes, seed, bf_noise, n_orderings, progress=None, threads=None,
+                     gaps=None):
+    """One model's forecasts for every duration and their stage timings: one job of :func:`run_forecasts`.
+
+    ``threads`` (in a forked process) sets that process's lookup threads. The prepared Gram
+    data is dropped from the returned populations (it is large and no later step reads it).
+    """
+    if threads is not None:
+        from ..grid import set_threads
+
+        set_threads(threads)
+    timings = {}
+    start = time.perf_counter()
+    population = prepare_population(model, grid)
+    timings["prepare"] = time.perf_counter() - start
+    results = []
+    for years in years_list:
+        def step(n, label=f"{model.name} {years} yr"):
+            if progress is not None:
+                progress(n, label)
+        results.append(forecast_model(population, grid, years, n_universes, seed, bf_noise, n_orderings,
+                                      progress=step, timings=timings, gaps=gaps))
+    light = replace(population, prepared=None)
+    return [replace(r, population=light) for r in results], timings
+
+
+def shared_file_warnings(models, years_list):
+    """Warnings for durations whose universes must share 1-year files.
+
+    A T-year universe draws T distinct files of a model's N; when N < 2T any two universes
+    share at least 2T - N files (T^2 / N on average), so they are far from independent and the
+    quantiles over universes understate the spread.
+
+    Returns
+    -------
+    list of str
+        One message per model and duration with fewer than 2T files.
+    """
+    messages = []
+    for model in models:
+        for years in years_list:
+            n = model.n_files
+            if n < 2 * years:
+                messages.append(f"{model.name}: a {years}-year universe draws {years} of its {n} 1-year files, so any "
+                                f"two universes share at least {2 * years - n} of them ({years * years / n:.1f} on "
+                                f"average); give at least {2 * years} files for nearly independent universes")
+    return messages
+
+
+#: Costs of a forecast as a whole command, measured on the development machine (2 cores, shared;
+#: ``python scripts/interrupt_forecast.py --measure``: 1000, 5000 and 20000 universes of the eight
+#: presets, 4 years): a fixed part (start-up, reading, figures) plus core-seconds per event draw, and
+#: memory (proportional set size of all processes) per universe of each model and duration.
+DRAW_COST = {"base_seconds": 11.5, "core_seconds_per_draw": 2.1e-6, "base_bytes": 720e6,
+             "bytes_per_universe": 8.4e3}
+
+
+def available_memory_bytes():
+    """Memory available to a new run [bytes] (Linux ``MemAvailable``), or None where unknown."""
+    try:
+        with open("/proc/meminfo") as handle:
+            for line in handle:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return None
+
+
+def run_cost(models, years_list, n_universes, n_grids=1):
+    """Estimate, before any work, of a forecast's event draws, memory [bytes] and wall time [s].
+
+    Draws are ``n_grids x`` the sum over models and durations of ``universes x T x`` the model's
+    events per 1-year file; time is :data:`DRAW_COST`'s fixed part plus its cost per draw shared
+    by the lookup threads; memory its fixed part plus its cost per universe of each model,
+    duration and grid (the per-universe values every forecast keeps).
+    """
+    from ..grid import threads
+
+    draws = n_grids * sum(n_universes * int(y) * m.n_read / max(m.n_files, 1) for m in models for y in years_list)
+    c = DRAW_COST
+    seconds = c["base_seconds"] + c["core_seconds_per_draw"] * draws / max(1, threads.get_threads())
+    memory = c["base_bytes"] + c["bytes_per_universe"] * n_universes * len(models) * len(years_list) * n_grids
+    return {"draws": draws, "memory_bytes": memory, "seconds": seconds}

@@ -1,0 +1,443 @@
+"""Forecast statistics: threshold counts, P(max SNR_mem > x), cumulative Bayes factors.
+
+Per universe (:func:`summarise_batch`), the statistics of the table :data:`STATISTICS`:
+
+* counts of events with ``SNR_tot > 8`` (detected), ``SNR_mem > 3`` and ``SNR_mem > 5``;
+* the largest SNR_mem;
+* counts of events whose SNR_mem reaches an amplitude precision ``delta_gamma`` of 25, 10
+  and 5 %, with ``delta_gamma = 2.5 SNR_mem^-1.1`` (paper Sec. IV D; its rounded law);
+* the cumulative Bayes factor (paper Sec. V): the detected events are put in random order
+  :data:`N_ORDERINGS` times; in each ordering the number of events needed for
+  ``sum log10 B_i > 2`` is counted; the universe's value is the mean over orderings, +inf
+  when an ordering never gets there.
+
+``log10 B_i`` follows one of the dispersion models of :mod:`memforecast.physics.dispersion`
+(``mean``, ``gaussian``, ``paper``; docs/physics.md §9).
+
+One draw per event per universe, shared by all orderings.  Over universes
+(:func:`summarise`): median and 2.5 / 97.5 % quantiles (the paper's "median ±2 sigma")
+and the fraction of universes with an event above each SNR_mem level, with its binomial
+standard error.
+
+:data:`STATISTICS` is the one place the statistics are defined: each with its key (the
+column name), a plain title, a LaTeX title and how it is computed.  The counter and every
+table and figure writer iterate over it, so changing a threshold there changes every output
+consistently.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from ..physics.dispersion import BAYES_FACTOR_TARGET, DISPERSION_MODELS, dispersion_model
+
+#: Detection threshold on SNR_tot (paper Sec. V).
+DETECTION_SNR = 8.0
+#: SNR_mem thresholds counted per universe.
+MEMORY_SNR_THRESHOLDS = (3.0, 5.0)
+#: Levels x of P(max SNR_mem > x).
+MAX_SNR_LEVELS = (5, 10, 15, 20, 25, 30, 40, 50, 60)
+#: Random orderings of the detected events per universe.
+N_ORDERINGS = 500
+#: Amplitude precisions counted per universe.
+PRECISION_LEVELS = (0.25, 0.10, 0.05)
+#: ``delta_gamma = A SNR_mem^-p`` (paper Sec. IV D, rounded law).
+PRECISION_AMPLITUDE = 2.5
+PRECISION_EXPONENT = 1.1
+#: Names of the dispersion models of log10 B (the ``--bf-noise`` choices).
+BF_NOISE_MODELS = tuple(DISPERSION_MODELS)
+#: Quantiles reported over universes (median and the paper's "±2 sigma").
+QUANTILES = (0.5, 0.025, 0.975)
+
+
+def amplitude_precision(snr_mem):
+    """Fractional precision of the memory amplitude, ``delta_gamma = 2.5 SNR_mem^-1.1`` (paper Sec. IV D)."""
+    return PRECISION_AMPLITUDE * np.asarray(snr_mem, dtype=float) ** -PRECISION_EXPONENT
+
+
+def snr_for_precision(delta_gamma):
+    """SNR_mem at which :func:`amplitude_precision` equals ``delta_gamma``."""
+    return (PRECISION_AMPLITUDE / np.asarray(delta_gamma, dtype=float)) ** (1.0 / PRECISION_EXPONENT)
+
+
+# --- the statistics: one declarative table ---------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Count:
+    """A per-universe count: the events whose ``quantity`` exceeds ``threshold``.
+
+    Attributes
+    ----------
+    key : str
+        Column name of the per-universe value (and prefix of its ``_median, _lo, _hi``).
+    title, latex : str
+        Plain-text and LaTeX column titles.
+    quantity : {"snr_tot", "snr_mem"}
+        The draw attribute the cut applies to.
+    threshold : float
+    inclusive : bool
+        Count ``quantity >= threshold`` instead of ``quantity > threshold``.
+    """
+
+    key: str
+    title: str
+    latex: str
+    quantity: str
+    threshold: float
+    inclusive: bool = False
+
+    def mask(self, draws):
+        """Which draws (a :class:`memforecast.population.universes.UniverseBatch` or anything with the quantity) pass."""
+        values = getattr(draws, self.quantity)
+        return values >= self.threshold if self.inclusive else values > self.threshold
+
+
+@dataclass(frozen=True)
+class BayesFactorEvents:
+    """Per universe: the detected events needed for the cumulative ``sum log10 B_i > target``.
+
+    The mean over random orderings (:func:`cumulative_bayes_factor_events`), +inf when an
+    ordering never gets there (paper Sec. V).
+    """
+
+    key: str
+    title: str
+    latex: str
+    target: float
+
+
+def detection_count(threshold=DETECTION_SNR):
+    """The count of detected events, ``SNR_tot > threshold``."""
+    return Count("n_detected", f"detected (SNR_tot > {threshold:g})", rf"$\rho_\mathrm{{tot}} > {threshold:g}$",
+                 "snr_tot", threshold)
+
+
+def memory_count(threshold):
+    """The count of events with a loud memory, ``SNR_mem > threshold``."""
+    return Count(f"n_snr_mem_gt_{threshold:g}", f"SNR_mem > {threshold:g}",
+                 rf"$\rho_\mathrm{{mem}} > {threshold:g}$", "snr_mem", threshold)
+
+
+def precision_counts(levels=PRECISION_LEVELS):
+    """The counts of events reaching each amplitude precision, ``SNR_mem >= snr_for_precision(level)``."""
+    return tuple(Count(f"n_precision_{round(100 * level)}", f"delta_gamma <= {round(100 * level)} %",
+                       rf"$\delta\gamma \le {round(100 * level)}\,\%$", "snr_mem", float(snr), inclusive=True)
+                 for level, snr in zip(levels, snr_for_precision(levels)))
+
+
+def bayes_factor_events(target=BAYES_FACTOR_TARGET):
+    """The cumulative-Bayes-factor statistic for ``sum log10 B_i > target``."""
+    return BayesFactorEvents("bf_events", f"N_det for log10 B > {target:g}",
+                             rf"$N$ for $\log_{{10}}\mathcal{{B}} > {target:g}$", target)
+
+
+@dataclass(frozen=True)
+class StatisticsTable:
+    """Every per-universe statistic of a forecast, and which table or figure shows it.
+
+    Attributes
+    ----------
+    detection : Count
+        The detected events (also the events the cumulative Bayes factor runs over).
+    memory : tuple of Count
+        Loud-memory counts (the population table's columns and the histogram figure).
+    precision : tuple of Count
+        Amplitude-precision counts.
+    bayes_factor : BayesFactorEvents
+    max_snr_levels : tuple of float
+        Levels x of P(max SNR_mem > x).
+    """
+
+    detection: Count
+    memory: tuple
+    precision: tuple
+    bayes_factor: BayesFactorEvents
+    max_snr_levels: tuple = MAX_SNR_LEVELS
+
+    @property
+    def counts(self):
+        """Every count, in column order."""
+        return (self.detection, *self.memory, *self.precision)
+
+    @property
+    def quantiled(self):
+        """The statistics summarised over universes by median and 2.5 / 97.5 % quantiles."""
+        return (*self.counts, self.bayes_factor)
+
+    @property
+    def population_columns(self):
+        """The columns of the paper-style population table."""
+        return (self.detection, *self.memory, self.bayes_factor)
+
+    @property
+    def per_universe_keys(self):
+        """The per-universe values of :func:`summarise_batch`, in order."""
+        return ("universe", "n_events", *(c.key for c in self.counts), "max_snr_mem", self.bayes_factor.key,
+                "n_bf_spread_held")
+
+    @staticmethod
+    def p_max_keys(level):
+        """Summary keys of P(max SNR_mem > level) and of its binomial standard error."""
+        return f"p_max_snr_mem_gt_{level}", f"p_max_snr_mem_gt_{level}_err"
+
+
+#: The statistics of every forecast (read at call time by the counter and every writer).
+STATISTICS = StatisticsTable(detection=detection_count(),
+                             memory=tuple(memory_count(t) for t in MEMORY_SNR_THRESHOLDS),
+                             precision=precision_counts(), bayes_factor=bayes_factor_events())
+
+
+@numba.njit(cache=True)
+def _splitmix64(state):
+    """One step of SplitMix64 (Steele, Lea & Flood 2014): new state and a 64-bit output."""
+    state = state + np.uint64(0x9E3779B97F4A7C15)
+    z = state
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return state, z ^ (z >> np.uint64(31))
+
+
+@numba.njit(cache=True)
+def cumulative_bayes_factor_events(offsets, values, seeds, n_orderings, target, out):
+    """Mean number of events needed for ``sum log10 B_i > target`` over random orderings, per universe.
+
+    Parameters
+    ----------
+    offsets : int64 array, shape (U + 1,)
+        Universe ``u`` owns ``values[offsets[u]:offsets[u + 1]]``.
+    values : float64 array
+        ``log10 B_i`` of the detected events.
+    seeds : uint64 array, shape (U,)
+        Seed of each universe's orderings.
+    n_orderings : int
+    target : float
+    out : float64 array, shape (U,)
+        Mean count over orderings; +inf when some ordering never exceeds ``target``.
+    """
+    n_universes = offsets.size - 1
+    for u in range(n_universes):
+        start, stop = offsets[u], offsets[u + 1]
+        n = stop - start
+        total = 0.0
+        all_positive = True
+        for i in range(start, stop):
+            total += values[i]
+            if values[i] < 0.0:
+                all_positive = False
+        if n == 0 or (all_positive and total <= target):
+            out[u] = np.inf  # no ordering can get there
+            continue
+        index = np.arange(start, stop)
+        state = seeds[u]
+        sum_counts = 0.0
+        never = False
+        for _ in range(n_orderings):
+            cumulative = 0.0
+            reached = 0
+            for k in range(n):
+                # partial Fisher-Yates: a uniform random event among those not yet drawn
+                state, bits = _splitmix64(state)
+                j = k + int((bits >> np.uint64(11)) * (1.0 / 9007199254740992.0) * (n - k))
+                index[k], index[j] = index[j], index[k]
+                cumulative += values[index[k]]
+                if cumulative > target:
+                    reached = k + 1
+                    break
+            if reached == 0:
+                never = True
+                break
+            sum_counts += reached
+        out[u] = np.inf if never else sum_counts / n_orderings
+
+
+def per_universe_counts(universe, mask, n_universes):
+    """Number of draws with ``mask`` in each universe."""
+    return np.bincount(universe[mask], minlength=n_universes).astype(np.int64)
+
+
+def summarise_batch(batch, mass_msun, bf_noise="mean", n_orderings=N_ORDERINGS):
+    """Per-universe statistics of one :class:`memforecast.population.universes.UniverseBatch`.
+
+    Parameters
+    ----------
+    batch : memforecast.population.universes.UniverseBatch
+    mass_msun : ndarray
+        Detector-frame total mass [Msun] of each population event (indexed by ``batch.event``),
+        for a mass-dependent dispersion model.
+    bf_noise : str or memforecast.physics.dispersion.DispersionModel
+        Dispersion model of ``log10 B`` (:func:`memforecast.physics.dispersion.dispersion_model`).
+    n_orderings : int
+        Random orderings of the detected events per universe.
+
+    Returns
+    -------
+    dict of ndarray, each of length ``batch.n_universes``
+        ``STATISTICS.per_universe_keys``: ``universe, n_events``, each count of
+        :data:`STATISTICS`, ``max_snr_mem``, ``bf_events``, ``n_bf_spread_held``.
+    """
+    table = STATISTICS
+    model = dispersion_model(bf_noise)
+    n = batch.n_universes
+    u, mem = batch.universe, batch.snr_mem
+    out = {"universe": np.arange(batch.first, batch.first + n, dtype=np.int64),
+           "n_events": np.bincount(u, minlength=n).astype(np.int64)}
+    for count in table.counts:
+        out[count.key] = per_universe_counts(u, count.mask(batch), n)
+    max_mem = np.zeros(n)
+    np.maximum.at(max_mem, u, mem)
+    out["max_snr_mem"] = max_mem
+    # cumulative Bayes factor over the detected events, universe by universe
+    rng = np.random.default_rng(batch.stats_seed)
+    sel = np.flatnonzero(table.detection.mask(batch))
+    log10_b, held = model.draw(mem[sel], np.asarray(mass_msun)[batch.event[sel]], rng)
+    order = np.argsort(u[sel], kind="stable")
+    values = np.ascontiguousarray(log10_b[order], dtype=np.float64)
+    offsets = np.concatenate([[0], np.cumsum(np.bincount(u[sel], minlength=n))]).astype(np.int64)
+    seeds = rng.integers(0, 2**63, size=n, dtype=np.uint64)
+    bf_events = np.empty(n)
+    cumulative_bayes_factor_events(offsets, values, seeds, int(n_orderings), table.bayes_factor.target, bf_events)
+    out[table.bayes_factor.key] = bf_events
+    out["n_bf_spread_held"] = per_universe_counts(u[sel], held, n)
+    if batch.gaps is not None:
+        out.update(gap_counts(batch))
+    return out
+
+
+#: SNR_mem levels whose loud memories lost to gaps are counted (docs/gaps.md §5).
+GAP_MEMORY_LEVELS = (3.0, 5.0)
+
+
+def gap_counts(batch):
+    """Per-universe counts of what data gaps did to a batch (``batch.gaps``; :mod:`memforecast.physics.gaps`).
+
+    ``gap_segment_hit``: draws whose segment overlaps a gap; ``gap_memory_lost``: draws whose memory a
+    gap removed; ``gap_detected_lost``: draws detected without gaps and not with them; for each level x
+    of :data:`GAP_MEMORY_LEVELS`, ``nogap_mem_gt_x`` (draws with SNR_mem > x without gaps) and
+    ``gap_mem_gt_x_lost`` (of those, the ones with SNR_mem <= x after them); ``gap_duty_cycle``.
+    """
+    g, u, n = batch.gaps, batch.universe, batch.n_universes
+    out = {"gap_segment_hit": per_universe_counts(u, g["touched"], n),
+           "gap_memory_lost": per_universe_counts(u, g["lost"] & (g["snr_mem"] > 0), n),
+           "gap_detected_lost": per_universe_counts(u, (g["snr_tot"] > DETECTION_SNR)
+                                                    & ~(batch.snr_tot > DETECTION_SNR), n)}
+    for x in GAP_MEMORY_LEVELS:
+        before = g["snr_mem"] > x
+        out[f"nogap_mem_gt_{x:g}"] = per_universe_counts(u, before, n)
+        out[f"gap_mem_gt_{x:g}_lost"] = per_universe_counts(u, before & ~(batch.snr_mem > x), n)
+    out["gap_duty_cycle"] = np.asarray(g["duty_cycle"], dtype=float)
+    return out
+
+
+def gap_summary(per_universe):
+    """Totals over universes of :func:`gap_counts`, the loud memories' lost fractions and the duty cycle."""
+    out = {key: int(per_universe[key].sum()) for key in per_universe
+           if key.startswith(("gap_", "nogap_")) and key != "gap_duty_cycle"}
+    for x in GAP_MEMORY_LEVELS:
+        before = out[f"nogap_mem_gt_{x:g}"]
+        out[f"gap_mem_gt_{x:g}_lost_fraction"] = out[f"gap_mem_gt_{x:g}_lost"] / before if before else float("nan")
+    duty = per_universe["gap_duty_cycle"]
+    out["gap_duty_cycle_mean"] = float(np.mean(duty))
+    out["gap_duty_cycle_lo"], out["gap_duty_cycle_hi"] = (float(v) for v in np.quantile(duty, (0.025, 0.975)))
+    return out
+
+
+def concatenate_batches(summaries):
+    """Join the per-universe dicts of :func:`summarise_batch` in universe order."""
+    keys = summaries[0].keys()
+    return {k: np.concatenate([s[k] for s in summaries]) for k in keys}
+
+
+def quantiles(values, probabilities=QUANTILES):
+    """Quantiles with linear interpolation between order statistics; +inf if a neighbour used is +inf.
+
+    (``numpy.quantile`` would give NaN between a finite value and +inf.)
+    """
+    x = np.sort(np.asarray(values, dtype=float))
+    if x.size == 0:
+        return tuple(math.nan for _ in probabilities)
+    out = []
+    for p in probabilities:
+        position = p * (x.size - 1)
+        lo = int(math.floor(position))
+        hi = min(lo + 1, x.size - 1)
+        frac = position - lo
+        if math.isinf(x[lo]) or (frac > 0 and math.isinf(x[hi])):
+            out.append(math.inf)
+        else:
+            out.append(float(x[lo] + frac * (x[hi] - x[lo])))
+    return tuple(out)
+
+
+def summarise(per_universe):
+    """Statistics over universes of the per-universe values.
+
+    Returns
+    -------
+    dict
+        For each statistic of ``STATISTICS.quantiled``: ``{key}_median, {key}_lo, {key}_hi``
+        (2.5 / 97.5 %); ``bf_never_fraction``; ``p_max_snr_mem_gt_{x}`` and
+        ``p_max_snr_mem_gt_{x}_err`` (binomial standard error) for each level x;
+        ``n_universes``; ``events_median``; ``n_bf_spread_held``.
+    """
+    table = STATISTICS
+    n = per_universe["universe"].size
+    out = {"n_universes": int(n), "events_median": quantiles(per_universe["n_events"], (0.5,))[0]}
+    for statistic in table.quantiled:
+        key = statistic.key
+        med, lo, hi = quantiles(per_universe[key])
+        out[f"{key}_median"], out[f"{key}_lo"], out[f"{key}_hi"] = med, lo, hi
+    out["bf_never_fraction"] = float(np.mean(np.isinf(per_universe[table.bayes_factor.key])))
+    for x in table.max_snr_levels:
+        p = float(np.mean(per_universe["max_snr_mem"] > x))
+        key, err_key = table.p_max_keys(x)
+        out[key] = p
+        out[err_key] = math.sqrt(p * (1.0 - p) / n)
+    out["n_bf_spread_held"] = int(per_universe["n_bf_spread_held"].sum())
+    if "gap_duty_cycle" in per_universe:
+        out["gaps"] = gap_summary(per_universe)
+    return out
+
+
+# --- detection thresholds of a dispersion model (paper Table III) ------------------------
+
+#: Masses [Msun] and one-sided Gaussian levels z of the paper's threshold table.
+THRESHOLD_MASSES_MSUN = (1e5, 1e6, 1e7)
+THRESHOLD_SIGMAS = (1, 2)
+
+
+def detection_thresholds(model, masses_msun=THRESHOLD_MASSES_MSUN, sigmas=THRESHOLD_SIGMAS):
+    """The SNR_mem thresholds of the paper's Table III for a dispersion model.
+
+    For each mass and level z: ``below``, the SNR_mem under which detection (log10 B > 2)
+    happens with probability < Phi(-z) (16 % at 1 sigma, 2.3 % at 2 sigma), and ``above``,
+    the SNR_mem over which it fails with probability < Phi(-z).
+
+    Parameters
+    ----------
+    model : str or memforecast.physics.dispersion.DispersionModel
+
+    Returns
+    -------
+    list of dict
+        ``mass_msun, sigma, tail_probability, below, above, spread_coefficient`` per row;
+        ``spread_coefficient`` is the model's sd of log10 B at SNR_mem = 1 (the ``k`` of
+        ``sd = k SNR_mem``).
+    """
+    from scipy.special import ndtr
+
+    model = dispersion_model(model)
+    rows = []
+    for mass in masses_msun:
+        k = float(model.sd(1.0, mass))
+        for z in sigmas:
+            tail = float(ndtr(-z))
+            rows.append({"mass_msun": float(mass), "sigma": int(z), "tail_probability": tail,
+                         "below": model.snr_at_detection_probability(tail, mass),
+                         "above": model.snr_at_detection_probability(1.0 - tail, mass),
+                         "spread_coefficient": k})
+    return rows

@@ -1,0 +1,450 @@
+"""Universes: resampled multi-year observations of a population model (docs/physics.md §11).
+
+A universe of T years is T distinct 1-year files of a model, drawn at random, with fresh
+extrinsic parameters for every event: sky isotropic in ecliptic coordinates
+(``lambda`` uniform, ``sin beta`` uniform), ``cos iota`` uniform in [-1, 1], ``psi``
+uniform in [0, pi), ``phi_ref`` uniform in [0, 2 pi), ``t_c`` uniform over the T years.
+Each event's intrinsic part is interpolated once (:meth:`SNRGrid.prepare`); the draws of
+a batch of universes are laid out grouped by event for :meth:`SNRGrid.evaluate`.
+
+Memory stays bounded whatever the catalogue size.  A model whose prepared Gram data fit in
+:data:`PREPARED_BUDGET` bytes is prepared once, whole.  A larger one is evaluated file by
+file: each file's in-grid events (:data:`PREPARE_CHUNK` at a time) are prepared, every draw
+of them in a group of batches is evaluated, and the prepared data are dropped (:func:`simulate`).  The extrinsic draws of a
+file are cut out of the batch's stream (:func:`draw_extrinsic_slice`), so both ways give
+the same numbers, bit for bit.  Groups of batches hold at most :data:`DRAW_BUDGET` draws.
+
+Random streams: ``SeedSequence(seed, spawn_key=(crc32(model name), T))`` gives the file
+draws (child 0) and one stream per batch of :data:`UNIVERSE_BATCH` universes (child
+``b + 1``), itself split into the extrinsic draws and the statistics' draws.  A model's
+result therefore depends only on its own name, T, N and the seed, not on which other
+models run beside it: the model's name is an input, and a renamed directory gives other draws
+(:data:`STREAM_RULE`, recorded in every forecast.json).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import zlib
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..constants import YEAR_S
+from ..errors import InputError
+from ..grid.interp import AXES
+from ..physics.params import distance_from_redshift_table
+
+#: Universes simulated per batch (fixes how random streams are split; part of the result's definition).
+UNIVERSE_BATCH = 50
+#: Default number of universes (paper Sec. V).
+DEFAULT_UNIVERSES = 1000
+#: Prepared Gram data [bytes] held for a whole model; a larger model is prepared file by file.
+PREPARED_BUDGET = 256 * 2 ** 20
+#: Draws held at once (32 bytes each: universe, event, two SNRs) when a model is prepared file by file;
+#: more universes run in groups of batches, each group preparing the files again.
+DRAW_BUDGET = 16_000_000
+#: Events of one file prepared at once (about 2.8 KB each) when a model is prepared file by file.
+PREPARE_CHUNK = 50_000
+
+
+@dataclass
+class PopulationEvents:
+    """The in-grid events of a population model, with their intrinsic part prepared.
+
+    Attributes
+    ----------
+    model : memforecast.population.catalogs.PopulationModel
+    events_by_file : list of ndarray
+        Indices (into the arrays below) of each file's in-grid events.
+    mass_msun, q, chi1z, chi2z, redshift, distance_mpc : ndarray
+        Detector-frame total mass ``(m1 + m2)(1 + z)``, ``q = m1/m2``, spins, z,
+        d_L(z) (Planck15, :func:`memforecast.physics.params.distance_from_redshift_table`).
+    prepared : memforecast.grid.interp.PreparedEvents or None
+        Every in-grid event's prepared data, or None when they exceed :data:`PREPARED_BUDGET`
+        (then :meth:`prepared_events` prepares one file, or :data:`PREPARE_CHUNK` of its events, at a time).
+    n_events : int
+        Validated catalogue events (before the grid-range cut).
+    outside : dict
+        ``{axis: count}`` of events dropped as outside the grid (first axis out of range).
+    """
+
+    model: object
+    events_by_file: list
+    mass_msun: np.ndarray
+    q: np.ndarray
+    chi1z: np.ndarray
+    chi2z: np.ndarray
+    redshift: np.ndarray
+    distance_mpc: np.ndarray
+    prepared: object
+    n_events: int
+    outside: dict = field(default_factory=dict)
+
+    def prepared_events(self, grid, f, start, stop):
+        """Prepared data of events ``start .. stop - 1`` of file ``f``, and the index of the first.
+
+        Returns
+        -------
+        prepared : memforecast.grid.interp.PreparedEvents
+            Event ``i`` of the population is row ``i - first`` here (the whole population's
+            data, with ``first = 0``, when it was prepared whole).
+        first : int
+        """
+        if self.prepared is not None:
+            return self.prepared, 0
+        events = self.events_by_file[f][start:stop]
+        first, end = (int(events[0]), int(events[-1]) + 1) if events.size else (0, 0)
+        rows = slice(first, end)
+        return grid.prepare(self.mass_msun[rows], self.q[rows], self.chi1z[rows], self.chi2z[rows], warn=False), first
+
+    def drop_summary(self):
+        """``{reason: count}`` of everything dropped from the model's files (validation and grid range)."""
+        summary = dict(self.model.dropped())
+        summary.update({f"outside_grid_{axis}": count for axis, count in self.outside.items()})
+        return summary
+
+    @property
+    def dropped_fraction(self):
+        """Fraction of the rows read that were dropped (validation + grid range)."""
+        n_read = self.model.n_read
+        return sum(self.drop_summary().values()) / n_read if n_read else 0.0
+
+
+def prepare_population(model, grid, prepared_budget=PREPARED_BUDGET):
+    """Detector-frame parameters of a model's events, the grid-range cut, and the grid's stage 1.
+
+    Parameters
+    ----------
+    model : memforecast.population.catalogs.PopulationModel
+    grid : memforecast.grid.SNRGrid
+    prepared_budget : int
+        Bytes of prepared Gram data to hold for the whole model; above it, the events are
+        prepared file by file during :func:`simulate` instead.
+
+    Returns
+    -------
+    PopulationEvents
+    """
+    cats = model.years
+    z, m1, m2, chi1, chi2 = (np.concatenate([np.empty(0)] + [getattr(c, name) for c in cats])
+                             for name in ("z", "m1", "m2", "chi1z", "chi2z"))
+    file_index = np.repeat(np.arange(len(cats)), [len(c) for c in cats])
+    mass = (m1 + m2) * (1.0 + z)
+    q = m1 / m2
+    # the grid-range cut first, so that only in-grid events are interpolated and stored
+    status = grid.locate(mass, q, chi1, chi2)
+    keep = np.flatnonzero(status == 0)
+    outside = {AXES[i]: int(np.count_nonzero(status == i + 1)) for i in range(len(AXES))
+               if np.any(status == i + 1)}
+    mass, q, chi1, chi2, z, file_in = (a[keep] for a in (mass, q, chi1, chi2, z, file_index))
+    bytes_per_event = 4 * (grid.gram_ae.shape[-1] + grid.gram_t.shape[-1]) + 1
+    prepared = grid.prepare(mass, q, chi1, chi2, warn=False) if keep.size * bytes_per_event <= prepared_budget else None
+    bounds = np.searchsorted(file_in, np.arange(len(cats) + 1))
+    events_by_file = [np.arange(bounds[f], bounds[f + 1]) for f in range(len(cats))]
+    return PopulationEvents(model=model, events_by_file=events_by_file, mass_msun=mass, q=q, chi1z=chi1, chi2z=chi2,
+                            redshift=z, distance_mpc=distance_from_redshift_table(z), prepared=prepared,
+                            n_events=int(status.size), outside=outside)
+
+
+def model_seed_sequence(seed, name, years):
+    """Root random stream of one (model, duration) forecast: the model's name is an input (module docstring)."""
+    from ..physics.params import check_seed
+
+    return np.random.SeedSequence(check_seed(seed), spawn_key=stream_key(name, years))
+
+
+#: How a forecast's random streams are keyed, in words (forecast.json ``random_streams``, README).
+STREAM_RULE = ("numpy.random.SeedSequence(seed, spawn_key=(crc32(model name), T)): each model's draws depend on "
+               "its name (the directory name), T and the seed only; renaming a model changes its draws, adding or "
+               "removing another model does not")
+
+
+def stream_key(name, years):
+    """The ``spawn_key`` of a (model, duration) stream: ``(crc32(name), T)``; the name is an input."""
+    return (zlib.crc32(name.encode()), int(years))
+
+
+def draw_file_sets(rng, n_files, years, n_universes):
+    """For each universe, ``years`` distinct file indices out of ``n_files``.
+
+    Returns
+    -------
+    ndarray of int, shape (n_universes, years)
+        Each row a uniformly random ordered choice without replacement.
+    """
+    if years > n_files:
+        raise InputError(f"a {years}-year universe needs {years} distinct 1-year files; the model has only "
+                         f"{n_files}: add files or forecast fewer years")
+    if years < 1:
+        raise InputError(f"years must be >= 1, got {years}")
+    keys = rng.random((n_universes, n_files))
+    return np.argsort(keys, axis=1, kind="stable")[:, :years]
+
+
+def draw_extrinsic(rng, n, years):
+    """Extrinsic parameters of ``n`` draws (module docstring).
+
+    Returns
+    -------
+    dict of ndarray
+        ``ecliptic_longitude, ecliptic_latitude, inclination, psi, phase`` [rad], ``t_c`` [s].
+    """
+    return _extrinsic_from_uniforms(rng.random((6, n)), years)
+
+
+def draw_extrinsic_slice(seed, n, start, stop, years):
+    """Draws ``start .. stop - 1`` of ``draw_extrinsic(default_rng(seed), n, years)``, bit for bit.
+
+    The other draws are skipped, not made: ``PCG64.advance`` jumps over them (each uniform
+    double takes one 64-bit output).
+
+    Parameters
+    ----------
+    seed : numpy.random.SeedSequence
+    n, start, stop, years : int
+
+    Returns
+    -------
+    dict of ndarray
+        As :func:`draw_extrinsic`, of length ``stop - start``.
+    """
+    bits = np.random.PCG64(seed)
+    rng = np.random.Generator(bits)
+    m = stop - start
+    u = np.empty((6, m))
+    bits.advance(start)
+    for k in range(6):
+        u[k] = rng.random(m)
+        bits.advance(n - m)
+    return _extrinsic_from_uniforms(u, years)
+
+
+def _extrinsic_from_uniforms(u, years):
+    """The extrinsic parameters of :func:`draw_extrinsic` from six rows of uniforms in [0, 1)."""
+    return dict(ecliptic_longitude=2.0 * math.pi * u[0], ecliptic_latitude=np.arcsin(2.0 * u[1] - 1.0),
+                inclination=np.arccos(2.0 * u[2] - 1.0), psi=math.pi * u[3], phase=2.0 * math.pi * u[4],
+                t_c=years * YEAR_S * u[5])
+
+
+@dataclass
+class UniverseBatch:
+    """SNRs of every event of a batch of universes.
+
+    Attributes
+    ----------
+    first : int
+        Index of the batch's first universe.
+    files : ndarray, shape (n, years)
+        File indices of each universe.
+    universe : ndarray of int
+        Universe of each draw, relative to ``first``.
+    event : ndarray of int
+        Event (index into the :class:`PopulationEvents` arrays) of each draw.
+    snr_tot, snr_mem : ndarray
+    stats_seed : numpy.random.SeedSequence
+        Stream for the statistics' own draws (Bayes-factor noise, orderings).
+    gaps : dict, optional
+        With data gaps (:mod:`memforecast.physics.gaps`): ``snr_tot``, ``snr_mem`` per draw without them,
+        ``lost`` (memory lost), ``touched`` (segment overlaps a gap) per draw, ``duty_cycle`` per
+        universe. ``snr_tot``, ``snr_mem`` above are then after the gaps.
+    """
+
+    first: int
+    files: np.ndarray
+    universe: np.ndarray
+    event: np.ndarray
+    snr_tot: np.ndarray
+    snr_mem: np.ndarray
+    stats_seed: np.random.SeedSequence
+    gaps: dict = None
+
+    @property
+    def n_universes(self):
+        return self.files.shape[0]
+
+
+def grouped_draws(files, events_by_file):
+    """Draws of a batch of universes, laid out grouped by event.
+
+    Parameters
+    ----------
+    files : ndarray, shape (n, years)
+    events_by_file : list of ndarray
+
+    Returns
+    -------
+    universe, event : ndarray of int
+    """
+    universes, events = [], []
+    for f, ev in enumerate(events_by_file):
+        us = np.flatnonzero((files == f).any(axis=1))
+        if us.size and ev.size:
+            events.append(np.repeat(ev, us.size))
+            universes.append(np.tile(us, ev.size))
+    if not events:
+        return np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64)
+    return np.concatenate(universes).astype(np.int64), np.concatenate(events).astype(np.int64)
+
+
+def gap_seed(batch_seed, u):
+    """Stream of universe ``u``'s gap realisation (``u`` within its batch): the batch's third child
+    stream, beside its extrinsic and statistics streams, so that the other draws are unchanged."""
+    return np.random.SeedSequence(batch_seed.entropy, spawn_key=tuple(batch_seed.spawn_key) + (2, int(u)))
+
+
+def _apply_gaps(batch, gaps, population, segment, years, t_c, batch_seed):
+    """The batch with the gap rule applied (:func:`memforecast.physics.gaps.apply_rule`), each universe's gaps
+    drawn from its own stream (:func:`gap_seed`)."""
+    from ..physics.gaps import apply_rule, duty_cycle
+
+    realised = [gaps.realise(np.random.default_rng(gap_seed(batch_seed, u)), years)
+                for u in range(batch.n_universes)]
+    ev = batch.event
+    snr_tot, snr_mem, lost, touched = apply_rule(batch.snr_tot, batch.snr_mem, t_c, segment[0][ev], segment[1][ev],
+                                                 population.mass_msun[ev], realised, batch.universe)
+    info = dict(snr_tot=batch.snr_tot, snr_mem=batch.snr_mem, lost=lost, touched=touched,
+                duty_cycle=np.array([duty_cycle(g, years) for g in realised]))
+    return UniverseBatch(first=batch.first, files=batch.files, universe=batch.universe, event=batch.event,
+                         snr_tot=snr_tot, snr_mem=snr_mem, stats_seed=batch.stats_seed, gaps=info)
+
+
+def simulate(population, grid, years, n_universes=DEFAULT_UNIVERSES, seed=0, timings=None, file_major=True,
+             gaps=None):
+    """Simulate universes batch by batch.
+
+    Parameters
+    ----------
+    population : PopulationEvents
+    grid : memforecast.grid.SNRGrid
+        The grid ``population`` was prepared with.
+    years : int
+        Duration of each universe (distinct 1-year files).
+    n_universes : int
+    seed : int
+    timings : dict, optional
+        Accumulates seconds spent in ``"draws"`` and ``"evaluate"`` (and ``"prepare"`` when the
+        population is prepared file by file).
+    gaps : memforecast.physics.gaps.GapSetting, optional
+        Data gaps: each universe's realisation from its own stream, the rule applied to its draws
+        (``UniverseBatch.gaps``); None (default): none, and every draw as without this option.
+    file_major : bool
+        Evaluate file by file, every draw of a file's events in a group of batches at once
+        (fuller kernel blocks); False evaluates batch by batch (only for a population prepared
+        whole).  Both give the same SNRs, bit for bit.
+
+    Yields
+    ------
+    UniverseBatch
+    """
+    if n_universes < 1:
+        raise InputError(f"n_universes must be >= 1, got {n_universes}")
+    root = model_seed_sequence(seed, population.model.name, years)
+    n_batches = -(-n_universes // UNIVERSE_BATCH)
+    children = root.spawn(n_batches + 1)
+    n_files = population.model.n_files
+    file_sets = draw_file_sets(np.random.default_rng(children[0]), n_files, years, n_universes)
+    timings = {} if timings is None else timings
+    segment = None
+    if gaps is not None:
+        segment = grid.segment_bounds_s(population.mass_msun, population.q, population.chi1z, population.chi2z)
+    if population.prepared is not None and not file_major:
+        for b in range(n_batches):
+            start = time.perf_counter()
+            first = b * UNIVERSE_BATCH
+            files = file_sets[first:first + UNIVERSE_BATCH]
+            extrinsic_seed, stats_seed = children[b + 1].spawn(2)
+            universe, event = grouped_draws(files, population.events_by_file)
+            angles = draw_extrinsic(np.random.default_rng(extrinsic_seed), event.size, years)
+            middle = time.perf_counter()
+            snr_tot, snr_mem = grid.evaluate(population.prepared, event, population.distance_mpc[event], **angles)
+            _add_time(timings, "draws", middle - start)
+            _add_time(timings, "evaluate", time.perf_counter() - middle)
+            batch = UniverseBatch(first=first, files=files, universe=universe, event=event, snr_tot=snr_tot,
+                                  snr_mem=snr_mem, stats_seed=stats_seed)
+            if gaps is not None:
+                batch = _apply_gaps(batch, gaps, population, segment, years, angles["t_c"], children[b + 1])
+            yield batch
+        return
+    events_per_file = np.array([ev.size for ev in population.events_by_file], dtype=np.int64)
+    users = np.zeros((n_batches, n_files), dtype=np.int64)   # universes of each batch that use each file
+    for b in range(n_batches):
+        files = file_sets[b * UNIVERSE_BATCH:(b + 1) * UNIVERSE_BATCH]
+        users[b] = np.bincount(files.ravel(), minlength=n_files)  # a universe's files are distinct
+    for group in _batch_groups(users @ events_per_file, DRAW_BUDGET):
+        for batch, t_c, b in _simulate_file_major(population, grid, years, file_sets, children, group, users,
+                                                  events_per_file, timings, keep_t_c=gaps is not None):
+            yield batch if gaps is None else _apply_gaps(batch, gaps, population, segment, years, t_c, children[b + 1])
+
+
+def _add_time(timings, key, seconds):
+    timings[key] = timings.get(key, 0.0) + seconds
+
+
+def _batch_groups(draws_per_batch, budget):
+    """Consecutive batches in groups of at most ``budget`` draws (at least one batch each)."""
+    groups, current, held = [], [], 0
+    for b, n in enumerate(draws_per_batch):
+        if current and held + n > budget:
+            groups.append(current)
+            current, held = [], 0
+        current.append(b)
+        held += int(n)
+    return groups + [current] if current else groups
+
+
+def _simulate_file_major(population, grid, years, file_sets, children, group, users, events_per_file, timings,
+                         keep_t_c=False):
+    """The batches of one group, evaluated file by file (each file prepared once for the group).
+
+    Yields ``(batch, t_c, b)``: ``t_c`` of every draw when ``keep_t_c`` (else None), ``b`` the batch's index.
+    """
+    start = time.perf_counter()
+    layouts = []
+    for b in group:
+        first = b * UNIVERSE_BATCH
+        files = file_sets[first:first + UNIVERSE_BATCH]
+        extrinsic_seed, stats_seed = children[b + 1].spawn(2)
+        universe, event = grouped_draws(files, population.events_by_file)
+        offsets = np.concatenate([[0], np.cumsum(users[b] * events_per_file)])
+        layouts.append(dict(b=b, first=first, files=files, seed=extrinsic_seed, stats_seed=stats_seed,
+                            universe=universe, event=event, offsets=offsets,
+                            snr_tot=np.empty(event.size), snr_mem=np.empty(event.size),
+                            t_c=np.empty(event.size) if keep_t_c else None))
+    _add_time(timings, "draws", time.perf_counter() - start)
+    for f in range(len(events_per_file)):
+        using = [lay for lay in layouts if users[lay["b"], f] and events_per_file[f]]
+        # a file's events in chunks of PREPARE_CHUNK, so that one huge file is bounded too: event k
+        # of file f holds draws offsets[f] + k u .. offsets[f] + (k + 1) u of a batch with u users of f
+        for k0 in range(0, events_per_file[f] if using else 0, PREPARE_CHUNK):
+            k1 = min(k0 + PREPARE_CHUNK, int(events_per_file[f]))
+            start = time.perf_counter()
+            prepared, first_event = population.prepared_events(grid, f, k0, k1)
+            _add_time(timings, "prepare", time.perf_counter() - start)
+            # all the group's draws of these events in one call: the kernel regroups them by event, so
+            # an event's draws from every batch fill its 16-draw blocks (per-draw results do not depend
+            # on how draws are blocked or ordered)
+            start = time.perf_counter()
+            cuts = []
+            for lay in using:
+                base, u = int(lay["offsets"][f]), int(users[lay["b"], f])
+                cuts.append((lay, base + k0 * u, base + k1 * u))
+            parts = [draw_extrinsic_slice(lay["seed"], lay["event"].size, a, c, years) for lay, a, c in cuts]
+            angles = {key: np.concatenate([part[key] for part in parts]) for key in parts[0]}
+            event = np.concatenate([lay["event"][a:c] for lay, a, c in cuts])
+            middle = time.perf_counter()
+            snr_tot, snr_mem = grid.evaluate(prepared, event - first_event, population.distance_mpc[event], **angles)
+            done = 0
+            for lay, a, c in cuts:
+                lay["snr_tot"][a:c], lay["snr_mem"][a:c] = snr_tot[done:done + c - a], snr_mem[done:done + c - a]
+                if keep_t_c:
+                    lay["t_c"][a:c] = angles["t_c"][done:done + c - a]
+                done += c - a
+            _add_time(timings, "draws", middle - start)
+            _add_time(timings, "evaluate", time.perf_counter() - middle)
+            del prepared
+    for lay in layouts:
+        yield (UniverseBatch(first=lay["first"], files=lay["files"], universe=lay["universe"], event=lay["event"],
+                             snr_tot=lay["snr_tot"], snr_mem=lay["snr_mem"], stats_seed=lay["stats_seed"]),
+               lay["t_c"], lay["b"])
