@@ -12,7 +12,7 @@ from memforecast.cli import main
 from memforecast.errors import InputError
 from memforecast.grid import accuracy, registry, schema
 from memforecast.grid.build import GridConfig, build_grid
-from memforecast.grid.interp import load_grid
+from memforecast.grid.interp import load_grid_file as load_grid
 from memforecast.physics.snr import compute_snr
 
 TINY = TINY_GRID_TOML

@@ -218,7 +218,7 @@ def test_a_budget_grid_records_its_noise_and_matches_the_direct_snr(tmp_path, rn
 
     from memforecast.grid.accuracy import direct_options
     from memforecast.grid.build import build_grid
-    from memforecast.grid.interp import instrument_record, load_grid
+    from memforecast.grid.interp import instrument_record, load_grid_file as load_grid
     from memforecast.physics.snr import compute_snr
 
     meta = build_grid(GridConfig(**SMALL, noise_budget="mrdv1"), str(tmp_path / "mrdv1.parquet"), workers=2)

@@ -178,7 +178,7 @@ def test_readme_links_the_documentation():
 def test_every_reference_resolves_inside_the_repository():
     # this file is left out: its examples of broken references are broken on purpose
     files = [f for f in repository_files() if os.path.abspath(f) != os.path.abspath(__file__)]
-    assert any(f.endswith(os.path.join("memforecast", "snr.py")) for f in files), "source files not found"
+    assert any(f.endswith(os.path.join("memforecast", "physics", "snr.py")) for f in files), "source files not found"
     problems = [p for f in files for p in broken_references(f)]
     assert not problems, "\n".join(problems)
 
@@ -222,7 +222,8 @@ def test_the_checker_accepts_good_references_and_anchors(tmp_path):
 
 
 def test_design_names_every_module_and_command():
-    """docs/design.md §2 names every module of the package and §5 every ``memforecast`` command."""
+    """docs/design.md §2 names every module of the package (``physics/snr.py``, or its folder and its file
+    name) and §5 every ``memforecast`` command."""
     import argparse
 
     from memforecast import cli
@@ -239,7 +240,7 @@ def test_design_names_every_module_and_command():
             if sub == ".":
                 named = f"`{name}`" in design or (name == "__init__.py")
             else:
-                named = f"`{sub}/`" in design and f"`{name}`" in design
+                named = f"`{sub}/{name}`" in design or (f"`{sub}/`" in design and f"`{name}`" in design)
             if not named:
                 missing.append(os.path.join(sub, name) if sub != "." else name)
     parser = cli.create_parser()

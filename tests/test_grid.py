@@ -14,7 +14,7 @@ from conftest import needs, require
 from memforecast.errors import InputError
 from memforecast.grid import layout, schema
 from memforecast.grid.build import GridConfig, build_grid, compute_node
-from memforecast.grid.interp import GridRangeWarning, load_grid
+from memforecast.grid.interp import GridRangeWarning, load_grid_file as load_grid
 from memforecast.runtime.provenance import grid_rtol, platform_fingerprint
 from memforecast.physics.snr import compute_snr
 

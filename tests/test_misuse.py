@@ -183,7 +183,7 @@ SHIPPED = os.path.join(os.path.dirname(__file__), "..", "grids", "default.parque
 
 @pytest.mark.skipif(not os.path.isfile(SHIPPED), reason="no shipped grid in this checkout")
 def test_grid_snr_names_a_nan_mass_instead_of_calling_it_outside_the_grid():
-    from memforecast.grid.interp import GridRangeWarning, load_grid
+    from memforecast.grid.interp import GridRangeWarning, load_grid_file as load_grid
 
     grid = load_grid(SHIPPED)
     binary = dict(mass_msun=[1e6, 2e6], q=2.0, chi1z=0.3, chi2z=0.2, distance_mpc=1e4, inclination=1.0, phase=0.0,

@@ -185,7 +185,7 @@ def test_a_grid_of_an_older_build_revision_is_stale_and_names_the_rebuild(tiny_c
     state = registry.status(registry.get("tiny-old"))
     assert state["state"] == "stale" and f"build revision {BUILD_REVISION - 1}" in state["stale_because"]
     with pytest.raises(GridFileError, match=r"older memforecast .* rebuild it with `memforecast grids build tiny-old --force`"):
-        registry.resolve("tiny-old")
+        registry.resolve_grid("tiny-old")
     assert main(["grids", "list"]) == 0
     out = capsys.readouterr().out
     assert f"build revision {BUILD_REVISION - 1}" in out and "memforecast grids build tiny-old --force" in out
@@ -313,6 +313,6 @@ def test_the_not_built_message_scales_the_build_time_with_the_configuration(tmp_
     assert registry.build_minutes() == "4-5 min"
     assert registry.build_minutes(2 * 840) == "8-10 min"
     with pytest.raises(registry.GridNotBuiltError, match=r"about 6-7 min on 2 cores"):
-        registry.resolve("wide-q")
+        registry.resolve_grid("wide-q")
     with pytest.raises(registry.GridNotBuiltError, match=r"about 4-5 min on 2 cores"):
-        registry.resolve("mrdv1")
+        registry.resolve_grid("mrdv1")

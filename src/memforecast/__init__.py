@@ -22,6 +22,7 @@ names below are imported on first use.
 
 import logging
 
+from . import errors  # noqa: F401 (mf.errors: every public error, one place to catch them)
 from .runtime import moved as _moved
 from .runtime import resources as _resources
 

@@ -1,4 +1,20 @@
-"""The package's own error for bad input.
+"""Every public error and warning of memforecast, in one place (``memforecast.errors``, also ``mf.errors``).
+
+Catch the whole family of bad input with ``except memforecast.errors.InputError``:
+
+=============================  ===============================================================
+:class:`InputError`            bad input (a ``ValueError``); every class below derives from it
+:class:`CatalogueError`        a catalogue file or directory that cannot be read as given
+:class:`GridFileError`         a grid file that cannot be trusted or read
+:class:`GridNotBuiltError`     a registered grid that is not built (the message gives the command)
+:class:`OutsideGridError`      a binary outside a grid's axes (nothing is extrapolated)
+:class:`PartsExistError`       a grid build into an output that holds an earlier build's parts
+:class:`MissingDependencyError`  an optional package that is not installed (also an ``ImportError``)
+:class:`SurrogateDataMissing`  the NRHybSur3dq8_CCE data file is not on this machine
+=============================  ===============================================================
+
+:class:`MemforecastWarning` (and :class:`GridRangeWarning`) flag input that runs but maybe not as
+meant; :class:`Interrupted` is SIGINT or SIGTERM during a command.
 
 Every check of user input (a binary's parameters, a catalogue file, a grid file, a
 command-line value) raises :class:`InputError` or a subclass of it, with a one-line
@@ -79,11 +95,71 @@ class MissingDependencyError(InputError, ImportError):
     """
 
 
+class CatalogueError(InputError):
+    """A catalogue file or directory that cannot be read as given (the message names the file, line or column)."""
+
+
+class GridFileError(InputError):
+    """A grid file that cannot be trusted or read."""
+
+
+class GridNotBuiltError(InputError):
+    """A named grid is not in the cache and was not asked to be built.
+
+    Parameters
+    ----------
+    name : str
+        The grid's registered name.
+    command : str
+        The shell command that builds it.
+    build_time : str
+        About how long that takes (``"4-5 min"``; :func:`memforecast.grid.registry.build_minutes`).
+    n_waveforms : int, optional
+        The waveform nodes of its configuration (what ``build_time`` was scaled with).
+    """
+
+    def __init__(self, name, command, build_time, n_waveforms=None):
+        self.name, self.command, self.n_waveforms = name, command, n_waveforms
+        super().__init__(f"grid {name!r} is not built yet: run `{command}` (about {build_time} on 2 cores) or pass "
+                         f"`build_missing=True`", parameter="build_missing")
+
+
+class OutsideGridError(InputError):
+    """A binary outside a grid's axes: nothing is extrapolated.
+
+    Attributes
+    ----------
+    binary : str
+        The binary's intrinsic parameters as looked up.
+    axes : str
+        The axes it lies outside.
+    grid : str
+        The grid's one-line description.
+    """
+
+    def __init__(self, binary, axes, grid):
+        self.binary, self.axes, self.grid = binary, axes, grid
+        super().__init__(f"the binary ({binary}) lies outside the grid on {axes} ({grid}); nothing is extrapolated: "
+                         f"compute it directly without `grid`, or give a grid that covers it", parameter="grid")
+
+
+class PartsExistError(InputError, FileExistsError):
+    """``build_grid`` without ``resume`` into an output whose parts directory holds an earlier build's parts."""
+
+
+class SurrogateDataMissing(InputError, FileNotFoundError):
+    """The NRHybSur3dq8_CCE data file is not on this machine."""
+
+
 class MemforecastWarning(UserWarning):
     """Input that runs, but maybe not as meant (a grid's noise duration, points outside a grid).
 
     The command line prints these as one line, ``memforecast CMD: warning: ...``.
     """
+
+
+class GridRangeWarning(MemforecastWarning):
+    """Some points lie outside the grid and got NaN."""
 
 
 class Interrupted(KeyboardInterrupt):

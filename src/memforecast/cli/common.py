@@ -35,7 +35,9 @@ PARAMETER_FLAGS = {"threads": "--threads", "out": "--out", "catalog": "--catalog
                    "chi_points": "--chi-points", "points": "--points", "workers": "--workers",
                    "store=False": "--no-store",
                    # the runs of universes (memforecast.commands.forecast.check_run_bounds, check_run_size)
-                   "universes": "--universes", "years": "--years"}
+                   "universes": "--universes", "years": "--years",
+                   # the grid a lookup or a run uses, and building it on load
+                   "grid": "--grid", "build_missing=True": "--build-missing"}
 #: Keyword (of :func:`memforecast.physics.snr.compute_snr` and :mod:`memforecast.physics.params`) of each binary flag.
 BINARY_FLAGS = {key: PARAMETER_FLAGS[key] for key in ("mass_msun", "q", "chi1z", "chi2z", "distance_mpc", "inclination",
                                                       "phase", "psi", "t_c")}
@@ -162,17 +164,12 @@ def _physics_options(args):
 def _check_seed(args, flag="--seed"):
     from ..physics.params import check_seed
 
-    try:
-        check_seed(args.seed, flag)
-    except InputError as error:
-        raise CliError(str(error)) from error
+    check_seed(args.seed, flag)
 
 
 def _resolve_grid(spec, build_missing=False):
     """The :class:`memforecast.commands.GridChoice` ``(label, grid, provenance)`` of ``--grid NAME|PATH``."""
     from ..commands import resolve_grid
-    from ..errors import InputError
-    from ..grid.registry import GridNotBuiltError
 
     bars = []
 
@@ -183,11 +180,6 @@ def _resolve_grid(spec, build_missing=False):
 
     try:
         choice = resolve_grid(spec, build_missing=build_missing, progress=progress)
-    except GridNotBuiltError as error:
-        raise CliError(str(GridNotBuiltError(error.name, error.command, how="pass --build-missing",
-                                             n_waveforms=error.n_waveforms))) from error
-    except (InputError, FileNotFoundError, ImportError) as error:
-        raise CliError(str(error)) from error
     finally:
         for bar, _ in bars:
             bar.close()

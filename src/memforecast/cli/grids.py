@@ -196,7 +196,9 @@ def _run_grids(args):
             args.grid_parts, args.interrupted_note = None, f"{built.path} is built; its accuracy was not stored"
             _validate_grid(args.name, args.validate, seed=0, workers=args.workers)
         return 0
-    except (InputError, ImportError, FileExistsError) as error:
+    except InputError:
+        raise  # shown by cli.main as it is: one line, status 2
+    except (ImportError, FileExistsError) as error:  # not an InputError: a package missing, a file in the way
         raise CliError(str(error)) from error
 
 

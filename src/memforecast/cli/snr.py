@@ -84,7 +84,7 @@ def _grid_contradictions(args, meta):
 
 def _snr_from_grid(args, values, sky):
     """``snr --grid``: :func:`memforecast.commands.snr_from_grid` after the options are checked against the grid."""
-    from ..commands import OutsideGridError, snr_from_grid
+    from ..commands import snr_from_grid
 
     _check_physics_values(args)
     grid = _resolve_grid(args.grid, args.build_missing)[1]
@@ -93,11 +93,7 @@ def _snr_from_grid(args, values, sky):
         raise CliError(f"{refused[0]} ({grid.path}); drop the option, give a grid built with it "
                        f"(--grid PATH), or compute directly without --grid"
                        + (f"; {len(refused) - 1} more option(s) contradict the grid" if len(refused) > 1 else ""))
-    try:
-        result = snr_from_grid(grid, **values, **sky, mass_frame="source" if args.source_frame else "detector")
-    except OutsideGridError as error:
-        raise CliError(str(OutsideGridError(error.binary, error.axes, error.grid, "compute it directly without "
-                                            "--grid, or give a grid that covers it"))) from error
+    result = snr_from_grid(grid, **values, **sky, mass_frame="source" if args.source_frame else "detector")
     if args.json:
         print(json.dumps(result.to_dict(), sort_keys=True))
     else:

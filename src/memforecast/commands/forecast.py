@@ -250,8 +250,9 @@ def run_forecasts(models=None, grid="default", years=(4,), universes=DEFAULT_UNI
         Universes per model and duration (the paper: 1000).
     seed : int
         Seed of every random stream (each model's stream is keyed by its name and the duration).
-    bf_noise : {"mean", "paper", "none"}
-        The memory Bayes factor's noise model (docs/physics.md §10).
+    bf_noise : {"mean", "gaussian", "paper"}
+        The dispersion of log10 B about its mean (:data:`memforecast.population.stats.BF_NOISE_MODELS`;
+        docs/physics.md §9): none, Gaussian noise, or the paper's spread.
     orderings : int
         Random orderings of the detected events per universe, for N_det (log10 B > 2).
     gaps : str, os.PathLike or memforecast.physics.gaps.GapSetting, optional

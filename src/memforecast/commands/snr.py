@@ -6,7 +6,7 @@ import math
 import warnings
 from dataclasses import asdict, dataclass
 
-from ..errors import InputError
+from ..errors import InputError, OutsideGridError  # noqa: F401 (OutsideGridError: re-exported)
 from ..physics.noise import DEFAULT_GALACTIC_CONVENTION
 from ..physics.waveforms import DEFAULT_MODEL
 
@@ -19,25 +19,6 @@ PHYSICS_DEFAULTS = {"waveform": DEFAULT_MODEL, "modes": "all", "memory_terms": "
 #: The instrument-noise options among them (keyword of :func:`memforecast.physics.noise.instrument_noise`).
 NOISE_OPTIONS = {"noise_budget": "budget", "acc_amplitude": "acc_amplitude", "oms_amplitude": "oms_amplitude",
                  "acc_scale": "acc_scale", "oms_scale": "oms_scale", "noise_psd": "psd_file"}
-
-
-class OutsideGridError(InputError):
-    """A binary outside a grid's axes: nothing is extrapolated.
-
-    Attributes
-    ----------
-    binary : str
-        The binary's intrinsic parameters as looked up.
-    axes : str
-        The axes it lies outside.
-    grid : str
-        The grid's one-line description.
-    """
-
-    def __init__(self, binary, axes, grid, fix="compute it directly, or give a grid that covers it"):
-        self.binary, self.axes, self.grid = binary, axes, grid
-        super().__init__(f"the binary ({binary}) lies outside the grid on {axes} ({grid}); nothing is extrapolated: "
-                         f"{fix}")
 
 
 @dataclass(frozen=True)

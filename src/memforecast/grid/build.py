@@ -32,7 +32,7 @@ from . import schema
 from .layout import make_layout, normalising_modes, pack_hermitian
 from .sky import GROUPS
 from ..runtime.threads import limited_blas_threads
-from ..errors import InputError
+from ..errors import InputError, PartsExistError  # noqa: F401 (PartsExistError: re-exported)
 from ..physics.noise import (DEFAULT_GALACTIC_CONVENTION, DEFAULT_NOISE_BUDGET, LEGACY_GALACTIC_CONVENTION,
                              check_galactic_convention, check_noise_budget, instrument_noise)
 
@@ -58,10 +58,6 @@ DEFAULT_LOG10_MASS = tuple(np.round(np.r_[np.arange(4.0, 4.375, 1 / 12), np.aran
 DEFAULT_Q = (1.0, 1.15, 1.35, 1.6, 2.0, 2.7, 3.7, 5.2, 7.3, 10.0)
 DEFAULT_CHI1 = (-0.99, -0.75, -0.5, -0.2, 0.1, 0.4, 0.6, 0.68, 0.76, 0.88, 0.95, 0.99)
 DEFAULT_CHI2 = (-0.99, -0.5, 0.0, 0.45, 0.75, 0.92, 0.99)
-
-
-class PartsExistError(InputError, FileExistsError):
-    """``build_grid`` without ``resume`` into an output whose parts directory holds an earlier build's parts."""
 
 
 @dataclass

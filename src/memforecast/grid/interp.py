@@ -1,6 +1,7 @@
 """Grid lookups: load a grid, interpolate the intrinsic part, contract the angles.
 
-``load_grid(path=None)`` returns a :class:`SNRGrid`.  ``SNRGrid.snr(...)``
+``load_grid_file(path=None)`` returns a :class:`SNRGrid` (names go through
+:func:`memforecast.load_grid`, the one resolver).  ``SNRGrid.snr(...)``
 takes arrays of binaries and returns ``(snr_tot, snr_mem)``.  Forecasts use
 the two-stage path: :meth:`SNRGrid.prepare` interpolates each catalogue
 event's Gram matrices once (per-mode log powers cubically in log10 M; everything
@@ -25,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..physics import strain
-from ..errors import InputError, MemforecastWarning
+from ..errors import GridRangeWarning, InputError, MemforecastWarning  # noqa: F401 (re-exported)
 from ..physics.noise import DEFAULT_INSTRUMENT, LEGACY_GALACTIC_CONVENTION
 from ..physics.params import check_parameters, closed_bounds
 from ..runtime.resources import default_grid_path
@@ -37,10 +38,6 @@ from .schema import GridFileError, read_grid
 logger = logging.getLogger(__name__)
 
 AXES = ("mass", "q", "chi1z", "chi2z")
-
-
-class GridRangeWarning(MemforecastWarning):
-    """Some points lie outside the grid and got NaN."""
 
 
 @dataclass
@@ -519,8 +516,12 @@ def _load_cached(path, mtime):
     return SNRGrid(columns, aux, meta, path)
 
 
-def load_grid(path=None):
-    """Load (and verify) a grid; ``None`` or ``"default"`` is the shipped default grid."""
+def load_grid_file(path=None):
+    """Load (and verify) a grid *file*; ``None`` or ``"default"`` is the shipped default grid.
+
+    Names and everything else a caller may give go through the one resolver,
+    :func:`memforecast.load_grid` (:func:`memforecast.grid.registry.resolve_grid`), which calls this.
+    """
     if path in (None, "default"):
         path = default_grid_path()
         if not os.path.isfile(path):
@@ -533,3 +534,13 @@ def load_grid(path=None):
         raise GridFileError(f"no grid file at {path!r}; give the path of an existing grid file "
                             "(a registered name loads with memforecast.load_grid(NAME))")
     return _load_cached(path, os.path.getmtime(path))
+
+
+def load_grid(path=None):
+    """Deprecated: :func:`load_grid_file` (a file), or :func:`memforecast.load_grid` (a name, a path or a grid)."""
+    import warnings
+
+    warnings.warn("memforecast.grid.interp.load_grid(path) is memforecast.grid.interp.load_grid_file(path); "
+                  "memforecast.load_grid(spec) takes a name, a path or a grid (the old name goes in memforecast 0.3)",
+                  DeprecationWarning, stacklevel=2)
+    return load_grid_file(path)

@@ -22,8 +22,9 @@ import re
 import shutil
 import time
 from dataclasses import dataclass
+from typing import NamedTuple
 
-from ..errors import InputError
+from ..errors import GridFileError, GridNotBuiltError, InputError  # noqa: F401 (re-exported)
 from ..runtime.resources import CACHE_ENV, cache_dir  # noqa: F401  (re-exported: the registry's cache)
 from .schema import BUILD_REVISION, GridFileError, build_revision
 from .accuracy import stored_accuracy
@@ -64,20 +65,6 @@ BUILTIN = {
                "drops at q > 10, within SEOBNRv5HM's tested range (docs/systematics.md)",
                {"q": list(DEFAULT_Q) + list(WIDE_Q_EXTRA)}),
 }
-
-
-class GridNotBuiltError(InputError):
-    """A named grid is not in the cache and was not asked to be built.
-
-    ``name`` is the grid's, ``command`` the shell command that builds it; ``how`` says how a caller
-    builds it on load (the command line has its own flag for it); ``n_waveforms``, the waveform nodes
-    of its configuration, scales the build time the message gives (:func:`build_minutes`).
-    """
-
-    def __init__(self, name, command, how="load it with build_missing=True", n_waveforms=None):
-        self.name, self.command, self.n_waveforms = name, command, n_waveforms
-        super().__init__(f"grid {name!r} is not built yet: run `{command}` (about {build_minutes(n_waveforms)} on 2 "
-                         f"cores) or {how}")
 
 
 #: Build time of the default configuration on 2 cores [min], low and high: 4 min 25 s measured on an AMD EPYC
@@ -339,7 +326,7 @@ def status(entry, verify=False):
     return out
 
 
-def build(name, workers=None, scheduler=None, force=False, progress=None):
+def build(name, workers=None, scheduler=None, force=False, progress=None, executor=None):
     """Build a named grid into the cache (resuming an interrupted build of it).
 
     A valid file built from the same configuration is kept unless ``force``.
@@ -363,7 +350,7 @@ def build(name, workers=None, scheduler=None, force=False, progress=None):
     resume = os.path.isdir(parts)
     start = time.perf_counter()
     meta = build_grid(entry.config, entry.path, workers=workers, scheduler=scheduler, resume=resume,
-                      progress=progress)
+                      progress=progress, executor=executor)
     record = {
         "name": name, "description": entry.description, "config_source": entry.source,
         "config_digest": entry.config.digest(), "data_checksum": meta["data_checksum"],
@@ -379,9 +366,9 @@ def build(name, workers=None, scheduler=None, force=False, progress=None):
 
 
 def _verified(entry):
-    from .interp import load_grid
+    from .interp import load_grid_file
 
-    return load_grid(entry.path)
+    return load_grid_file(entry.path)
 
 
 def provenance(entry, grid):
@@ -402,30 +389,118 @@ def path_provenance(grid):
             "built": {"package_version": grid.meta.get("package_version"), "git_commit": grid.meta.get("git_commit")}}
 
 
-def resolve(spec, build_missing=False, workers=None, scheduler=None, progress=None):
-    """A grid from a name or a path: ``(grid, provenance)``.
+class GridChoice(NamedTuple):
+    """A grid with the name it goes by and the provenance a run records of it (a named tuple).
 
-    ``None`` is ``default``.  An existing file path is loaded as it is.  A registered
-    name is loaded from the cache if it holds a valid grid of that configuration;
-    a missing one is built first with ``build_missing``, otherwise
-    :class:`GridNotBuiltError` gives the one-line command that builds it.  A stale
-    or damaged cached file is refused (never rebuilt behind the user's back).
+    Attributes
+    ----------
+    label : str
+        The registered name, or the file's stem for a path.
+    grid : memforecast.grid.SNRGrid
+    provenance : dict
+        :func:`provenance` (name, path, checksum, configuration).
     """
-    from .interp import load_grid
+
+    label: str
+    grid: object
+    provenance: dict
+
+
+def resolve_grid(spec="default", build_missing=False, progress=None, executor=None):
+    """The grid a name or a path stands for, with its label and provenance: the one resolver of a grid.
+
+    ``mf.load_grid``, ``mf.resolve_grid``, every command's ``grid=`` and the command line's ``--grid``
+    come here.
+
+    Parameters
+    ----------
+    spec : str, os.PathLike, SNRGrid or GridChoice
+        ``"default"`` (or None), a registered name (``memforecast grids list``), a grid file's path,
+        an already loaded :class:`~memforecast.grid.SNRGrid` (returned with a path provenance), or a
+        :class:`GridChoice` (returned as it is).
+    build_missing : bool
+        Build a registered grid that is not built yet (minutes), instead of raising
+        :class:`~memforecast.errors.GridNotBuiltError`.
+    progress : callable, optional
+        ``progress(done, total)`` while a grid is built.
+    executor : object with a ``map``, optional
+        Where such a build runs (:mod:`memforecast.runtime.executors`).
+
+    Returns
+    -------
+    GridChoice
+
+    Raises
+    ------
+    memforecast.errors.GridNotBuiltError
+        A registered grid that is not built (its message gives the command that builds it).
+    memforecast.errors.GridFileError
+        A missing, damaged or stale file.
+    """
+    from .interp import SNRGrid
+
+    if isinstance(spec, GridChoice):
+        return spec
+    if isinstance(spec, SNRGrid):
+        grid, record = spec, path_provenance(spec)
+    else:
+        grid, record = _resolve(None if spec is None else os.fspath(spec), build_missing, progress, executor)
+    label = record["name"] or os.path.splitext(os.path.basename(grid.path))[0]
+    return GridChoice(label, grid, record)
+
+
+def load_grid(spec="default", build_missing=False, progress=None):
+    """Load an SNR grid: ``"default"``, a registered name, or a path (:func:`resolve_grid`'s grid).
+
+    >>> import memforecast as mf
+    >>> grid = mf.load_grid()              # the shipped default grid
+    >>> grid = mf.load_grid("modes-22")    # a named grid (built with `memforecast grids build modes-22`)
+
+    Parameters
+    ----------
+    spec, build_missing, progress
+        As :func:`resolve_grid`.
+
+    Returns
+    -------
+    memforecast.grid.SNRGrid
+    """
+    return resolve_grid(spec, build_missing=build_missing, progress=progress).grid
+
+
+def resolve(spec, build_missing=False, workers=None, scheduler=None, progress=None):
+    """Deprecated: ``(grid, provenance)`` of :func:`resolve_grid` (the old name goes in memforecast 0.3)."""
+    import warnings
+
+    warnings.warn("memforecast.grid.registry.resolve(spec) is resolve_grid(spec), which returns a GridChoice "
+                  "(label, grid, provenance); the old name goes in memforecast 0.3", DeprecationWarning, stacklevel=2)
+    executor = None
+    if workers is not None or scheduler is not None:
+        from ..runtime.executors import make_executor
+
+        executor = make_executor(workers=workers, scheduler=scheduler)
+    choice = resolve_grid(spec, build_missing=build_missing, progress=progress, executor=executor)
+    return choice.grid, choice.provenance
+
+
+def _resolve(spec, build_missing, progress, executor):
+    """``(grid, provenance)`` of a name or a path (:func:`resolve_grid`)."""
+    from .interp import load_grid_file
 
     spec = "default" if spec is None else str(spec)
     if os.path.isfile(spec) or spec.endswith(".parquet") or os.sep in spec:
-        grid = load_grid(spec) if os.path.isfile(spec) else _missing_file(spec)
+        grid = load_grid_file(spec) if os.path.isfile(spec) else _missing_file(spec)
         return grid, path_provenance(grid)
     entry = get(spec)
     state = status(entry)
     if entry.name == "default":
-        grid = load_grid(entry.path)
+        grid = load_grid_file(entry.path)
         return grid, provenance(entry, grid)
     if state["state"] == "missing":
         if not build_missing:
-            raise GridNotBuiltError(entry.name, entry.build_command(), n_waveforms=_waveform_nodes(entry.config))
-        build(entry.name, workers=workers, scheduler=scheduler, progress=progress)
+            n_waveforms = _waveform_nodes(entry.config)
+            raise GridNotBuiltError(entry.name, entry.build_command(), build_minutes(n_waveforms), n_waveforms)
+        build(entry.name, progress=progress, executor=executor)
     elif state["state"] == "stale":
         raise GridFileError(f"the cached grid {state['path']} was {state['stale_because']}: rebuild it with "
                             f"`{entry.build_command()} --force`")
@@ -433,7 +508,7 @@ def resolve(spec, build_missing=False, workers=None, scheduler=None, progress=No
         raise GridFileError(f"the cached grid {state['path']} for {entry.name!r} is not a readable grid file: "
                             f"rebuild it with `{entry.build_command()} --force`")
     try:
-        grid = load_grid(entry.path)
+        grid = load_grid_file(entry.path)
     except GridFileError as error:
         raise GridFileError(f"{error} (cached grid {entry.name!r}: rebuild it with "
                             f"`{entry.build_command()} --force`)") from error

@@ -30,7 +30,7 @@ import json
 import os
 
 import numpy as np
-from memforecast.errors import InputError
+from memforecast.errors import GridFileError, InputError  # noqa: F401 (GridFileError: re-exported)
 
 FORMAT = "memforecast-snr-grid"
 FORMAT_VERSION = 1
@@ -42,10 +42,6 @@ BUILD_REVISION = 2
 META_KEY = b"memforecast.meta"
 AUX_KEY = b"memforecast.aux"
 DATA_COLUMNS = ("q", "chi1z", "chi2z", "log10_mass", "log_norm", "gram_ae", "gram_t")
-
-
-class GridFileError(InputError):
-    """A grid file that cannot be trusted or read."""
 
 
 #: Mantissa bits of a float32 (a table stored with this many keeps every value as computed).

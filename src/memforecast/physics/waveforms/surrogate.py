@@ -15,7 +15,7 @@ import os
 
 import numpy as np
 
-from ...errors import InputError, MissingDependencyError
+from ...errors import InputError, MissingDependencyError, SurrogateDataMissing  # noqa: F401 (re-exported)
 
 NAME = "NRHybSur3dq8_CCE"
 MODES = ((2, 2), (2, 1), (3, 3), (3, 2), (3, 1), (4, 4), (4, 3), (4, 2), (5, 5))
@@ -24,10 +24,6 @@ DATA_URL = "https://zenodo.org/record/8246990/files/NRHybSur3dq8_CCE.h5"
 ENV_DIR = "MEMFORECAST_SURROGATE_DIR"
 
 _loaded = {}
-
-
-class SurrogateDataMissing(InputError, FileNotFoundError):
-    """The NRHybSur3dq8_CCE data file is not on this machine."""
 
 
 def package_version():
