@@ -65,9 +65,35 @@ def test_seobnr_and_phenom_22_agree(reference, mass):
 
 @direct
 def test_tdi_15_and_20_are_identical(reference):
-    a = compute_snr(**reference, tdi="1.5")
-    b = compute_snr(**reference, tdi="2.0")
-    assert a.snr_tot == b.snr_tot and a.snr_mem == b.snr_mem
+    """docs/physics.md §5-§6: the full channel spectra (reduced transfer times ``full_tdi_factor``) and
+    the full PSDs (``noise.psd``) differ between TDI 1.5 and 2.0 by ``|1 - D^4|^2 = 4 sin^2 2x``, and
+    that factor cancels in the SNR: both generations' SNRs from the full quantities are compute_snr's.
+
+    rtol 1e-12: the full path multiplies by the complex ``(1 - D^2)(1 - D^4)`` and divides by the
+    closed-form ``4 sin^2 x 4 sin^2 2x``; their rounding differs by ~1e-16 / |sin 2x| per bin, and the
+    bin nearest a zero of sin 2x (0.030, 0.060, 0.090 Hz) has |sin 2x| ~ 1e-3 here (measured: 1e-16)."""
+    from memforecast.physics import noise, response
+
+    binary, signal, _ = snr_module.binary_signal(**reference)
+    c = snr_module.channel_signals(signal, binary)
+    arm = c.constellation.arm_length_m
+    full = {}
+    for tdi in ("1.5", "2.0"):
+        factor = response.full_tdi_factor(c.f_hz, tdi, arm)
+        psd = np.stack([noise.psd(c.f_hz, ch, tdi, arm_length_m=arm) for ch in response.CHANNELS])
+        osc, mem = c.oscillatory * factor, c.memory * factor
+        snrs = [math.sqrt(snr_module.inner_product(x, x, psd, c.weights_hz)) for x in (osc + mem, mem, osc)]
+        result = compute_snr(**reference, tdi=tdi)
+        assert result.tdi == tdi
+        np.testing.assert_allclose(snrs, [result.snr_tot, result.snr_mem, result.snr_osc], rtol=1e-12, err_msg=tdi)
+        full[tdi] = mem, psd
+    # the signal and the noise themselves differ between the generations, by the factor of Eq. (19)
+    (mem_15, psd_15), (mem_20, psd_20) = full["1.5"], full["2.0"]
+    extra = 4.0 * np.sin(2.0 * response.arm_phase(c.f_hz, arm)) ** 2
+    assert extra.min() < 1e-5 and extra.max() > 3.9  # far from 1 over the band: ignoring `tdi` cannot pass
+    np.testing.assert_allclose(psd_20 / psd_15, np.broadcast_to(extra, psd_15.shape), rtol=1e-9)
+    np.testing.assert_allclose(np.abs(mem_20) ** 2, np.abs(mem_15) ** 2 * extra, rtol=1e-9,
+                               atol=1e-12 * np.abs(mem_20).max() ** 2)
 
 
 @direct
@@ -129,9 +155,17 @@ def test_frequency_grid_covers_band_with_positive_weights():
 
 
 def test_bayes_factor_threshold():
-    # log10 B = 2 at SNR_mem = sqrt(4 ln 10) = 3.035 (paper: 3.034)
-    assert log10_bayes_factor(math.sqrt(4 * LN10)) == pytest.approx(2.0)
-    assert math.sqrt(4 * LN10) == pytest.approx(3.034, abs=0.002)
+    """The mean log10 B is the paper's fit 0.2172 SNR_mem^2 (Sec. III C; docs/physics.md §9), and the
+    default (`mean`) model claims memory (log10 B > 2) from the paper's SNR_mem = 3.034 on."""
+    from memforecast.physics.dispersion import BAYES_FACTOR_TARGET, dispersion_model
+
+    snr_mem = np.array([0.5, 3.0, 16.0])
+    np.testing.assert_allclose(log10_bayes_factor(snr_mem), 0.2172 * snr_mem**2, rtol=1e-3)  # the fit's 4 digits
+    mean = dispersion_model("mean")
+    step = mean.snr_at_detection_probability(0.5, 1e6)
+    assert BAYES_FACTOR_TARGET == 2.0 and step == pytest.approx(3.034, abs=0.002)
+    assert log10_bayes_factor(step) == pytest.approx(BAYES_FACTOR_TARGET, rel=1e-12)
+    assert mean.detection_probability(np.array([step * (1 - 1e-9), step * (1 + 1e-9)]), 1e6).tolist() == [0.0, 1.0]
 
 
 @pytest.mark.parametrize(
