@@ -183,8 +183,22 @@ def test_distances_in_the_redshift_column_are_refused_and_converted_on_request(t
 
 
 def test_the_shipped_presets_pass_the_unit_checks_unchanged():
-    for model in load_models():
-        assert model.synthetic and model.n_files >= 10 and all(len(c) == c.n_read for c in model.years)
+    """Every shipped preset file reads to its own columns, bit for bit: no event dropped, swapped,
+    converted or refused (the rows and values are read again here with pyarrow, not by the reader)."""
+    import pyarrow.parquet as pq
+
+    from memforecast.population.catalogs import PRESETS
+
+    models = load_models()
+    assert sorted(m.name for m in models) == sorted(PRESETS)
+    for model in models:
+        assert model.synthetic and model.n_files >= 10 and model.n_read > 0
+        assert not model.dropped() and model.n_swapped == 0
+        for cat in model.years:  # a year of a low-rate preset may hold no event
+            table = pq.read_table(cat.path)
+            assert cat.n_read == len(cat) == table.num_rows, cat.path
+            for name in ("z", "m1", "m2", "chi1z", "chi2z"):
+                assert np.array_equal(getattr(cat, name), table.column(name).to_numpy()), (cat.path, name)
 
 
 # --- messages that point the right way ------------------------------------------------------------------
