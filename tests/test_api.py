@@ -26,8 +26,10 @@ def test_import_stays_light_and_names_are_listed():
             "if m in sys.modules]; assert not heavy, heavy; print(sorted(mf.__all__))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     names = eval(out)
-    for name in names:
-        assert getattr(mf, name) is not None
+    assert "__version__" in names and isinstance(mf.__version__, str)
+    for name in set(names) - {"__version__"}:  # each name is the function or class of that name, not another
+        obj = getattr(mf, name)
+        assert callable(obj) and obj.__name__ == name and obj.__module__.startswith("memforecast."), name
     assert {"compute_snr", "load_grid", "load_models", "run_forecasts", "run_systematics", "fisher_matrix"} <= set(names)
     assert "Returns" in mf.run_forecasts.__doc__ and "universes" in mf.run_forecasts.__doc__
     with pytest.raises(AttributeError, match="no attribute 'nothing'"):

@@ -170,7 +170,9 @@ def test_the_calibration_sentence_follows_the_record():
     assert synthetic.calibration_sentence({"targets": ["population_table"], "grid": None}) == (
         f"The population models are synthetic presets fitted to {synthetic.CALIBRATION_TARGETS['population_table']}"
         ", not the Barausse et al. catalogues.")
-    for m in load_models():
+    models = load_models()
+    assert sorted(m.name for m in models) == sorted(PRESETS)
+    for m in models:
         assert m.years[0].meta["calibration"] == synthetic.calibration_summary()
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     for page in ("README.md", "catalogs/README.md"):

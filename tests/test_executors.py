@@ -70,7 +70,7 @@ def test_noise_study_is_identical_on_every_executor(executor):
 
 
 def _same_catalogues(a, b):
-    assert [y.path for y in a.years] == [y.path for y in b.years]
+    assert a.years and [y.path for y in a.years] == [y.path for y in b.years]
     for x, y in zip(a.years, b.years):
         for name in ("z", "m1", "m2", "chi1z", "chi2z"):
             assert getattr(x, name).tobytes() == getattr(y, name).tobytes(), (x.path, name)

@@ -7,7 +7,7 @@ import os
 import numpy as np
 import pytest
 
-from memforecast.population import maps
+from memforecast.population import maps, stats
 from memforecast.cli import main
 from memforecast.grid import load_grid
 from memforecast.report import tables
@@ -36,6 +36,8 @@ def test_paper_thresholds_reproduce_table_III(capsys, tmp_path):
 def test_gaussian_thresholds_are_the_closed_form(capsys, tmp_path):
     """mean +- z sd = 2 with mean = s^2 / (2 ln 10), sd = s / ln 10:  s = -+z + sqrt(z^2 + 4 ln 10)."""
     out = thresholds_json(capsys, "gaussian", tmp_path)
+    assert len(out["thresholds"]) == len(stats.THRESHOLD_MASSES_MSUN) * len(stats.THRESHOLD_SIGMAS) > 0
+    assert len(out["amplitude_precision"]) == len(tables.PAPER_TABLE_IV) > 0
     for row in out["thresholds"]:
         z = int(row["criterion"][0])
         root = math.sqrt(z * z + 4 * math.log(10))

@@ -110,7 +110,9 @@ def test_a_new_dispersion_model_is_one_class_with_an_sd():
     assert not held.any() and draws.std() == pytest.approx(0.5, rel=0.02)
     assert draws.mean() == pytest.approx(9 / (2 * ln10), abs=4 * 0.5 / math.sqrt(draws.size))
     assert model.detection_probability(3.0, 1e6) == pytest.approx(ndtr((9 / (2 * ln10) - 2) / 0.5))
-    for row in stats.detection_thresholds(model):  # s^2 / (2 ln 10) = 2 -+ 0.5 z
+    rows = stats.detection_thresholds(model)
+    assert len(rows) == len(stats.THRESHOLD_MASSES_MSUN) * len(stats.THRESHOLD_SIGMAS) > 0
+    for row in rows:  # s^2 / (2 ln 10) = 2 -+ 0.5 z
         assert row["below"] == pytest.approx(math.sqrt(2 * ln10 * (2 - 0.5 * row["sigma"])), rel=1e-9)
         assert row["above"] == pytest.approx(math.sqrt(2 * ln10 * (2 + 0.5 * row["sigma"])), rel=1e-9)
 

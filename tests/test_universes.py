@@ -157,6 +157,7 @@ def test_file_by_file_preparation_gives_the_same_batches(grid, monkeypatch, draw
     b = list(simulate(streamed, grid, 3, n, seed=5, timings=timings))
     c = list(simulate(whole, grid, 3, n, seed=5))
     assert timings["prepare"] > 0
+    assert [x.n_universes for x in a] == [UNIVERSE_BATCH, UNIVERSE_BATCH, 7]  # the loops below compare batches
     for other in (b, c):
         assert [x.first for x in a] == [x.first for x in other]
         for x, y in zip(a, other):
