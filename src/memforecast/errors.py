@@ -72,6 +72,10 @@ def named_parameters(error):
     return tuple(found)
 
 
+class CatalogueError(InputError):
+    """A catalogue file or directory that cannot be read as asked (docs/design.md §2.18)."""
+
+
 class MissingDependencyError(InputError, ImportError):
     """An optional package (or data file) that the asked-for computation needs is not installed.
 

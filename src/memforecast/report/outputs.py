@@ -25,8 +25,7 @@ import json
 import os
 
 from .. import __version__
-from ..population.catalogs.readers import file_checksum
-from ..runtime.provenance import platform_fingerprint
+from ..runtime.provenance import file_checksum, platform_fingerprint
 from ..population.universes import STREAM_RULE, stream_key
 from . import figures, tables
 

@@ -1,15 +1,18 @@
-"""Population catalogues: readers of 1-year files and the synthetic presets.
+"""Population catalogues: readers of 1-year files, one module per format, and the synthetic presets.
 
 ``read_model(directory)`` reads one population model (a directory of 1-year files);
 ``load_models(root=None, names=None)`` reads several, by default the shipped synthetic
 presets under ``catalogs/`` (``$MEMFORECAST_CATALOGS`` overrides the location).
+``register_format(name, endings, reader)`` reads a format of one's own (docs/design.md §2.18).
 """
 
 import os
 
+from ...errors import CatalogueError
 from ...runtime.resources import default_catalog_root
-from .readers import (CatalogueError, Catalogue, ModelList, PopulationModel, catalog_layout, describe_skipped,
-                      parse_column_map, read_catalogue, read_model)
+from .columns import parse_column_map, select_columns
+from .model import Catalogue, ModelList, PopulationModel, catalog_layout, describe_skipped, read_catalogue, read_model
+from .registry import CatalogueFormat, catalogue_formats, register_format, unregister_format
 from .synthetic import PRESETS
 
 def load_models(root=None, names=None, columns=None, strict=False, executor=None):
@@ -22,13 +25,13 @@ def load_models(root=None, names=None, columns=None, strict=False, executor=None
     names : list of str, optional
         Models to keep (default: all found under ``root``).
     columns, strict, executor
-        See :func:`memforecast.population.catalogs.readers.read_model`.
+        See :func:`memforecast.population.catalogs.model.read_model`.
 
     Returns
     -------
     ModelList
         A list of :class:`PopulationModel`; its ``skipped`` names the root's entries that are neither
-        models nor read, with the reason (see :func:`memforecast.population.catalogs.readers.catalog_layout`).
+        models nor read, with the reason (see :func:`memforecast.population.catalogs.model.catalog_layout`).
     """
     root = root or default_catalog_root()
     directories, skipped = catalog_layout(root)
@@ -41,5 +44,6 @@ def load_models(root=None, names=None, columns=None, strict=False, executor=None
     return ModelList([read_model(d, columns=columns, strict=strict, executor=executor) for d in directories], root=root, skipped=skipped)
 
 
-__all__ = ["Catalogue", "CatalogueError", "ModelList", "PopulationModel", "describe_skipped", "PRESETS", "default_catalog_root", "load_models",
-           "parse_column_map", "read_catalogue", "read_model"]
+__all__ = ["Catalogue", "CatalogueError", "CatalogueFormat", "ModelList", "PopulationModel", "describe_skipped", "PRESETS",
+           "catalogue_formats", "default_catalog_root", "load_models", "parse_column_map", "read_catalogue", "read_model",
+           "register_format", "select_columns", "unregister_format"]

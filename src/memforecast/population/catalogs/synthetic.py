@@ -39,7 +39,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from ... import __version__
-from .readers import CATALOGUE_META_KEY, PARQUET_COLUMNS
+from .parquet import CATALOGUE_META_KEY, PARQUET_COLUMNS
 
 #: Seed of the shipped files.
 DEFAULT_SEED = 20260
