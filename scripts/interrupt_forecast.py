@@ -32,7 +32,7 @@ import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "src"))
-from memforecast.population.catalogs.readers import file_checksum  # noqa: E402  (SHA-256, as forecast.json has it)
+from memforecast.runtime.provenance import file_checksum  # noqa: E402  (SHA-256, as forecast.json has it)
 
 
 def forecast_command(out, seed, universes, extra=()):

@@ -22,7 +22,7 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from memforecast.population.catalogs.readers import CATALOGUE_META_KEY
+from memforecast.population.catalogs.parquet import CATALOGUE_META_KEY
 
 
 def main(argv=None):

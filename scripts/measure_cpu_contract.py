@@ -69,7 +69,7 @@ def relative_difference(a, b):
 
 
 def compare(native, generic, years_list):
-    from memforecast.population.catalogs.readers import PARQUET_COLUMNS, read_parquet_columns
+    from memforecast.population.catalogs.parquet import PARQUET_COLUMNS, read_parquet_columns
     from memforecast.population.catalogs.synthetic import PRESETS, year_file_name
     from memforecast.runtime.resources import default_catalog_root
     from memforecast.population.stats import STATISTICS
