@@ -44,6 +44,6 @@ def load_models(root=None, names=None, columns=None, strict=False, executor=None
     return ModelList([read_model(d, columns=columns, strict=strict, executor=executor) for d in directories], root=root, skipped=skipped)
 
 
-__all__ = ["Catalogue", "CatalogueError", "CatalogueFormat", "ModelList", "PopulationModel", "describe_skipped", "PRESETS",
-           "catalogue_formats", "default_catalog_root", "load_models", "parse_column_map", "read_catalogue", "read_model",
-           "register_format", "select_columns", "unregister_format"]
+__all__ = ["Catalogue", "CatalogueError", "CatalogueFormat", "ModelList", "PopulationModel", "describe_skipped",
+           "PRESETS", "catalogue_formats", "default_catalog_root", "load_models", "parse_column_map", "read_catalogue",
+           "read_model", "register_format", "select_columns", "unregister_format"]

@@ -229,4 +229,5 @@ def select_columns(table, columns=None, path=""):
     names = list(table)
     sources = column_sources(names, len(names), columns, path)
     used = used_columns(sources, path, names)
-    return RawColumns({name: table[sources[name][1]] for name in used}, labels={name: sources[name][1] for name in used})
+    labels = {name: sources[name][1] for name in used}
+    return RawColumns({name: table[label] for name, label in labels.items()}, labels=labels)

@@ -138,5 +138,6 @@ def read_hdf5_columns(path, columns=None):
 
 
 def read_hdf5(path, columns=None):
-    """The HDF5 format's reader (the contract of :func:`~memforecast.population.catalogs.registry.register_format`)."""
+    """The HDF5 format's reader in the registry (the contract of
+    :func:`~memforecast.population.catalogs.registry.register_format`)."""
     return read_hdf5_columns(path, columns), {}, None

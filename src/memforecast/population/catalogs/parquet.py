@@ -91,6 +91,7 @@ def read_parquet_columns(path, columns=None):
 
 
 def read_parquet(path, columns=None):
-    """The Parquet format's reader (the contract of :func:`~memforecast.population.catalogs.registry.register_format`)."""
+    """The Parquet format's reader in the registry (the contract of
+    :func:`~memforecast.population.catalogs.registry.register_format`)."""
     raw, meta = read_parquet_columns(path, columns)
     return raw, meta, None

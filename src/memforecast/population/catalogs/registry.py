@@ -103,8 +103,9 @@ def register_format(name, endings, reader, *, compressed=False, replace=False):
         ``reader(path, columns) -> (raw, meta, lines)``, called once per file:
 
         * ``path`` (str): the file; it exists.
-        * ``columns`` (dict or ``None``): the column map (:func:`~memforecast.population.catalogs.columns.parse_column_map`),
-          options included.  A reader may apply its renames and indices
+        * ``columns`` (dict or ``None``): the column map
+          (:func:`~memforecast.population.catalogs.columns.parse_column_map`), options included.  A
+          reader may apply its renames and indices
           (:func:`~memforecast.population.catalogs.columns.select_columns` does) or ignore them; the
           ``frame`` and unit entries are applied after it.
         * ``raw`` (dict of 1-D arrays, one value per event): ``z``, source-frame ``m1``, ``m2`` [Msun]
@@ -196,7 +197,8 @@ def catalogue_format(path):
 
 
 def format_for(path, format=None):
-    """The format to read ``path`` with: ``format`` (a registered name or a :class:`CatalogueFormat`), else its ending's.
+    """The format to read ``path`` with: ``format`` (a registered name or a :class:`CatalogueFormat`), else its
+    ending's.
 
     Raises
     ------

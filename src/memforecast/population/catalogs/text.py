@@ -171,6 +171,7 @@ def _read_text_lines(path, lines, columns):
 
 
 def read_text(path, columns=None):
-    """The text format's reader (the contract of :func:`~memforecast.population.catalogs.registry.register_format`)."""
+    """The text format's reader in the registry (the contract of
+    :func:`~memforecast.population.catalogs.registry.register_format`)."""
     raw, lines = read_text_columns(path, columns)
     return raw, {}, lines
