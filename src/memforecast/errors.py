@@ -89,7 +89,8 @@ def named_parameters(error):
 
 
 class CatalogueError(InputError):
-    """A catalogue file or directory that cannot be read as asked (docs/design.md §2.18)."""
+    """A catalogue file or directory that cannot be read as asked (the message names the file, line or column;
+    docs/design.md §2.18)."""
 
 
 class MissingDependencyError(InputError, ImportError):
@@ -97,10 +98,6 @@ class MissingDependencyError(InputError, ImportError):
 
     The message names the package and how to install it; the command line shows it as one line.
     """
-
-
-class CatalogueError(InputError):
-    """A catalogue file or directory that cannot be read as given (the message names the file, line or column)."""
 
 
 class GridFileError(InputError):
