@@ -271,7 +271,7 @@ def test_population_draws_reproduce_the_forecast_universes():
 
     grid = load_grid()
     model = load_models(names=["heavy-short-sn"])[0]
-    events, n_loud, _ = draw_loud_events(model, grid, n_events=25, years=4, n_universes=60, seed=3)
+    events, n_loud, _ = draw_loud_events(model, grid, events=25, years=4, universes=60, seed=3)
     assert events["event"].size == 25 and n_loud >= 25
     assert np.all(events["snr_mem_grid"] > SNR_MEM_CUT)
     prepared = grid.prepare(events["mass_msun"], events["q"], events["chi1z"], events["chi2z"], warn=False)
@@ -280,7 +280,7 @@ def test_population_draws_reproduce_the_forecast_universes():
                                events["ecliptic_latitude"], events["t_c"])
     assert np.allclose(snr_mem, events["snr_mem_grid"], rtol=1e-10)
     with pytest.raises(InputError, match="only"):
-        draw_loud_events(model, grid, n_events=10**7, years=4, n_universes=2, seed=3)
+        draw_loud_events(model, grid, events=10**7, years=4, universes=2, seed=3)
 
 
 @direct

@@ -152,21 +152,23 @@ def test_a_cache_variable_naming_a_file_is_refused_by_every_command_that_uses_th
 # --- the Python API: run values refused before any work ------------------------------------------------------
 
 @pytest.mark.parametrize("keyword, value, message", [
-    ("years_list", [-1], r"years -1: give a whole number >= 1"),
-    ("years_list", [1.5], r"years 1.5: give a whole number >= 1"),
-    ("years_list", [], r"years_list is empty"),
-    ("n_universes", 0, r"n_universes 0: give a whole number >= 1"),
-    ("n_orderings", 0, r"n_orderings 0: give a whole number >= 1"),
+    ("years", [-1], r"`years` must be a whole number >= 1, got -1"),
+    ("years", [1.5], r"`years` must be a whole number >= 1, got 1.5"),
+    ("years", [], r"`years` is empty"),
+    ("universes", 0, r"`universes` must be a whole number >= 1, got 0"),
+    ("orderings", 0, r"`orderings` must be a whole number >= 1, got 0"),
     ("seed", -1, r"seed -1: a seed is a whole number"),
     ("seed", 1.5, r"seed 1.5: a seed is a whole number"),
 ])
 def test_run_forecasts_refuses_bad_run_values_as_input_errors(keyword, value, message):
     from memforecast.population.forecast import run_forecasts
 
-    kwargs = {"years_list": [1], "n_universes": 5, "seed": 0, "n_orderings": 10, keyword: value}
+    kwargs = {"years": [1], "universes": 5, "seed": 0, "orderings": 10, keyword: value}
     # no model or grid is touched: the values are refused first (a model list that would fail later is given)
-    with pytest.raises(InputError, match=message):
+    with pytest.raises(InputError, match=message) as error:
         run_forecasts(["not a model"], None, **kwargs)
+    if keyword != "seed":  # the parameter as the caller typed it, for the CLI's flag
+        assert error.value.parameters == (keyword,)
 
 
 def test_run_forecasts_refuses_an_empty_model_list_and_takes_one_duration_as_a_number():
@@ -206,3 +208,27 @@ def test_snr_outside_the_grid_names_the_binary_and_the_fix(capsys):
     err = capsys.readouterr().err
     assert "the binary (detector-frame M=1e+12 Msun, q=" in err and "lies outside the grid on mass" in err
     assert "compute it directly without --grid" in err and len(err.strip().splitlines()) == 1
+
+
+def test_run_forecasts_names_the_parameter_the_caller_typed_and_takes_the_old_spellings_once():
+    """`universes=0` reads about `universes` in every layer; the old inner spellings (`n_universes`, ...) still
+    work for one release with one DeprecationWarning naming the new one."""
+    import warnings
+
+    import memforecast as mf
+    from memforecast.population.forecast import run_forecasts
+    from memforecast.runtime import moved
+
+    with pytest.raises(InputError, match=r"`universes` must be a whole number >= 1, got 0") as error:
+        mf.run_forecasts(universes=0)
+    assert error.value.parameters == ("universes",)
+    moved._warned.clear()
+    with pytest.warns(DeprecationWarning, match=r"run_forecasts\(n_universes=\.\.\.\) is now `universes=`"):
+        with pytest.raises(InputError, match="`universes` must be a whole number >= 1, got 0"):
+            run_forecasts(["not a model"], None, n_universes=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the second call with the same old name does not warn again
+        with pytest.raises(InputError, match="`orderings`"):
+            run_forecasts(["not a model"], None, n_universes=5, orderings=0)
+    with pytest.raises(InputError, match="`n_universes` is the old name of `universes`: give `universes` only"):
+        run_forecasts(["not a model"], None, universes=5, n_universes=5)

@@ -176,7 +176,7 @@ def hand_batch():
 
 def test_per_universe_counts_match_brute_force():
     batch, mass = hand_batch()
-    out = stats.summarise_batch(batch, mass, "mean", n_orderings=1000)
+    out = stats.summarise_batch(batch, mass, "mean", orderings=1000)
     assert tuple(out) == stats.STATISTICS.per_universe_keys
     assert out["universe"].tolist() == [10, 11, 12]
     assert out["n_events"].tolist() == [4, 3, 1]

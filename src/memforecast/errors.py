@@ -98,12 +98,18 @@ class Interrupted(KeyboardInterrupt):
         self.signum = signum
 
 
-def whole_number(value, name):
-    """``value`` as an ``int`` >= 1, or :class:`InputError` naming ``name`` (1.5 is refused, never truncated)."""
+def whole_number(value, name, parameter=False):
+    """``value`` as an ``int`` >= 1, or :class:`InputError` naming ``name`` (1.5 and ``True`` are refused, never
+    truncated).
+
+    With ``parameter=True``, ``name`` is a Python parameter: the message writes it in backticks and
+    the error's ``parameter`` is ``name`` (so that the CLI shows its flag).
+    """
+    said, which = (f"`{name}`", name) if parameter else (name, None)
     try:
         whole = int(value)
     except (TypeError, ValueError):
-        raise InputError(f"{name} must be a whole number >= 1, got {value!r}") from None
-    if whole != value or whole < 1:
-        raise InputError(f"{name} must be a whole number >= 1, got {value!r}")
+        raise InputError(f"{said} must be a whole number >= 1, got {value!r}", parameter=which) from None
+    if isinstance(value, bool) or whole != value or whole < 1:
+        raise InputError(f"{said} must be a whole number >= 1, got {value!r}", parameter=which)
     return whole

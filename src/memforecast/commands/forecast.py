@@ -96,12 +96,12 @@ def check_run_size(models, years, universes, n_grids=1):
     return cost, size
 
 
-def _universes_within(n_universes, memory_bytes, budget_bytes):
+def _universes_within(universes, memory_bytes, budget_bytes):
     """The universes whose memory estimate fits ``budget_bytes`` (the estimate is linear in them)."""
     from ..population.forecast import DRAW_COST
 
     base = DRAW_COST["base_bytes"]
-    return max(1, int(n_universes * (budget_bytes - base) / (memory_bytes - base)))
+    return max(1, int(universes * (budget_bytes - base) / (memory_bytes - base)))
 
 
 def forecast_options(models, root, columns, strict, years, universes, seed, bf_noise, orderings, grid_provenance,
@@ -275,9 +275,10 @@ def run_forecasts(models=None, grid="default", years=(4,), universes=DEFAULT_UNI
     -------
     Forecast
     """
-    from ..population.forecast import run_forecasts as forecast_models
+    from ..population.forecast import check_run_values, run_forecasts as forecast_models
     from .grids import resolve_grid
 
+    check_run_values(years, universes, seed, bf_noise, orderings)  # before any reading
     models, root, years, setting = _population(models, catalog, names, columns, strict, years, gaps, duty_cycle)
     choice = resolve_grid(grid)
     run = forecast_models(models, choice.grid, years, universes, seed, bf_noise, orderings, progress=progress,
@@ -355,9 +356,11 @@ def run_systematics(grids, models=None, years=(4,), universes=DEFAULT_UNIVERSES,
     -------
     Systematics
     """
+    from ..population.forecast import check_run_values
     from ..population.systematics import run_systematics as systematics_run
     from .grids import resolve_grid
 
+    check_run_values(years, universes, seed, bf_noise, orderings)  # before any reading
     models, root, years, setting = _population(models, catalog, names, columns, strict, years, gaps, duty_cycle)
     choices = [resolve_grid(g) for g in grids]
     srun = systematics_run(models, [c.grid for c in choices], [c.label for c in choices],

@@ -13,7 +13,8 @@ from dataclasses import dataclass, field, replace
 
 from . import stats
 from .universes import DEFAULT_UNIVERSES, prepare_population, simulate
-from ..errors import InputError, MemforecastWarning
+from ..errors import InputError, MemforecastWarning, whole_number
+from ..runtime.moved import renamed
 
 #: Durations of the paper's forecasts [yr].
 DEFAULT_YEARS = (4,)
@@ -59,28 +60,16 @@ class ForecastRun:
     timings: dict = field(default_factory=dict)
 
 
-def check_durations(models, years_list):
+def check_durations(models, years):
     """Refuse, before any work, a duration longer than a model's number of 1-year files."""
-    short = [(m.name, m.n_files) for m in models for y in years_list if y > m.n_files]
+    short = [(m.name, m.n_files) for m in models for y in years if y > m.n_files]
     if short:
         details = ", ".join(f"{name} has {n}" for name, n in sorted(set(short)))
-        raise InputError(f"a {max(years_list)}-year forecast needs that many distinct 1-year files per model; "
+        raise InputError(f"a {max(years)}-year forecast needs that many distinct 1-year files per model; "
                          f"{details}: add files or forecast fewer years")
 
 
-def _whole_number(name, value):
-    """``value`` as an ``int`` >= 1, or :class:`InputError` naming ``name``: never truncated (1.5 is not 1)."""
-    import numbers
-
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) and not (
-            isinstance(value, numbers.Real) and float(value).is_integer()):
-        raise InputError(f"{name} {value!r}: give a whole number >= 1")
-    if value < 1:
-        raise InputError(f"{name} {value!r}: give a whole number >= 1")
-    return int(value)
-
-
-def check_run_values(years_list, n_universes, seed, bf_noise, n_orderings):
+def check_run_values(years, universes, seed, bf_noise, orderings):
     """The run values of the Python API, refused before any work (as the command line's are).
 
     Returns
@@ -91,35 +80,38 @@ def check_run_values(years_list, n_universes, seed, bf_noise, n_orderings):
     Raises
     ------
     InputError
-        Naming the value: a duration, ``n_universes`` or ``n_orderings`` that is not a whole
-        number >= 1, a seed outside numpy's range, an unknown ``bf_noise``.
+        Naming the parameter as the caller typed it (``parameter=``): a duration, ``universes``
+        or ``orderings`` that is not a whole number >= 1, a seed outside numpy's range, an
+        unknown ``bf_noise``.
     """
     from ..physics.params import check_seed
 
-    if isinstance(years_list, (int, float)) and not isinstance(years_list, bool):
-        years_list = (years_list,)
-    years_list = tuple(_whole_number("years", y) for y in years_list)
-    if not years_list:
-        raise InputError("years_list is empty; give at least one mission duration, e.g. [4]")
-    _whole_number("n_universes", n_universes)
-    _whole_number("n_orderings", n_orderings)
+    if isinstance(years, (int, float)) and not isinstance(years, bool):
+        years = (years,)
+    years = tuple(whole_number(y, "years", parameter=True) for y in years)
+    if not years:
+        raise InputError("`years` is empty; give at least one mission duration, e.g. [4]", parameter="years")
+    whole_number(universes, "universes", parameter=True)
+    whole_number(orderings, "orderings", parameter=True)
     check_seed(seed)
     if bf_noise not in stats.BF_NOISE_MODELS:
-        raise InputError(f"unknown bf_noise={bf_noise!r}; choose one of {stats.BF_NOISE_MODELS}")
-    return years_list
+        raise InputError(f"unknown `bf_noise={bf_noise!r}`; choose one of {stats.BF_NOISE_MODELS}",
+                         parameter="bf_noise")
+    return years
 
 
-def forecast_model(population, grid, years, n_universes=DEFAULT_UNIVERSES, seed=0, bf_noise="mean",
-                   n_orderings=stats.N_ORDERINGS, progress=None, timings=None, gaps=None):
+@renamed(n_universes="universes", n_orderings="orderings")
+def forecast_model(population, grid, years, universes=DEFAULT_UNIVERSES, seed=0, bf_noise="mean",
+                   orderings=stats.N_ORDERINGS, progress=None, timings=None, gaps=None):
     """Simulate and summarise the universes of one prepared model for one duration.
 
     Parameters
     ----------
     population : memforecast.population.universes.PopulationEvents
     grid : memforecast.grid.SNRGrid
-    years, n_universes, seed : int
+    years, universes, seed : int
     bf_noise : {"mean", "gaussian", "paper"}
-    n_orderings : int
+    orderings : int
         Random orderings per universe for the cumulative Bayes factor.
     progress : callable, optional
         Called with the number of universes finished after each batch.
@@ -132,12 +124,12 @@ def forecast_model(population, grid, years, n_universes=DEFAULT_UNIVERSES, seed=
     -------
     ForecastResult
     """
-    (years,) = check_run_values([years], n_universes, seed, bf_noise, n_orderings)
+    (years,) = check_run_values([years], universes, seed, bf_noise, orderings)
     timings = {} if timings is None else timings
     summaries = []
-    for batch in simulate(population, grid, years, n_universes, seed, timings=timings, gaps=gaps):
+    for batch in simulate(population, grid, years, universes, seed, timings=timings, gaps=gaps):
         start = time.perf_counter()
-        summaries.append(stats.summarise_batch(batch, population.mass_msun, bf_noise, n_orderings))
+        summaries.append(stats.summarise_batch(batch, population.mass_msun, bf_noise, orderings))
         timings["stats"] = timings.get("stats", 0.0) + time.perf_counter() - start
         if progress is not None:
             progress(batch.n_universes)
@@ -145,21 +137,22 @@ def forecast_model(population, grid, years, n_universes=DEFAULT_UNIVERSES, seed=
     per_universe = stats.concatenate_batches(summaries)
     summary = stats.summarise(per_universe)
     timings["stats"] = timings.get("stats", 0.0) + time.perf_counter() - start
-    return ForecastResult(population=population, years=int(years), n_universes=int(n_universes), seed=int(seed),
+    return ForecastResult(population=population, years=int(years), n_universes=int(universes), seed=int(seed),
                           bf_noise=bf_noise, per_universe=per_universe, summary=summary, gaps=gaps)
 
 
-def run_forecasts(models, grid, years_list=DEFAULT_YEARS, n_universes=DEFAULT_UNIVERSES, seed=0, bf_noise="mean",
-                  n_orderings=stats.N_ORDERINGS, progress=None, processes=None, while_waiting=None, gaps=None):
+@renamed(years_list="years", n_universes="universes", n_orderings="orderings")
+def run_forecasts(models, grid, years=DEFAULT_YEARS, universes=DEFAULT_UNIVERSES, seed=0, bf_noise="mean",
+                  orderings=stats.N_ORDERINGS, progress=None, processes=None, while_waiting=None, gaps=None):
     """Forecasts of several models and durations on one grid.
 
     Parameters
     ----------
     models : list of memforecast.population.catalogs.PopulationModel
     grid : memforecast.grid.SNRGrid
-    years_list : sequence of int, or int
+    years : sequence of int, or int
         Mission durations (whole years); refused with their values by :func:`check_run_values`.
-    n_universes, seed, bf_noise, n_orderings
+    universes, seed, bf_noise, orderings
         See :func:`forecast_model`.
     progress : callable, optional
         ``progress(n_done, label)`` after each batch of universes (after each model when the
@@ -182,27 +175,27 @@ def run_forecasts(models, grid, years_list=DEFAULT_YEARS, n_universes=DEFAULT_UN
     from ..runtime import executors, parallel
     from ..grid import threads
 
-    years_list = check_run_values(years_list, n_universes, seed, bf_noise, n_orderings)
+    years = check_run_values(years, universes, seed, bf_noise, orderings)
     if not models:
         raise InputError("no models to forecast; give a list of models, e.g. memforecast.population.catalogs.load_models()")
-    check_durations(models, years_list)
+    check_durations(models, years)
     if gaps is not None:
         grid.segment_bounds_s([1e6], [1.0], [0.0], [0.0])  # a grid without segment bounds stops here, by name
     noise = grid.meta.get("noise", {})
-    for years in years_list:
-        if noise.get("galactic") and float(noise.get("observation_years", years)) != float(years):
+    for duration in years:
+        if noise.get("galactic") and float(noise.get("observation_years", duration)) != float(duration):
             warnings.warn(f"the grid's Galactic confusion noise is for {noise['observation_years']} years of "
-                          f"observation; this forecast is for {years} years", MemforecastWarning, stacklevel=2)
+                          f"observation; this forecast is for {duration} years", MemforecastWarning, stacklevel=2)
     processes = min(threads.get_threads() if processes is None else int(processes), len(models))
     if processes <= 1 or not parallel.can_fork():
-        outcomes = [_model_forecasts(model, grid, years_list, n_universes, seed, bf_noise, n_orderings, progress,
+        outcomes = [_model_forecasts(model, grid, years, universes, seed, bf_noise, orderings, progress,
                                      gaps=gaps) for model in models]
     else:
         _load_compiled_code(grid)
         # largest models first, so that the last one to finish is a small one
         order = sorted(range(len(models)), key=lambda i: -models[i].n_read)
         share = max(1, threads.get_threads() // processes)
-        jobs = [(_model_forecasts, models[i], grid, years_list, n_universes, seed, bf_noise, n_orderings, None, share,
+        jobs = [(_model_forecasts, models[i], grid, years, universes, seed, bf_noise, orderings, None, share,
                  gaps) for i in order]
 
         def done(number, outcome):
@@ -268,7 +261,7 @@ def compile_kernels(grid):
     import matplotlib.font_manager  # noqa: F401  (its first import writes the font list cache)
 
 
-def _model_forecasts(model, grid, years_list, n_universes, seed, bf_noise, n_orderings, progress=None, threads=None,
+def _model_forecasts(model, grid, years, universes, seed, bf_noise, orderings, progress=None, threads=None,
                      gaps=None):
     """One model's forecasts for every duration and their stage timings: one job of :func:`run_forecasts`.
 
@@ -284,17 +277,17 @@ def _model_forecasts(model, grid, years_list, n_universes, seed, bf_noise, n_ord
     population = prepare_population(model, grid)
     timings["prepare"] = time.perf_counter() - start
     results = []
-    for years in years_list:
-        def step(n, label=f"{model.name} {years} yr"):
+    for duration in years:
+        def step(n, label=f"{model.name} {duration} yr"):
             if progress is not None:
                 progress(n, label)
-        results.append(forecast_model(population, grid, years, n_universes, seed, bf_noise, n_orderings,
+        results.append(forecast_model(population, grid, duration, universes, seed, bf_noise, orderings,
                                       progress=step, timings=timings, gaps=gaps))
     light = replace(population, prepared=None)
     return [replace(r, population=light) for r in results], timings
 
 
-def shared_file_warnings(models, years_list):
+def shared_file_warnings(models, years):
     """Warnings for durations whose universes must share 1-year files.
 
     A T-year universe draws T distinct files of a model's N; when N < 2T any two universes
@@ -308,12 +301,12 @@ def shared_file_warnings(models, years_list):
     """
     messages = []
     for model in models:
-        for years in years_list:
+        for t in years:
             n = model.n_files
-            if n < 2 * years:
-                messages.append(f"{model.name}: a {years}-year universe draws {years} of its {n} 1-year files, so any "
-                                f"two universes share at least {2 * years - n} of them ({years * years / n:.1f} on "
-                                f"average); give at least {2 * years} files for nearly independent universes")
+            if n < 2 * t:
+                messages.append(f"{model.name}: a {t}-year universe draws {t} of its {n} 1-year files, so any "
+                                f"two universes share at least {2 * t - n} of them ({t * t / n:.1f} on "
+                                f"average); give at least {2 * t} files for nearly independent universes")
     return messages
 
 
@@ -337,7 +330,7 @@ def available_memory_bytes():
     return None
 
 
-def run_cost(models, years_list, n_universes, n_grids=1):
+def run_cost(models, years, universes, n_grids=1):
     """Estimate, before any work, of a forecast's event draws, memory [bytes] and wall time [s].
 
     Draws are ``n_grids x`` the sum over models and durations of ``universes x T x`` the model's
@@ -347,8 +340,8 @@ def run_cost(models, years_list, n_universes, n_grids=1):
     """
     from ..grid import threads
 
-    draws = n_grids * sum(n_universes * int(y) * m.n_read / max(m.n_files, 1) for m in models for y in years_list)
+    draws = n_grids * sum(universes * int(y) * m.n_read / max(m.n_files, 1) for m in models for y in years)
     c = DRAW_COST
     seconds = c["base_seconds"] + c["core_seconds_per_draw"] * draws / max(1, threads.get_threads())
-    memory = c["base_bytes"] + c["bytes_per_universe"] * n_universes * len(models) * len(years_list) * n_grids
+    memory = c["base_bytes"] + c["bytes_per_universe"] * universes * len(models) * len(years) * n_grids
     return {"draws": draws, "memory_bytes": memory, "seconds": seconds}

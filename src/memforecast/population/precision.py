@@ -24,6 +24,7 @@ import numpy as np
 
 from . import stats
 from ..errors import InputError
+from ..runtime.moved import renamed
 from .universes import DEFAULT_UNIVERSES, draw_extrinsic, model_seed_sequence, prepare_population, simulate
 
 #: SNR_mem above which a draw enters the study.
@@ -36,7 +37,7 @@ EVENT_COLUMNS = ("universe", "event", "mass_msun", "q", "chi1z", "chi2z", "redsh
                  "snr_mem_grid")
 
 
-def batch_angles(seed, model_name, years, n_universes, batch_index, n_draws):
+def batch_angles(seed, model_name, years, universes, batch_index, n_draws):
     """The extrinsic parameters :func:`memforecast.population.universes.simulate` drew for one batch.
 
     ``simulate`` does not return its angles; they are drawn again from the same streams
@@ -44,14 +45,14 @@ def batch_angles(seed, model_name, years, n_universes, batch_index, n_draws):
     """
     from .universes import UNIVERSE_BATCH
 
-    n_batches = -(-n_universes // UNIVERSE_BATCH)
+    n_batches = -(-universes // UNIVERSE_BATCH)
     children = model_seed_sequence(seed, model_name, years).spawn(n_batches + 1)
     extrinsic_seed, _ = children[batch_index + 1].spawn(2)
     return draw_extrinsic(np.random.default_rng(extrinsic_seed), n_draws, years)
 
 
-def draw_loud_events(model, grid, n_events=DEFAULT_EVENTS, years=4, n_universes=DEFAULT_UNIVERSES, seed=0):
-    """``n_events`` draws with grid ``SNR_mem > 3`` from a model's forecast universes.
+def draw_loud_events(model, grid, events=DEFAULT_EVENTS, years=4, universes=DEFAULT_UNIVERSES, seed=0):
+    """``events`` draws with grid ``SNR_mem > 3`` from a model's forecast universes.
 
     Returns
     -------
@@ -59,32 +60,32 @@ def draw_loud_events(model, grid, n_events=DEFAULT_EVENTS, years=4, n_universes=
         :data:`EVENT_COLUMNS` of the chosen draws.
     n_loud : int
         All draws with ``SNR_mem > 3`` over the universes.
-    n_universes : int
+    universes : int
     """
     population = prepare_population(model, grid)
     parts = []
-    for b, batch in enumerate(simulate(population, grid, years, n_universes, seed)):
+    for b, batch in enumerate(simulate(population, grid, years, universes, seed)):
         loud = np.flatnonzero(batch.snr_mem > SNR_MEM_CUT)
         if not loud.size:
             continue
-        angles = batch_angles(seed, model.name, years, n_universes, b, batch.event.size)
+        angles = batch_angles(seed, model.name, years, universes, b, batch.event.size)
         ev = batch.event[loud]
         parts.append(dict(universe=batch.first + batch.universe[loud], event=ev, mass_msun=population.mass_msun[ev],
                           q=population.q[ev], chi1z=population.chi1z[ev], chi2z=population.chi2z[ev],
                           redshift=population.redshift[ev], distance_mpc=population.distance_mpc[ev],
                           snr_mem_grid=batch.snr_mem[loud], **{k: v[loud] for k, v in angles.items()}))
     if not parts:
-        raise InputError(f"model {model.name!r} has no draw with SNR_mem > {SNR_MEM_CUT:g} in {n_universes} "
+        raise InputError(f"model {model.name!r} has no draw with SNR_mem > {SNR_MEM_CUT:g} in {universes} "
                          f"universes of {years} years; nothing to study")
     loud = {k: np.concatenate([p[k] for p in parts]) for k in EVENT_COLUMNS}
     n_loud = loud["event"].size
-    if n_events > n_loud:
-        raise InputError(f"`n_events={n_events}`: model {model.name!r} has only {n_loud} draws with SNR_mem > "
-                         f"{SNR_MEM_CUT:g} over {n_universes} universes; ask for fewer events or more `n_universes`",
-                         parameter=("n_events", "n_universes"))
+    if events > n_loud:
+        raise InputError(f"`events={events}`: model {model.name!r} has only {n_loud} draws with SNR_mem > "
+                         f"{SNR_MEM_CUT:g} over {universes} universes; ask for fewer events or more `universes`",
+                         parameter=("events", "universes"))
     rng = np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(0x46495348,)))
-    chosen = np.sort(rng.choice(n_loud, size=n_events, replace=False))
-    return {k: v[chosen] for k, v in loud.items()}, n_loud, n_universes
+    chosen = np.sort(rng.choice(n_loud, size=events, replace=False))
+    return {k: v[chosen] for k, v in loud.items()}, n_loud, universes
 
 
 def event_fisher(event, options=None):
@@ -179,11 +180,11 @@ class PrecisionStudy:
     summary: dict = field(default_factory=dict)
 
 
-def summarise_precision(table, n_loud, n_universes):
+def summarise_precision(table, n_loud, universes):
     """Ratio quantiles and the precision counts by Fisher and by the law (module docstring)."""
     ok = table["error"] == ""
     ratio = table.loc[ok, "ratio"].to_numpy()
-    loud_per_universe = n_loud / n_universes
+    loud_per_universe = n_loud / universes
     summary = {"n_events": int(len(table)), "n_refused": int((~ok).sum()), "n_loud": int(n_loud),
                "loud_per_universe": loud_per_universe}
     if ratio.size:
@@ -203,7 +204,8 @@ def summarise_precision(table, n_loud, n_universes):
     return summary
 
 
-def precision_study(model, grid, n_events=DEFAULT_EVENTS, years=4, n_universes=DEFAULT_UNIVERSES, seed=0,
+@renamed(n_events="events", n_universes="universes")
+def precision_study(model, grid, events=DEFAULT_EVENTS, years=4, universes=DEFAULT_UNIVERSES, seed=0,
                     workers=None, scheduler=None, progress=None, options=None, executor=None):
     """Draw a model's loud events and compute their Fisher ``delta_gamma`` (module docstring).
 
@@ -216,16 +218,16 @@ def precision_study(model, grid, n_events=DEFAULT_EVENTS, years=4, n_universes=D
     """
     import pandas as pd
 
-    if n_events < 1:
-        raise InputError(f"`n_events` must be >= 1, got {n_events}", parameter="n_events")
-    events, n_loud, n_universes = draw_loud_events(model, grid, n_events, years, n_universes, seed)
-    results = run_fisher_events(events, workers, scheduler, progress, options, executor)
-    table = pd.DataFrame({k: events[k] for k in EVENT_COLUMNS})
+    if events < 1:
+        raise InputError(f"`events` must be >= 1, got {events}", parameter="events")
+    loud, n_loud, universes = draw_loud_events(model, grid, events, years, universes, seed)
+    results = run_fisher_events(loud, workers, scheduler, progress, options, executor)
+    table = pd.DataFrame({k: loud[k] for k in EVENT_COLUMNS})
     for key in results[0]:
         table[key] = [r[key] for r in results]
     table["delta_gamma_law"] = stats.amplitude_precision(table["snr_mem"].to_numpy())
     table["ratio"] = table["delta_gamma"] / table["delta_gamma_law"]
-    return PrecisionStudy(model=model.name, years=int(years), n_universes=int(n_universes), seed=int(seed),
-                          n_loud=n_loud, table=table, summary=summarise_precision(table, n_loud, n_universes))
+    return PrecisionStudy(model=model.name, years=int(years), n_universes=int(universes), seed=int(seed),
+                          n_loud=n_loud, table=table, summary=summarise_precision(table, n_loud, universes))
 
 

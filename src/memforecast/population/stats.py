@@ -203,7 +203,7 @@ def _splitmix64(state):
 
 
 @numba.njit(cache=True)
-def cumulative_bayes_factor_events(offsets, values, seeds, n_orderings, target, out):
+def cumulative_bayes_factor_events(offsets, values, seeds, orderings, target, out):
     """Mean number of events needed for ``sum log10 B_i > target`` over random orderings, per universe.
 
     Parameters
@@ -214,7 +214,7 @@ def cumulative_bayes_factor_events(offsets, values, seeds, n_orderings, target, 
         ``log10 B_i`` of the detected events.
     seeds : uint64 array, shape (U,)
         Seed of each universe's orderings.
-    n_orderings : int
+    orderings : int
     target : float
     out : float64 array, shape (U,)
         Mean count over orderings; +inf when some ordering never exceeds ``target``.
@@ -236,7 +236,7 @@ def cumulative_bayes_factor_events(offsets, values, seeds, n_orderings, target, 
         state = seeds[u]
         sum_counts = 0.0
         never = False
-        for _ in range(n_orderings):
+        for _ in range(orderings):
             cumulative = 0.0
             reached = 0
             for k in range(n):
@@ -252,15 +252,15 @@ def cumulative_bayes_factor_events(offsets, values, seeds, n_orderings, target, 
                 never = True
                 break
             sum_counts += reached
-        out[u] = np.inf if never else sum_counts / n_orderings
+        out[u] = np.inf if never else sum_counts / orderings
 
 
-def per_universe_counts(universe, mask, n_universes):
+def per_universe_counts(universe, mask, universes):
     """Number of draws with ``mask`` in each universe."""
-    return np.bincount(universe[mask], minlength=n_universes).astype(np.int64)
+    return np.bincount(universe[mask], minlength=universes).astype(np.int64)
 
 
-def summarise_batch(batch, mass_msun, bf_noise="mean", n_orderings=N_ORDERINGS):
+def summarise_batch(batch, mass_msun, bf_noise="mean", orderings=N_ORDERINGS):
     """Per-universe statistics of one :class:`memforecast.population.universes.UniverseBatch`.
 
     Parameters
@@ -271,7 +271,7 @@ def summarise_batch(batch, mass_msun, bf_noise="mean", n_orderings=N_ORDERINGS):
         for a mass-dependent dispersion model.
     bf_noise : str or memforecast.physics.dispersion.DispersionModel
         Dispersion model of ``log10 B`` (:func:`memforecast.physics.dispersion.dispersion_model`).
-    n_orderings : int
+    orderings : int
         Random orderings of the detected events per universe.
 
     Returns
@@ -300,7 +300,7 @@ def summarise_batch(batch, mass_msun, bf_noise="mean", n_orderings=N_ORDERINGS):
     offsets = np.concatenate([[0], np.cumsum(np.bincount(u[sel], minlength=n))]).astype(np.int64)
     seeds = rng.integers(0, 2**63, size=n, dtype=np.uint64)
     bf_events = np.empty(n)
-    cumulative_bayes_factor_events(offsets, values, seeds, int(n_orderings), table.bayes_factor.target, bf_events)
+    cumulative_bayes_factor_events(offsets, values, seeds, int(orderings), table.bayes_factor.target, bf_events)
     out[table.bayes_factor.key] = bf_events
     out["n_bf_spread_held"] = per_universe_counts(u[sel], held, n)
     if batch.gaps is not None:

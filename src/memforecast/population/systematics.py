@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from . import stats
 from ..errors import InputError
 from .forecast import run_forecasts
+from ..runtime.moved import renamed
 
 #: The level x of the P(max SNR_mem > x) column.
 P_MAX_LEVEL = 20
@@ -93,8 +94,9 @@ def gaps_label(first, gaps):
     return f"{first}+gaps:{gaps.label}"
 
 
-def run_systematics(models, grids, labels, provenance, years_list, n_universes, seed=0, bf_noise="mean",
-                    n_orderings=stats.N_ORDERINGS, progress=None, gaps=None):
+@renamed(years_list="years", n_universes="universes", n_orderings="orderings")
+def run_systematics(models, grids, labels, provenance, years, universes, seed=0, bf_noise="mean",
+                    orderings=stats.N_ORDERINGS, progress=None, gaps=None):
     """Run the same forecasts on each grid.
 
     Parameters
@@ -103,7 +105,7 @@ def run_systematics(models, grids, labels, provenance, years_list, n_universes, 
     grids : list of memforecast.grid.SNRGrid
     labels, provenance : list
         See :class:`SystematicsRun`.
-    years_list, n_universes, seed, bf_noise, n_orderings, progress
+    years, universes, seed, bf_noise, orderings, progress
         See :func:`memforecast.population.forecast.run_forecasts`.
     gaps : memforecast.physics.gaps.GapSetting, optional
         Data gaps as one more assumption: the grids run without them, and the first grid once more
@@ -127,11 +129,11 @@ def run_systematics(models, grids, labels, provenance, years_list, n_universes, 
         def step(n, text, label=label):
             if progress is not None:
                 progress(n, f"{label}: {text}")
-        runs.append(run_forecasts(models, grid, years_list, n_universes, seed, bf_noise, n_orderings, progress=step))
+        runs.append(run_forecasts(models, grid, years, universes, seed, bf_noise, orderings, progress=step))
     labels, provenance = list(labels), list(provenance)
     if gaps is not None:
         label = gaps_label(labels[0], gaps)
-        runs.append(run_forecasts(models, grids[0], years_list, n_universes, seed, bf_noise, n_orderings,
+        runs.append(run_forecasts(models, grids[0], years, universes, seed, bf_noise, orderings,
                                   progress=lambda n, text: progress(n, f"{label}: {text}") if progress else None,
                                   gaps=gaps))
         labels.append(label)

@@ -35,6 +35,7 @@ from ..constants import YEAR_S
 from ..errors import InputError
 from ..grid.interp import AXES
 from ..physics.params import distance_from_redshift_table
+from ..runtime.moved import renamed
 
 #: Universes simulated per batch (fixes how random streams are split; part of the result's definition).
 UNIVERSE_BATCH = 50
@@ -166,12 +167,12 @@ def stream_key(name, years):
     return (zlib.crc32(name.encode()), int(years))
 
 
-def draw_file_sets(rng, n_files, years, n_universes):
+def draw_file_sets(rng, n_files, years, universes):
     """For each universe, ``years`` distinct file indices out of ``n_files``.
 
     Returns
     -------
-    ndarray of int, shape (n_universes, years)
+    ndarray of int, shape (universes, years)
         Each row a uniformly random ordered choice without replacement.
     """
     if years > n_files:
@@ -179,7 +180,7 @@ def draw_file_sets(rng, n_files, years, n_universes):
                          f"{n_files}: add files or forecast fewer years")
     if years < 1:
         raise InputError(f"years must be >= 1, got {years}")
-    keys = rng.random((n_universes, n_files))
+    keys = rng.random((universes, n_files))
     return np.argsort(keys, axis=1, kind="stable")[:, :years]
 
 
@@ -310,7 +311,8 @@ def _apply_gaps(batch, gaps, population, segment, years, t_c, batch_seed):
                          snr_tot=snr_tot, snr_mem=snr_mem, stats_seed=batch.stats_seed, gaps=info)
 
 
-def simulate(population, grid, years, n_universes=DEFAULT_UNIVERSES, seed=0, timings=None, file_major=True,
+@renamed(n_universes="universes")
+def simulate(population, grid, years, universes=DEFAULT_UNIVERSES, seed=0, timings=None, file_major=True,
              gaps=None):
     """Simulate universes batch by batch.
 
@@ -321,7 +323,7 @@ def simulate(population, grid, years, n_universes=DEFAULT_UNIVERSES, seed=0, tim
         The grid ``population`` was prepared with.
     years : int
         Duration of each universe (distinct 1-year files).
-    n_universes : int
+    universes : int
     seed : int
     timings : dict, optional
         Accumulates seconds spent in ``"draws"`` and ``"evaluate"`` (and ``"prepare"`` when the
@@ -338,13 +340,13 @@ def simulate(population, grid, years, n_universes=DEFAULT_UNIVERSES, seed=0, tim
     ------
     UniverseBatch
     """
-    if n_universes < 1:
-        raise InputError(f"n_universes must be >= 1, got {n_universes}")
+    if universes < 1:
+        raise InputError(f"`universes` must be >= 1, got {universes}", parameter="universes")
     root = model_seed_sequence(seed, population.model.name, years)
-    n_batches = -(-n_universes // UNIVERSE_BATCH)
+    n_batches = -(-universes // UNIVERSE_BATCH)
     children = root.spawn(n_batches + 1)
     n_files = population.model.n_files
-    file_sets = draw_file_sets(np.random.default_rng(children[0]), n_files, years, n_universes)
+    file_sets = draw_file_sets(np.random.default_rng(children[0]), n_files, years, universes)
     timings = {} if timings is None else timings
     segment = None
     if gaps is not None:

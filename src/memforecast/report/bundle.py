@@ -140,7 +140,7 @@ def preset_calibration_sentence(models):
     return recorded.pop() if len(recorded) == 1 else calibration_sentence()
 
 
-def forecast_section(index, table, models, years, n_universes, seed, bf_noise, catalog=None,
+def forecast_section(index, table, models, years, universes, seed, bf_noise, catalog=None,
                      command_options=None):
     """The forecasts' part of the index: their table (``table``, :func:`memforecast.report.tables.summary_frame`),
     files and figures (written by :meth:`memforecast.commands.Forecast.write` into ``forecast/``, their paths
@@ -148,7 +148,7 @@ def forecast_section(index, table, models, years, n_universes, seed, bf_noise, c
     forecast_dir = os.path.join(index.out_dir, FORECAST_DIR)
     synthetic = all(m.synthetic for m in models)
     models_short = f"the {len(models)} synthetic presets" if synthetic else ", ".join(m.label for m in models)
-    how = (command_line("forecast", years=list(years), universes=n_universes, seed=seed, bf_noise=bf_noise,
+    how = (command_line("forecast", years=list(years), universes=universes, seed=seed, bf_noise=bf_noise,
                         catalog=catalog, grid=index.grid_option, **(command_options or {}))
            + f"; models: {models_short}; grid checksum `{index.short_checksum}`.")
     block = ["## Population forecasts", "",
@@ -263,7 +263,7 @@ def noise_study_section(index, result, realizations, seed, model):
     return "\n".join(lines)
 
 
-def systematics_section(index, srun, paths, model, years, n_universes, seed, bf_noise):
+def systematics_section(index, srun, paths, model, years, universes, seed, bf_noise):
     """The ``## Systematics`` section of ``memforecast report --systematics NAME...``.
 
     ``srun`` is the :class:`memforecast.population.systematics.SystematicsRun`, ``paths`` the files its writer
@@ -273,7 +273,7 @@ def systematics_section(index, srun, paths, model, years, n_universes, seed, bf_
     sys_dir = os.path.join(index.out_dir, "systematics")
     index.add(*(p for p in paths if not p.endswith((".png", ".pdf"))))
     grids_cmd = " ".join(f"--grid {label}" for label in srun.labels)
-    how = (f"`memforecast forecast {grids_cmd} --years {' '.join(map(str, years))} --universes {n_universes} "
+    how = (f"`memforecast forecast {grids_cmd} --years {' '.join(map(str, years))} --universes {universes} "
            f"--seed {seed} --bf-noise {bf_noise}`; grids: "
            + ", ".join(f"{p['name'] or p['path']} (checksum `{p['data_checksum'][:12]}`)" for p in srun.provenance)
            + ".")

@@ -1,4 +1,5 @@
-"""The flat module names of memforecast 0.1 (``memforecast.snr``, ``memforecast.forecast``, ...), kept for one release.
+"""Old names kept for one release: the flat module names of memforecast 0.1 (``memforecast.snr``,
+``memforecast.forecast``, ...) and the old spellings of parameters (:func:`renamed`).
 
 The package's modules sit in layer sub-packages since the layout of docs/design.md §2
 (``memforecast.physics.snr``, ``memforecast.population.forecast``, ``memforecast.runtime.executors``).
@@ -9,10 +10,18 @@ either name patches both) and one :class:`DeprecationWarning` naming the new one
 DeprecationWarning: memforecast.snr moved to memforecast.physics.snr; import that (the old name goes in 0.3)
 
 :func:`install` puts the finder on :data:`sys.meta_path`; ``memforecast/__init__.py`` calls it.
+
+A parameter has one spelling in every layer (docs/design.md §4); a function whose parameter was
+renamed takes the old keyword for one release through :func:`renamed`, which passes it on under
+the new name with one :class:`DeprecationWarning` per function and old name:
+
+>>> run_forecasts(models, grid, n_universes=50)     # doctest: +SKIP
+DeprecationWarning: memforecast.population.forecast.run_forecasts(n_universes=...) is now `universes=`; ...
 """
 
 from __future__ import annotations
 
+import functools
 import importlib
 import importlib.abc
 import importlib.machinery
@@ -75,3 +84,49 @@ def install():
     """Put :class:`MovedModuleFinder` on :data:`sys.meta_path` (once)."""
     if not any(isinstance(finder, MovedModuleFinder) for finder in sys.meta_path):
         sys.meta_path.insert(0, MovedModuleFinder())  # before the path finder, which would load a second copy
+
+
+#: ``(function, old keyword)`` pairs already warned about in this process (each warns once).
+_warned = set()
+
+
+def renamed(**old_names):
+    """Decorate a function whose keyword parameters were renamed: ``renamed(n_universes="universes")``.
+
+    A call with an old keyword is passed on with the new one and warns once per function and
+    keyword (:class:`DeprecationWarning`, naming the new spelling); the old keywords go in
+    memforecast :data:`REMOVED_IN`. A value may be converted on the way: ``old=("new", convert,
+    "hint")`` passes ``convert(value)`` as ``new`` (``processes=2`` -> ``executor=ProcessExecutor(2)``)
+    and names ``hint`` as what to write instead.
+
+    Raises
+    ------
+    memforecast.errors.InputError
+        A call that gives both the old and the new keyword.
+    """
+    table = {old: (new, None, None) if isinstance(new, str) else tuple(new) + (None,) * (3 - len(new))
+             for old, new in old_names.items()}
+
+    def decorate(function):
+        where = f"{function.__module__}.{function.__qualname__}"
+
+        @functools.wraps(function)
+        def wrapper(*args, **kwargs):
+            for old in [k for k in kwargs if k in table]:
+                new, convert, hint = table[old]
+                if new in kwargs:
+                    from ..errors import InputError
+
+                    raise InputError(f"`{old}` is the old name of `{new}`: give `{new}` only", parameter=new)
+                value = kwargs.pop(old)
+                kwargs[new] = value if convert is None else convert(value)
+                if (where, old) not in _warned:
+                    _warned.add((where, old))
+                    warnings.warn(f"{where}({old}=...) is now `{hint or new + '='}`; the old name goes in memforecast "
+                                  f"{REMOVED_IN}", DeprecationWarning, stacklevel=2)
+            return function(*args, **kwargs)
+
+        wrapper.renamed = dict(table)
+        return wrapper
+
+    return decorate
