@@ -116,8 +116,9 @@ def test_make_executor_is_where_workers_threads_and_scheduler_are_read():
     for bad in (0, -2, 1.5, "two"):
         with pytest.raises(InputError, match=f"workers must be a whole number >= 1, got {bad!r}"):
             executors.make_executor(workers=bad)
-    with pytest.raises(InputError, match="executor must be a memforecast.runtime.executors.Executor"):
+    with pytest.raises(InputError, match=r"`executor=4` has no .map: give a concurrent.futures executor") as error:
         executors.resolve(executor=4)
+    assert error.value.parameters == ("executor",)
 
 
 def _sleep(seconds):
@@ -170,3 +171,85 @@ def test_a_tiny_grid_builds_to_the_same_file_on_every_executor(tmp_path, dask_cl
         for name in aux:
             assert other_aux[name].tobytes() == aux[name].tobytes(), (kind, name)
         assert other_data == data, kind
+
+
+# --- any object with a .map: the same numbers as memforecast's own executors ----------------------------------
+
+def _forecast_checksum(run):
+    """SHA-256 over every result's per-universe arrays and summary, in result order."""
+    import hashlib
+
+    digest = hashlib.sha256()
+    for r in run.results:
+        digest.update(f"{r.model.name} {r.years} {r.n_universes}".encode())
+        for key in sorted(r.per_universe):
+            digest.update(key.encode() + np.ascontiguousarray(r.per_universe[key]).tobytes())
+        digest.update(repr(sorted(r.summary.items())).encode())
+    return digest.hexdigest()
+
+
+def _noise_checksum(study):
+    import hashlib
+
+    return hashlib.sha256(study.delta_log10_l.tobytes() + study.null_delta_log10_l.tobytes()).hexdigest()
+
+
+@pytest.fixture(scope="module")
+def foreign_executors():
+    """The default, a concurrent.futures process pool, a multiprocessing pool and a dask LocalCluster's Client."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    distributed = pytest.importorskip("dask.distributed")
+    with ProcessPoolExecutor(max_workers=2) as pool, multiprocessing.get_context("fork").Pool(2) as mp_pool, \
+            distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                     dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        yield {"default": None, "ProcessPoolExecutor": pool, "multiprocessing.Pool": mp_pool, "dask Client": client}
+
+
+def test_run_forecasts_is_identical_on_any_object_with_a_map(foreign_executors, capsys):
+    """mf.run_forecasts of 2 models x 50 universes: one checksum whichever executor forecasts the models."""
+    import memforecast as mf
+    from memforecast.population.catalogs import load_models
+
+    models = load_models()[:2]
+    sums = {}
+    for name, pool in foreign_executors.items():
+        sums[name] = _forecast_checksum(mf.run_forecasts(models, years=[4], universes=50, executor=pool).run)
+    with capsys.disabled():
+        print("\nrun_forecasts checksums:", sums)
+    assert len(set(sums.values())) == 1, sums
+
+
+def test_noise_study_is_identical_on_any_object_with_a_map(foreign_executors, capsys):
+    c = toy_channels(np.random.default_rng(4))
+    sums = {name: _noise_checksum(bfnoise.run_noise_study(c, 1000.0, n_realisations=300, seed=11, executor=pool))
+            for name, pool in foreign_executors.items()}
+    with capsys.disabled():
+        print("\nnoise study checksums:", sums)
+    assert len(set(sums.values())) == 1, sums
+
+
+def test_as_executor_adapts_each_kind_once():
+    from concurrent.futures import ThreadPoolExecutor
+
+    own = executors.ThreadExecutor(2)
+    assert executors.as_executor(own) is own
+    assert isinstance(executors.as_executor(None), executors.SerialExecutor)
+    with ThreadPoolExecutor(2) as pool:
+        adapted = executors.as_executor(pool)
+        assert isinstance(adapted, executors.FuturesExecutor)
+        assert adapted.map(_pid_and_square, range(5)) == [(os.getpid(), x * x) for x in range(5)]
+
+    class Futures:  # a .map that returns futures, as dask's Client.map does
+        def map(self, fn, items):
+            from concurrent.futures import Future
+
+            out = []
+            for item in items:
+                future = Future()
+                future.set_result(fn(item))
+                out.append(future)
+            return out
+
+    assert executors.as_executor(Futures()).map(_pid_and_square, [3]) == [(os.getpid(), 9)]

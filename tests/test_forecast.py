@@ -214,13 +214,13 @@ def test_the_systematics_table_reads_its_columns_and_caption_from_the_statistics
 def test_models_forecast_in_other_processes_give_the_serial_results():
     """run_forecasts with the models in forked processes: every per-universe value and summary is
     the serial run's, in the same order, and the progress callback sees every universe."""
-    from memforecast.runtime import parallel
+    from memforecast.runtime import executors, parallel
 
     models = load_models()[:4]
     grid = load_grid()
-    serial = run_forecasts(models, grid, (4,), 60, 3, processes=1)
+    serial = run_forecasts(models, grid, (4,), 60, 3, executor=executors.SerialExecutor())
     seen = []
-    forked = run_forecasts(models, grid, (4,), 60, 3, processes=2, progress=lambda n, label: seen.append(n))
+    forked = run_forecasts(models, grid, (4,), 60, 3, executor=executors.ProcessExecutor(2), progress=lambda n, label: seen.append(n))
     assert [r.model.name for r in forked.results] == [r.model.name for r in serial.results]
     for a, b in zip(serial.results, forked.results):
         assert a.summary == b.summary

@@ -185,7 +185,7 @@ def test_stop_children_kills_running_jobs_at_once_and_their_results_say_interrup
 def test_a_child_stopped_by_sigint_interrupts_the_parent_and_normal_jobs_still_work():
     with pytest.raises(Interrupted):
         parallel.start((_interrupt_self,)).result()
-    assert executors.run_all([(_sleep, 0.01), (_sleep, 0.02)], processes=2) == [0.01, 0.02]
+    assert executors.run_all([(_sleep, 0.01), (_sleep, 0.02)], executors.ProcessExecutor(2)) == [0.01, 0.02]
 
 
 @linux

@@ -99,7 +99,7 @@ def _validate_grid(spec, n_points, seed=0, workers=None, store=True):
 
     from .. import commands
     from ..grid.accuracy import DIRECT_POINTS_PER_SECOND
-    from ..grid.threads import get_threads
+    from ..runtime.threads import get_threads
 
     choice = _resolve_grid(spec)
     bars = []

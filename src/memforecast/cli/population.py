@@ -55,7 +55,7 @@ def _population_inputs(args):
     """
     from ..population.catalogs import default_catalog_root, load_models, parse_column_map
     from ..population.forecast import check_durations, shared_file_warnings
-    from ..grid import set_threads
+    from ..runtime.threads import set_threads
 
     _check_population_values(args)
     if args.threads is not None:
@@ -68,23 +68,25 @@ def _population_inputs(args):
     # catalogue error still comes first, as in a serial read; a grid that must be built is built after
     grids = None
     if not build_missing:
-        from concurrent.futures import ThreadPoolExecutor
+        from ..runtime.executors import ThreadExecutor
 
-        loader = ThreadPoolExecutor(max_workers=1, thread_name_prefix="memforecast-grid-load")
-        grids = loader.submit(lambda: [_resolve_grid(spec) for spec in specs])
-        loader.shutdown(wait=False)
+        grids = ThreadExecutor(1, name="memforecast-grid-load").start([(_resolve_grids, specs)])
     try:
         models = load_models(root, names=getattr(args, "model", None), columns=columns, strict=args.strict)
         years = sorted(set(args.years))
         check_durations(models, years)
     except BaseException:
-        if grids is not None and not grids.cancel():
-            grids.exception()  # the loader has started: let it finish before the error propagates
+        if grids is not None:
+            grids.cancel()  # a loader that has started finishes before the error propagates
         raise
-    args.grids = grids.result() if grids is not None else [_resolve_grid(spec, True) for spec in specs]
+    args.grids = grids.results()[0] if grids is not None else [_resolve_grid(spec, True) for spec in specs]
     for message in shared_file_warnings(models, years):
         _print_warning(args.command, message)
     return root, columns, models, args.grids[0][1]
+
+
+def _resolve_grids(specs):
+    return [_resolve_grid(spec) for spec in specs]
 
 
 def _check_population_values(args):

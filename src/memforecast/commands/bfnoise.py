@@ -83,7 +83,7 @@ def run_noise_study(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase
         Noise options (:func:`memforecast.physics.snr.channel_signals`).
     progress : callable, optional
         ``progress(n)`` after each distance.
-    executor : memforecast.runtime.executors.Executor, optional
+    executor : object with a ``.map``, optional
 
     Returns
     -------

@@ -224,7 +224,7 @@ class Forecast:
 
 def run_forecasts(models=None, grid="default", years=(4,), universes=DEFAULT_UNIVERSES, seed=0, bf_noise="mean",
                   orderings=N_ORDERINGS, gaps=None, duty_cycle=None, catalog=None, names=None, columns=None,
-                  strict=False, progress=None, while_waiting=None):
+                  strict=False, progress=None, while_waiting=None, executor=None):
     """Forecast how many mergers LISA observes with a detectable memory, for population models on a grid.
 
     For each model and duration, ``universes`` mission realisations are drawn from the model's
@@ -270,6 +270,10 @@ def run_forecasts(models=None, grid="default", years=(4,), universes=DEFAULT_UNI
         ``progress(n_universes_done, label)``.
     while_waiting : callable, optional
         Run once while the models' processes work.
+    executor : object with a ``.map``, optional
+        Where the models are forecast (:func:`memforecast.runtime.executors.as_executor`: a
+        ``concurrent.futures`` executor, a ``dask.distributed.Client``, a ``multiprocessing.Pool``;
+        default: forked processes); the numbers do not depend on it.
 
     Returns
     -------
@@ -282,7 +286,7 @@ def run_forecasts(models=None, grid="default", years=(4,), universes=DEFAULT_UNI
     models, root, years, setting = _population(models, catalog, names, columns, strict, years, gaps, duty_cycle)
     choice = resolve_grid(grid)
     run = forecast_models(models, choice.grid, years, universes, seed, bf_noise, orderings, progress=progress,
-                          while_waiting=while_waiting, gaps=setting)
+                          while_waiting=while_waiting, gaps=setting, executor=executor)
     options = forecast_options(models, root, columns, strict, years, universes, seed, bf_noise, orderings,
                                choice.provenance, setting)
     return Forecast(run, choice, models, options)
@@ -338,7 +342,7 @@ class Systematics:
 
 def run_systematics(grids, models=None, years=(4,), universes=DEFAULT_UNIVERSES, seed=0, bf_noise="mean",
                     orderings=N_ORDERINGS, gaps=None, duty_cycle=None, catalog=None, names=None, columns=None,
-                    strict=False, progress=None):
+                    strict=False, progress=None, executor=None):
     """Run the same forecasts on several grids: the systematics table of waveform, noise and grid choices.
 
     >>> sys_ = mf.run_systematics(["default", "modes-22"])
@@ -349,7 +353,8 @@ def run_systematics(grids, models=None, years=(4,), universes=DEFAULT_UNIVERSES,
     grids : list
         Two or more grids (names, paths or loaded grids); the first is the reference. With ``gaps``
         (or ``duty_cycle``) the first grid runs once more with them, as one more column.
-    models, years, universes, seed, bf_noise, orderings, gaps, duty_cycle, catalog, names, columns, strict, progress
+    models, years, universes, seed, bf_noise, orderings, gaps, duty_cycle, catalog, names, columns, strict, progress,
+    executor
         As :func:`run_forecasts`.
 
     Returns
@@ -365,7 +370,7 @@ def run_systematics(grids, models=None, years=(4,), universes=DEFAULT_UNIVERSES,
     choices = [resolve_grid(g) for g in grids]
     srun = systematics_run(models, [c.grid for c in choices], [c.label for c in choices],
                            [c.provenance for c in choices], years, universes, seed, bf_noise, orderings,
-                           progress=progress, gaps=setting)
+                           progress=progress, gaps=setting, executor=executor)
     options = {**forecast_options(models, root, columns, strict, years, universes, seed, bf_noise, orderings,
                                   None, setting), "grids": list(srun.labels)}
     del options["grid"]  # one per grid, in "grids" and systematics.json's own grid records

@@ -228,7 +228,7 @@ def build_grid_file(out, config=None, *, resume=False, progress=None, executor=N
         Continue an interrupted build of ``out``, keeping its finished chunks.
     progress : callable, optional
         ``progress(done, total)`` in chunks.
-    executor : memforecast.runtime.executors.Executor, optional
+    executor : object with a ``.map``, optional
         Where the chunks are computed (default: local processes on all cores); the checksum does not
         depend on it.
     **options
@@ -409,7 +409,7 @@ def validate_grid(grid="default", points=500, seed=0, workers=None, store=True, 
         the work.
     progress : callable, optional
         ``progress(done, total)`` in points.
-    executor : memforecast.runtime.executors.Executor, optional
+    executor : object with a ``.map``, optional
         Where the direct SNRs are computed (replaces ``workers``).
     on_start : callable, optional
         ``on_start(choice)`` with the :class:`GridChoice`, after the checks and before the measurement.

@@ -68,8 +68,9 @@ def run_precision(model, grid="default", events=None, years=4, universes=None, s
         The universes the draws come from.
     progress : callable, optional
         ``progress(n)`` after each event.
-    executor : memforecast.runtime.executors.Executor, optional
-        Where the Fisher matrices are computed (they need the waveform model); the numbers do not depend on it.
+    executor : object with a ``.map``, optional
+        Where the Fisher matrices are computed (they need the waveform model;
+        :func:`memforecast.runtime.executors.as_executor`); the numbers do not depend on it.
 
     Returns
     -------

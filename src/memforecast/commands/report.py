@@ -257,17 +257,18 @@ class _ReportRun:
 def _run_stages(stages, run, step):
     """Run the report's stages in order, the background ones in a second process beside the others;
     returns (seconds per stage, the index sections in order)."""
-    from ..runtime import parallel
+    from ..runtime.executors import ProcessExecutor
 
     # the noise study (single-threaded waveform code) runs in a second process beside the others
-    background = {name: _start_stage(run.index, stages[name]) for name in BACKGROUND_STAGES
-                  if name in stages and parallel.forking()}
+    beside = ProcessExecutor()
+    background = {name: _start_stage(run.index, stages[name], beside) for name in BACKGROUND_STAGES
+                  if name in stages and beside.forks(2)}
     for name in background:
         step(f"{name} (in a second process)")
     timings, sections = {}, []
     for name, run_stage in stages.items():
         if name in background:
-            (text, run.results["noise_study"]), files, timings[name] = background[name].result()
+            [((text, run.results["noise_study"]), files, timings[name])] = background[name].results()
             run.index.add(*files)
             sections.append(text)
             continue
@@ -281,18 +282,17 @@ def _run_stages(stages, run, step):
     return timings, sections
 
 
-def _start_stage(index, run_stage):
-    """Start ``run_stage`` in a forked process; its result is (its return value, files it added, seconds).
+def _start_stage(index, run_stage, executor):
+    """Start ``run_stage`` on ``executor`` (a forked process); its one result is (its return value, files it added,
+    seconds).
 
     The index's file list is the child's copy, so the files come back with the text and the caller
     adds them when the stage's turn comes: the index is the same as a serial run's.
     """
-    from ..runtime import parallel
-
     def job():
         start = time.perf_counter()
         before = len(index.files)
         value = run_stage()
         return value, index.files[before:], time.perf_counter() - start
 
-    return parallel.start((job,))
+    return executor.start([(job,)])

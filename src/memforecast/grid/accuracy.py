@@ -278,7 +278,7 @@ def measure_accuracy(grid, n_points=500, seed=0, workers=None, progress=None, ex
         the package's threads, :func:`memforecast.runtime.threads.get_threads`). The numbers do not depend on it.
     progress : callable, optional
         ``progress(done, total)`` in points, after each finished batch.
-    executor : memforecast.runtime.executors.Executor, optional
+    executor : object with a ``.map``, optional
         Where the direct SNRs are computed (default: :func:`memforecast.runtime.executors.make_executor`
         of ``workers``, which it replaces). The numbers do not depend on it.
 

@@ -390,7 +390,7 @@ def build_grid(config, out, workers=None, scheduler=None, resume=False, progress
         Local processes (default: all cores); ignored with ``scheduler``.
     scheduler : str, optional
         Address of a dask.distributed scheduler.
-    executor : memforecast.runtime.executors.Executor, optional
+    executor : object with a ``.map``, optional
         Where the chunks are computed (default: :func:`memforecast.runtime.executors.make_executor` of
         ``workers`` and ``scheduler``, which it replaces); the grid does not depend on it.
     resume : bool

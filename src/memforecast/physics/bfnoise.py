@@ -170,7 +170,7 @@ def run_noise_study(channels, distance_mpc, n_realisations=5000, seed=0, snr_mem
         Explicit distance series [Mpc].
     progress : callable, optional
         ``progress(n)`` after each distance.
-    executor : memforecast.runtime.executors.Executor, optional
+    executor : object with a ``.map``, optional
         Where the distances' realisations are computed (default: threads of this process,
         :class:`memforecast.runtime.executors.ThreadExecutor`); the numbers do not depend on it.
 
@@ -208,10 +208,11 @@ def run_noise_study(channels, distance_mpc, n_realisations=5000, seed=0, snr_mem
     # numpy's normal generator and the projection release the GIL, so the default is threads;
     # BLAS is held to one thread per projection (its own threads would only spin beside ours;
     # each output is one dot product either way, so the numbers do not change)
-    from ..runtime.executors import ThreadExecutor, get_threads, limited_blas_threads
+    from ..runtime.executors import ThreadExecutor, as_executor
+    from ..runtime.threads import get_threads, limited_blas_threads
 
-    if executor is None:
-        executor = ThreadExecutor(max(1, min(get_threads(), len(distances))), name="memforecast-bf-noise")
+    executor = as_executor(executor, default=lambda: ThreadExecutor(max(1, min(get_threads(), len(distances))),
+                                                                    name="memforecast-bf-noise"))
     with limited_blas_threads(1, required=False):
         *rows, null = executor.run(jobs, on_result=arrived)
     samples = np.array(rows).reshape(len(distances), n_realisations)

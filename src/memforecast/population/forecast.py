@@ -141,9 +141,16 @@ def forecast_model(population, grid, years, universes=DEFAULT_UNIVERSES, seed=0,
                           bf_noise=bf_noise, per_universe=per_universe, summary=summary, gaps=gaps)
 
 
-@renamed(years_list="years", n_universes="universes", n_orderings="orderings")
+def _process_executor(processes):
+    from ..runtime.executors import ProcessExecutor
+
+    return ProcessExecutor(processes)
+
+
+@renamed(years_list="years", n_universes="universes", n_orderings="orderings",
+         processes=("executor", _process_executor, "executor=memforecast.runtime.executors.ProcessExecutor(n)"))
 def run_forecasts(models, grid, years=DEFAULT_YEARS, universes=DEFAULT_UNIVERSES, seed=0, bf_noise="mean",
-                  orderings=stats.N_ORDERINGS, progress=None, processes=None, while_waiting=None, gaps=None):
+                  orderings=stats.N_ORDERINGS, progress=None, executor=None, while_waiting=None, gaps=None):
     """Forecasts of several models and durations on one grid.
 
     Parameters
@@ -157,11 +164,14 @@ def run_forecasts(models, grid, years=DEFAULT_YEARS, universes=DEFAULT_UNIVERSES
     progress : callable, optional
         ``progress(n_done, label)`` after each batch of universes (after each model when the
         models run in other processes).
-    processes : int, optional
-        Models forecast at once, each in a forked process (:mod:`memforecast.runtime.parallel`) with
-        its share of the lookup threads; default: the lookup threads, when there are several
-        models and the platform forks. Every model's universes, draws and results are the same
-        whichever process computes them.
+    executor : object with a ``.map``, optional
+        Where the models are forecast, one job each (:func:`memforecast.runtime.executors.as_executor`:
+        a ``concurrent.futures`` executor, a ``dask.distributed.Client``, ``multiprocessing.Pool``).
+        Default: a :class:`~memforecast.runtime.executors.ProcessExecutor`, each model in a forked
+        process with its share of the lookup threads, when there are several models and the
+        platform forks; else every model here. Every model's universes, draws and results are the
+        same whichever executor computes them (``processes=n``, the old spelling, is
+        ``ProcessExecutor(n)``).
     while_waiting : callable, optional
         Run here once while the models' processes work (e.g. setting up the figure drawing).
     gaps : memforecast.physics.gaps.GapSetting, optional
@@ -172,8 +182,7 @@ def run_forecasts(models, grid, years=DEFAULT_YEARS, universes=DEFAULT_UNIVERSES
     ForecastRun
         Results ordered model by model, duration by duration.
     """
-    from ..runtime import executors, parallel
-    from ..grid import threads
+    from ..runtime import executors, threads
 
     years = check_run_values(years, universes, seed, bf_noise, orderings)
     if not models:
@@ -186,15 +195,18 @@ def run_forecasts(models, grid, years=DEFAULT_YEARS, universes=DEFAULT_UNIVERSES
         if noise.get("galactic") and float(noise.get("observation_years", duration)) != float(duration):
             warnings.warn(f"the grid's Galactic confusion noise is for {noise['observation_years']} years of "
                           f"observation; this forecast is for {duration} years", MemforecastWarning, stacklevel=2)
-    processes = min(threads.get_threads() if processes is None else int(processes), len(models))
-    if processes <= 1 or not parallel.can_fork():
+    executor = executors.as_executor(executor, default=executors.ProcessExecutor)
+    forked = isinstance(executor, executors.ProcessExecutor)
+    processes = min(executor.workers, len(models)) if forked else None
+    if isinstance(executor, executors.SerialExecutor) or forked and not executor.forks(len(models)):
         outcomes = [_model_forecasts(model, grid, years, universes, seed, bf_noise, orderings, progress,
                                      gaps=gaps) for model in models]
     else:
-        _load_compiled_code(grid)
+        if forked:
+            _load_compiled_code(grid)
         # largest models first, so that the last one to finish is a small one
         order = sorted(range(len(models)), key=lambda i: -models[i].n_read)
-        share = max(1, threads.get_threads() // processes)
+        share = max(1, threads.get_threads() // processes) if forked else None  # a forked process's lookup threads
         jobs = [(_model_forecasts, models[i], grid, years, universes, seed, bf_noise, orderings, None, share,
                  gaps) for i in order]
 
@@ -204,7 +216,7 @@ def run_forecasts(models, grid, years=DEFAULT_YEARS, universes=DEFAULT_UNIVERSES
                     progress(result.n_universes, f"{result.model.name} {result.years} yr")
 
         outcomes = [None] * len(models)
-        for i, outcome in zip(order, executors.run_all(jobs, processes, on_result=done, while_waiting=while_waiting)):
+        for i, outcome in zip(order, executor.run(jobs, on_result=done, while_waiting=while_waiting)):
             outcomes[i] = outcome
     results, timings = [], {}
     for model_results, model_timings in outcomes:
@@ -269,7 +281,7 @@ def _model_forecasts(model, grid, years, universes, seed, bf_noise, orderings, p
     data is dropped from the returned populations (it is large and no later step reads it).
     """
     if threads is not None:
-        from ..grid import set_threads
+        from ..runtime.threads import set_threads
 
         set_threads(threads)
     timings = {}
@@ -338,7 +350,7 @@ def run_cost(models, years, universes, n_grids=1):
     by the lookup threads; memory its fixed part plus its cost per universe of each model,
     duration and grid (the per-universe values every forecast keeps).
     """
-    from ..grid import threads
+    from ..runtime import threads
 
     draws = n_grids * sum(universes * int(y) * m.n_read / max(m.n_files, 1) for m in models for y in years)
     c = DRAW_COST

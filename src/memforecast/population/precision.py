@@ -136,7 +136,7 @@ def run_fisher_events(events, workers=None, scheduler=None, progress=None, optio
         Address of a dask.distributed scheduler (as ``build-grid --scheduler``).
     progress : callable, optional
         Called with 1 after each event.
-    executor : memforecast.runtime.executors.Executor, optional
+    executor : object with a ``.map``, optional
         Where the events are computed (default: :func:`memforecast.runtime.executors.make_executor` of
         ``workers`` and ``scheduler``, which it replaces); the results do not depend on it.
     """

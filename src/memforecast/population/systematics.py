@@ -96,7 +96,7 @@ def gaps_label(first, gaps):
 
 @renamed(years_list="years", n_universes="universes", n_orderings="orderings")
 def run_systematics(models, grids, labels, provenance, years, universes, seed=0, bf_noise="mean",
-                    orderings=stats.N_ORDERINGS, progress=None, gaps=None):
+                    orderings=stats.N_ORDERINGS, progress=None, gaps=None, executor=None):
     """Run the same forecasts on each grid.
 
     Parameters
@@ -105,7 +105,7 @@ def run_systematics(models, grids, labels, provenance, years, universes, seed=0,
     grids : list of memforecast.grid.SNRGrid
     labels, provenance : list
         See :class:`SystematicsRun`.
-    years, universes, seed, bf_noise, orderings, progress
+    years, universes, seed, bf_noise, orderings, progress, executor
         See :func:`memforecast.population.forecast.run_forecasts`.
     gaps : memforecast.physics.gaps.GapSetting, optional
         Data gaps as one more assumption: the grids run without them, and the first grid once more
@@ -129,13 +129,14 @@ def run_systematics(models, grids, labels, provenance, years, universes, seed=0,
         def step(n, text, label=label):
             if progress is not None:
                 progress(n, f"{label}: {text}")
-        runs.append(run_forecasts(models, grid, years, universes, seed, bf_noise, orderings, progress=step))
+        runs.append(run_forecasts(models, grid, years, universes, seed, bf_noise, orderings, progress=step,
+                                  executor=executor))
     labels, provenance = list(labels), list(provenance)
     if gaps is not None:
         label = gaps_label(labels[0], gaps)
         runs.append(run_forecasts(models, grids[0], years, universes, seed, bf_noise, orderings,
                                   progress=lambda n, text: progress(n, f"{label}: {text}") if progress else None,
-                                  gaps=gaps))
+                                  gaps=gaps, executor=executor))
         labels.append(label)
         provenance.append({**provenance[0], "gaps": gaps.to_dict()})
     return SystematicsRun(labels=labels, provenance=provenance, runs=runs)

@@ -19,7 +19,7 @@ import math
 import numpy as np
 
 from ..population import stats
-from ..runtime import executors, parallel
+from ..runtime import executors
 from .tables import ordered
 
 #: Colours of the loud-memory counts, in the order of ``STATISTICS.memory``.
@@ -50,29 +50,31 @@ def new_figure(nrows=None, ncols=1, figsize=None, **subplots):
     return fig, fig.subplots(nrows, ncols, **subplots)
 
 
-def draw_figures(jobs, processes=None):
+def draw_figures(jobs, executor=None):
     """Run figure jobs ``(function, *args)`` (each returns its list of paths) and return all paths, in job order.
 
-    Up to ``processes`` jobs (default: the cores the lookups use) run at once, each in a forked
-    process (:func:`memforecast.runtime.executors.run_all`); a figure is the same file whichever
-    process draws it.
+    ``executor``: :func:`memforecast.runtime.executors.as_executor` (default: a
+    :class:`~memforecast.runtime.executors.ProcessExecutor` on the cores the lookups use, each job
+    in a forked process); a figure is the same file whichever process draws it.
     """
     jobs = list(jobs)
-    if len(jobs) > 1 and parallel.forking():
+    executor = executors.as_executor(executor, default=executors.ProcessExecutor)
+    if executor.forks(len(jobs)):
         prepare_drawing()
-    return [path for paths in executors.run_all(jobs, processes) for path in paths]
+    return [path for paths in executor.run(jobs) for path in paths]
 
 
-def start_figures(jobs):
-    """Start every figure job at once, each in a forked process (Linux), and return a function that
+def start_figures(jobs, executor=None):
+    """Start every figure job at once (default: each in a forked process, Linux) and return a function that
     waits for them and returns all their paths in job order; meanwhile this process can write
-    other files. Without fork, the jobs run when that function is called."""
+    other files. Without fork, the jobs run when that function is called
+    (:meth:`memforecast.runtime.executors.Executor.start`)."""
     jobs = list(jobs)
-    fork = len(jobs) > 1 and parallel.forking()
-    if fork:
+    executor = executors.as_executor(executor, default=executors.ProcessExecutor)
+    if executor.forks(len(jobs)):
         prepare_drawing()
-    pending = [parallel.start(job, fork=fork) for job in jobs]
-    return lambda: [path for handle in pending for path in handle.result()]
+    started = executor.start(jobs)
+    return lambda: [path for paths in started.results() for path in paths]
 
 
 @functools.lru_cache(maxsize=1)

@@ -1,10 +1,11 @@
-"""Where parallel work runs: one executor object, in the spirit of emcee's ``pool``, and the thread policy.
+"""Where parallel work runs: one ``executor`` parameter, in the spirit of emcee's and bilby's ``pool``.
 
 Every parallel step of the package (the grid build's chunks, the precision study's Fisher
 matrices, the accuracy measurement's direct SNRs, the noise study's distances, a model's
-catalogue files, the forecast's and report's jobs through :func:`run_all`)
-takes an ``executor`` and calls its :meth:`Executor.map` (or :meth:`Executor.run` for jobs with
-functions of their own). Four kinds:
+catalogue files, the forecast's models, the report's figures and background stage, the CLI's grid
+loads) takes an ``executor``: any object with a ``.map``, made into an :class:`Executor` by
+:func:`as_executor` (the one adapter), whose :meth:`Executor.map`, :meth:`Executor.run` or
+:meth:`Executor.start` it calls. memforecast's own executors are the defaults:
 
 ========================  ==========================================================================
 :class:`SerialExecutor`    every job here, in turn
@@ -15,6 +16,12 @@ functions of their own). Four kinds:
                            numpy's generators, BLAS)
 :class:`DaskExecutor`      a ``dask.distributed`` cluster (a scheduler address or a ``Client``)
 ========================  ==========================================================================
+
+Any other object with a ``.map`` works too: a ``concurrent.futures`` executor (its ``submit``
+is used, so results arrive as they complete), a ``dask.distributed.Client`` (as
+:class:`DaskExecutor`: its ``.map`` returns futures), a ``multiprocessing.Pool``, schwimmbad's
+pools. Jobs sent to another process must pickle (module-level functions); memforecast's
+:class:`ProcessExecutor` forks, so its jobs may be closures.
 
 :func:`make_executor` is the one place where ``--workers``, ``--threads`` and ``--scheduler``
 are interpreted. A job's result does not depend on the executor that ran it (each job is a
@@ -30,6 +37,7 @@ from __future__ import annotations
 import contextlib
 
 from ..errors import InputError, whole_number
+from .moved import renamed
 from .threads import (_default_threads, available_cores, get_threads, limited_blas_threads,  # noqa: F401
                       on_release, release_threads, set_threads)
 
@@ -83,8 +91,35 @@ class Executor:
                 on_result(number, results[-1])
         return results
 
+    def forks(self, n_jobs):
+        """Whether ``n_jobs`` jobs would run in forked children of this process (which inherit what it has loaded)."""
+        return False
+
+    def start(self, jobs):
+        """Start ``jobs`` (each ``(function, *args)``) and return a :class:`Started`, whose
+        :meth:`Started.results` waits for them: meanwhile this process can do other work. Here the
+        jobs run when the results are asked for; :class:`ProcessExecutor` forks them at once, the
+        thread, futures and Dask executors submit them at once."""
+        return Started(lambda: self.run(jobs))
+
     def __repr__(self):
         return f"{type(self).__name__}(workers={self.workers!r})"
+
+
+class Started:
+    """Jobs started by :meth:`Executor.start`; :meth:`results` waits for them (in job order)."""
+
+    def __init__(self, wait, cancel=None):
+        self._wait, self._cancel = wait, cancel
+
+    def results(self):
+        """The jobs' results, in order (a job's error is raised here)."""
+        return self._wait()
+
+    def cancel(self):
+        """Drop the jobs that have not started and wait for the running ones (after an error elsewhere)."""
+        if self._cancel is not None:
+            self._cancel()
 
 
 class SerialExecutor(Executor):
@@ -116,7 +151,7 @@ class ProcessExecutor(Executor):
 
         jobs = list(jobs)
         processes = self.workers
-        fork = processes > 1 and len(jobs) > 1 and parallel.can_fork()
+        fork = self.forks(len(jobs))
         results = [None] * len(jobs)
         running = []
         pending = list(enumerate(jobs))
@@ -143,6 +178,27 @@ class ProcessExecutor(Executor):
                     pass
             raise
         return results
+
+    def forks(self, n_jobs):
+        from .parallel import can_fork
+
+        return self.workers > 1 and n_jobs > 1 and can_fork()
+
+    def start(self, jobs):
+        """Fork every job at once (not ``workers`` at a time), even one, to run beside this process; with one
+        worker or without fork they run when their results are asked for."""
+        from . import parallel
+
+        jobs = list(jobs)
+        fork = self.workers > 1 and parallel.can_fork()
+        pending = [parallel.start(job, fork=fork) for job in jobs]
+        return Started(lambda: [handle.result() for handle in pending])
+
+
+def _call(job):
+    """``function(*args)`` of ``job = (function, *args)``: what other executors' ``.map`` is given."""
+    function, *args = job
+    return function(*args)
 
 
 def _collect(futures, as_completed, on_result):
@@ -197,6 +253,87 @@ class ThreadExecutor(Executor):
         pool.shutdown()
         return results
 
+    def start(self, jobs):
+        from concurrent.futures import ThreadPoolExecutor
+
+        jobs = list(jobs)
+        pool = ThreadPoolExecutor(max_workers=max(1, min(self.workers, len(jobs))), thread_name_prefix=self.name)
+        futures = [pool.submit(*job) for job in jobs]
+        pool.shutdown(wait=False)
+
+        def cancel():
+            for future in futures:
+                if not future.cancel():
+                    future.exception()  # running: let it finish
+        return Started(lambda: [future.result() for future in futures], cancel)
+
+
+class FuturesExecutor(Executor):
+    """A ``concurrent.futures.Executor`` of your own (``ProcessPoolExecutor``, ``ThreadPoolExecutor``, mpi4py's
+    ``MPIPoolExecutor``): jobs go through its ``submit``; it is left open.
+
+    Parameters
+    ----------
+    pool : concurrent.futures.Executor
+    """
+
+    kind = "futures"
+    workers = None
+
+    def __init__(self, pool):
+        self.pool = pool
+        self.workers = getattr(pool, "_max_workers", None)
+
+    def run(self, jobs, on_result=None, while_waiting=None):
+        from concurrent.futures import as_completed
+
+        futures = [self.pool.submit(*job) for job in jobs]
+        try:
+            if while_waiting is not None:
+                while_waiting()
+            return _collect(futures, as_completed, on_result)
+        except BaseException:
+            for future in futures:
+                future.cancel()
+            raise
+
+    def start(self, jobs):
+        futures = [self.pool.submit(*job) for job in jobs]
+        return Started(lambda: [future.result() for future in futures],
+                       lambda: [future.cancel() or future.exception() for future in futures])
+
+    def __repr__(self):
+        return f"FuturesExecutor({self.pool!r})"
+
+
+class MapExecutor(Executor):
+    """Any other object with a ``.map(function, iterable)`` (``multiprocessing.Pool``, schwimmbad's pools):
+    the jobs go through its ``map`` (of :func:`_call`), and results that are futures (an object with a
+    ``.result()``) are waited for, in order; ``on_result`` is called as the results are read.
+
+    Parameters
+    ----------
+    pool : object with a ``.map``
+    """
+
+    kind = "map"
+    workers = None
+
+    def __init__(self, pool):
+        self.pool = pool
+
+    def run(self, jobs, on_result=None, while_waiting=None):
+        results = list(self.pool.map(_call, list(jobs)))
+        for number, value in enumerate(results):
+            if callable(getattr(value, "result", None)):
+                results[number] = value = value.result()
+            if on_result is not None:
+                on_result(number, value)
+        return results
+
+    def __repr__(self):
+        return f"MapExecutor({self.pool!r})"
+
 
 class DaskExecutor(Executor):
     """A ``dask.distributed`` cluster: jobs are submitted with ``pure=False`` (each runs once).
@@ -231,7 +368,7 @@ class DaskExecutor(Executor):
         if not jobs:
             return []
         with self._client() as client:
-            futures = [client.submit(*job, pure=False) for job in jobs]
+            futures = [client.submit(*job, pure=False) for job in jobs]  # (Client.map would key jobs by their arguments)
             try:
                 if while_waiting is not None:
                     while_waiting()
@@ -276,26 +413,54 @@ def make_executor(workers=None, threads=None, scheduler=None):
     return SerialExecutor()
 
 
-def resolve(executor=None, workers=None, scheduler=None):
-    """``executor`` if given, else :func:`make_executor` of ``workers`` and ``scheduler`` (for the
-    functions that still take those parameters)."""
-    if executor is not None:
-        if not isinstance(executor, Executor):
-            raise InputError(f"executor must be a memforecast.runtime.executors.Executor (make_executor()), got {executor!r}")
-        return executor
-    return make_executor(workers=workers, scheduler=scheduler)
+def as_executor(executor, default=None):
+    """``executor`` as an :class:`Executor`: the one adapter of the ``executor`` parameter.
 
+    Parameters
+    ----------
+    executor : object with a ``.map``, or None
+        An :class:`Executor` (as it is); a ``dask.distributed.Client`` (:class:`DaskExecutor`); a
+        ``concurrent.futures.Executor`` (:class:`FuturesExecutor`); any other object with a ``.map``
+        (:class:`MapExecutor`: ``multiprocessing.Pool``, schwimmbad).
+    default : callable, optional
+        ``default()`` is the executor when ``executor`` is None (else :class:`SerialExecutor`).
 
-def run_all(jobs, processes=None, on_result=None, while_waiting=None, executor=None):
-    """Results of ``jobs`` (each ``(function, *args)``), in order, with up to ``processes`` running at once.
-
-    The default is a :class:`ProcessExecutor` of ``processes`` (default: the package's threads,
-    :func:`get_threads`): with one process, one job, or no fork, the jobs run here in turn.
-    ``executor``, if given, runs them instead (``processes`` is then ignored). ``on_result(number,
-    result)``, if given, is called here as each job's result arrives (in the order the jobs
-    started, for processes). ``while_waiting()``, if given, runs here once, after the first jobs
-    have started in their processes (work this process would otherwise do later, alone).
+    Raises
+    ------
+    memforecast.errors.InputError
+        An object without a ``.map`` (``parameter="executor"``).
     """
+    import concurrent.futures
+
     if executor is None:
-        executor = ProcessExecutor(processes)
-    return executor.run(jobs, on_result=on_result, while_waiting=while_waiting)
+        return default() if default is not None else SerialExecutor()
+    if isinstance(executor, Executor):
+        return executor
+    if type(executor).__module__.split(".")[0] == "distributed" and hasattr(executor, "submit"):
+        return DaskExecutor(executor)
+    if isinstance(executor, concurrent.futures.Executor):
+        return FuturesExecutor(executor)
+    if callable(getattr(executor, "map", None)):
+        return MapExecutor(executor)
+    raise InputError(f"`executor={executor!r}` has no .map: give a concurrent.futures executor, a "
+                     "multiprocessing.Pool, a dask.distributed.Client or memforecast.runtime.executors.make_executor()",
+                     parameter="executor")
+
+
+def resolve(executor=None, workers=None, scheduler=None):
+    """:func:`as_executor` of ``executor`` if given, else :func:`make_executor` of ``workers`` and ``scheduler``
+    (for the functions that still take those parameters)."""
+    return as_executor(executor, default=lambda: make_executor(workers=workers, scheduler=scheduler))
+
+
+@renamed(processes=("executor", lambda n: ProcessExecutor(n), "executor=ProcessExecutor(n)"))
+def run_all(jobs, executor=None, on_result=None, while_waiting=None):
+    """Results of ``jobs`` (each ``(function, *args)``), in order, run by ``executor`` (:func:`as_executor`;
+    default: a :class:`ProcessExecutor` on the package's threads, :func:`get_threads`: with one
+    process, one job, or no fork, the jobs run here in turn).
+
+    ``on_result(number, result)``, if given, is called here as each job's result arrives (in the
+    order the jobs started, for processes). ``while_waiting()``, if given, runs here once, after the
+    first jobs have started elsewhere (work this process would otherwise do later, alone).
+    """
+    return as_executor(executor, default=ProcessExecutor).run(jobs, on_result=on_result, while_waiting=while_waiting)

@@ -1,7 +1,8 @@
-"""The package's thread policy: how many threads and processes its parallel steps use.
+"""The package's thread policy, the one place it is set: how many threads and processes its parallel steps use.
 
-The grid lookups' threads (:mod:`memforecast.grid.threads`), the default number of processes of
-an executor (:mod:`memforecast.runtime.executors`) and the noise study's threads all read
+The grid lookups' threads (:func:`run_split`, re-exported by :mod:`memforecast.grid.threads`), the
+default number of processes or threads of an executor (:mod:`memforecast.runtime.executors`: the
+forecast's models, the report's figures, the noise study, the grid build) all read
 :func:`get_threads`. The default is every core this process may use; ``MEMFORECAST_THREADS`` or
 ``NUMBA_NUM_THREADS`` in the environment, :func:`set_threads` or the CLI's ``--threads N`` lower it.
 :func:`limited_blas_threads` pins BLAS/LAPACK where a sum's order matters (grid builds).
@@ -12,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import os
 import threading
+from concurrent.futures import ThreadPoolExecutor
 
 from ..errors import InputError
 
@@ -123,3 +125,38 @@ def limited_blas_threads(n, required=True):
                 _blas["limiter"].restore_original_limits()
                 _blas["limiter"] = _blas["n"] = None
 
+
+
+#: Fewest items per thread worth a thread of their own (:func:`run_split`).
+MIN_ITEMS_PER_THREAD = 64
+
+#: The lookup threads (started on the first split lookup) and how many there are.
+_pool = {"pool": None, "size": 0}
+
+
+@on_release
+def release_pool():
+    """Stop the lookup threads (they start again on the next lookup), e.g. before the process forks."""
+    if _pool["pool"] is not None:
+        _pool["pool"].shutdown()
+        _pool["pool"], _pool["size"] = None, 0
+
+
+def run_split(kernel, n, *args):
+    """``kernel(*args, first, last)`` over contiguous ranges covering ``range(n)``, one per thread.
+
+    The grid kernels release the GIL and take a range of items; every item is computed by one
+    thread in a fixed order, so the results do not depend on the number of threads. Returns the
+    kernel's return values, one per range, in order.
+    """
+    threads = min(get_threads(), max(1, n // MIN_ITEMS_PER_THREAD))
+    if threads <= 1:
+        return [kernel(*args, 0, n)]
+    if _pool["pool"] is None or _pool["size"] < threads:
+        release_pool()
+        _pool["size"] = get_threads()
+        _pool["pool"] = ThreadPoolExecutor(max_workers=_pool["size"], thread_name_prefix="memforecast-grid")
+    bounds = [n * i // threads for i in range(threads + 1)]
+    futures = [_pool["pool"].submit(kernel, *args, bounds[i], bounds[i + 1]) for i in range(1, threads)]
+    first = kernel(*args, bounds[0], bounds[1])
+    return [first] + [future.result() for future in futures]

@@ -1071,13 +1071,13 @@ def _read_each(files, columns, strict, executor=None):
     threads, or ``executor``); the first failing file's error is raised."""
     import functools
 
-    from ...runtime.executors import ThreadExecutor
+    from ...runtime.executors import ThreadExecutor, as_executor
 
     if executor is None:
         if len(files) < 2:
             return [read_catalogue(path, columns=columns, strict=strict) for path in files]
         executor = ThreadExecutor(min(READ_THREADS, len(files)), name="memforecast-read")
-    return executor.map(functools.partial(read_catalogue, columns=columns, strict=strict), files)
+    return as_executor(executor).map(functools.partial(read_catalogue, columns=columns, strict=strict), files)
 
 
 def read_model(directory, columns=None, strict=False, name=None, executor=None):
@@ -1092,7 +1092,7 @@ def read_model(directory, columns=None, strict=False, name=None, executor=None):
         See :func:`validate_events`.
     name : str, optional
         Model name (default: the directory's name).
-    executor : memforecast.runtime.executors.Executor, optional
+    executor : object with a ``.map``, optional
         Where the files are read (default: :data:`READ_THREADS` threads of this process); the
         catalogues do not depend on it.
 
