@@ -96,12 +96,12 @@ def check_run_size(models, years, universes, n_grids=1):
     return cost, size
 
 
-def _universes_within(n_universes, memory_bytes, budget_bytes):
+def _universes_within(universes, memory_bytes, budget_bytes):
     """The universes whose memory estimate fits ``budget_bytes`` (the estimate is linear in them)."""
     from ..population.forecast import DRAW_COST
 
     base = DRAW_COST["base_bytes"]
-    return max(1, int(n_universes * (budget_bytes - base) / (memory_bytes - base)))
+    return max(1, int(universes * (budget_bytes - base) / (memory_bytes - base)))
 
 
 def forecast_options(models, root, columns, strict, years, universes, seed, bf_noise, orderings, grid_provenance,
@@ -224,7 +224,7 @@ class Forecast:
 
 def run_forecasts(models=None, grid="default", years=(4,), universes=DEFAULT_UNIVERSES, seed=0, bf_noise="mean",
                   orderings=N_ORDERINGS, gaps=None, duty_cycle=None, catalog=None, names=None, columns=None,
-                  strict=False, progress=None, while_waiting=None):
+                  strict=False, progress=None, while_waiting=None, executor=None):
     """Forecast how many mergers LISA observes with a detectable memory, for population models on a grid.
 
     For each model and duration, ``universes`` mission realisations are drawn from the model's
@@ -271,18 +271,23 @@ def run_forecasts(models=None, grid="default", years=(4,), universes=DEFAULT_UNI
         ``progress(n_universes_done, label)``.
     while_waiting : callable, optional
         Run once while the models' processes work.
+    executor : object with a ``.map``, optional
+        Where the models are forecast (:func:`memforecast.runtime.executors.as_executor`: a
+        ``concurrent.futures`` executor, a ``dask.distributed.Client``, a ``multiprocessing.Pool``;
+        default: forked processes); the numbers do not depend on it.
 
     Returns
     -------
     Forecast
     """
-    from ..population.forecast import run_forecasts as forecast_models
+    from ..population.forecast import check_run_values, run_forecasts as forecast_models
     from .grids import resolve_grid
 
+    check_run_values(years, universes, seed, bf_noise, orderings)  # before any reading
     models, root, years, setting = _population(models, catalog, names, columns, strict, years, gaps, duty_cycle)
     choice = resolve_grid(grid)
     run = forecast_models(models, choice.grid, years, universes, seed, bf_noise, orderings, progress=progress,
-                          while_waiting=while_waiting, gaps=setting)
+                          while_waiting=while_waiting, gaps=setting, executor=executor)
     options = forecast_options(models, root, columns, strict, years, universes, seed, bf_noise, orderings,
                                choice.provenance, setting)
     return Forecast(run, choice, models, options)
@@ -338,7 +343,7 @@ class Systematics:
 
 def run_systematics(grids, models=None, years=(4,), universes=DEFAULT_UNIVERSES, seed=0, bf_noise="mean",
                     orderings=N_ORDERINGS, gaps=None, duty_cycle=None, catalog=None, names=None, columns=None,
-                    strict=False, progress=None):
+                    strict=False, progress=None, executor=None):
     """Run the same forecasts on several grids: the systematics table of waveform, noise and grid choices.
 
     >>> sys_ = mf.run_systematics(["default", "modes-22"])
@@ -349,21 +354,24 @@ def run_systematics(grids, models=None, years=(4,), universes=DEFAULT_UNIVERSES,
     grids : list
         Two or more grids (names, paths or loaded grids); the first is the reference. With ``gaps``
         (or ``duty_cycle``) the first grid runs once more with them, as one more column.
-    models, years, universes, seed, bf_noise, orderings, gaps, duty_cycle, catalog, names, columns, strict, progress
+    models, years, universes, seed, bf_noise, orderings, gaps, duty_cycle, catalog, names, columns, strict, progress,
+    executor
         As :func:`run_forecasts`.
 
     Returns
     -------
     Systematics
     """
+    from ..population.forecast import check_run_values
     from ..population.systematics import run_systematics as systematics_run
     from .grids import resolve_grid
 
+    check_run_values(years, universes, seed, bf_noise, orderings)  # before any reading
     models, root, years, setting = _population(models, catalog, names, columns, strict, years, gaps, duty_cycle)
     choices = [resolve_grid(g) for g in grids]
     srun = systematics_run(models, [c.grid for c in choices], [c.label for c in choices],
                            [c.provenance for c in choices], years, universes, seed, bf_noise, orderings,
-                           progress=progress, gaps=setting)
+                           progress=progress, gaps=setting, executor=executor)
     options = {**forecast_options(models, root, columns, strict, years, universes, seed, bf_noise, orderings,
                                   None, setting), "grids": list(srun.labels)}
     del options["grid"]  # one per grid, in "grids" and systematics.json's own grid records

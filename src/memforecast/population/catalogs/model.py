@@ -253,14 +253,14 @@ def _read_file(item, columns, strict):
 def _read_each(files, columns, strict, executor=None):
     """:func:`read_catalogue` of each file, in order, several at a time (default: :data:`READ_THREADS`
     threads, or ``executor``); the first failing file's error is raised."""
-    from ...runtime.executors import ThreadExecutor
+    from ...runtime.executors import ThreadExecutor, as_executor
 
     items = [(path, find_format(path)) for path in files]
     if executor is None:
         if len(files) < 2:
             return [_read_file(item, columns, strict) for item in items]
         executor = ThreadExecutor(min(READ_THREADS, len(files)), name="memforecast-read")
-    return executor.map(functools.partial(_read_file, columns=columns, strict=strict), items)
+    return as_executor(executor).map(functools.partial(_read_file, columns=columns, strict=strict), items)
 
 
 def read_model(directory, columns=None, strict=False, name=None, executor=None):
@@ -275,7 +275,7 @@ def read_model(directory, columns=None, strict=False, name=None, executor=None):
         See :func:`~memforecast.population.catalogs.events.validate_events`.
     name : str, optional
         Model name (default: the directory's name).
-    executor : memforecast.runtime.executors.Executor, optional
+    executor : object with a ``.map``, optional
         Where the files are read (default: :data:`READ_THREADS` threads of this process); the
         catalogues do not depend on it.
 
