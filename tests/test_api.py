@@ -89,3 +89,41 @@ def test_run_forecasts_writes_the_bytes_of_the_command(tmp_path):
     assert type(figure).__name__ == "Figure" and len(figure.axes) >= 1
     with pytest.raises(mf.InputError, match="no 10-year forecast"):
         fc.plot("counts", years=10)
+
+
+@shipped_grid
+def test_snr_from_grid_takes_binaries_and_arrays():
+    """A ``Binary`` gives the numbers of its parameters; several binaries give, each, the numbers of one alone."""
+    from memforecast.physics.params import REFERENCE_BINARY, Binary
+
+    grid = mf.load_grid()
+    rest = {k: v for k, v in REFERENCE_BINARY.items() if k not in ("ra", "dec")}
+    binary = Binary.from_equatorial(REFERENCE_BINARY["ra"], REFERENCE_BINARY["dec"], **rest)
+    spelt = mf.snr_from_grid(grid, **REFERENCE_BINARY)
+    assert mf.snr_from_grid(grid, binary) == spelt
+    binaries = [binary, binary.with_(q=2.0, distance_mpc=3e4), binary.with_(chi1z=-0.5)]
+    many = mf.snr_from_grid(grid, binaries)
+    assert many.snr_tot.shape == many.snr_mem.shape == many.redshift.shape == (3,)
+    for i, one in enumerate(binaries):
+        alone = mf.snr_from_grid(grid, one)
+        assert (many.snr_tot[i], many.snr_mem[i], many.mass_msun[i]) == (alone.snr_tot, alone.snr_mem, alone.mass_msun)
+    assert len(set(many.snr_mem)) == 3
+    arrays = mf.snr_from_grid(grid, **{**REFERENCE_BINARY, "q": [1.5, 2.0], "distance_mpc": [[1e4], [3e4]]})
+    assert arrays.snr_mem.shape == (2, 2) and arrays.snr_mem[0, 0] == spelt.snr_mem
+    with pytest.raises(mf.InputError, match=r"snr_from_grid: the arrays have different lengths "
+                                            r"\(mass_msun: length 2; q: length 3\)"):
+        mf.snr_from_grid("default", **{**BINARY, "mass_msun": [1e6, 2e6], "q": [1.5, 2.0, 3.0]})
+    with pytest.raises(OutsideGridError, match=r"\(1 of 2; the first, detector-frame M=1e\+06 Msun, q=12,"):
+        mf.snr_from_grid(grid, [binary, binary.with_(q=12.0)])
+
+
+def test_the_waveform_model_is_model_in_every_call():
+    """``waveform=`` (the command line's --waveform) is refused by name, before any work, wherever it may be tried."""
+    for call in (mf.compute_snr, mf.fisher_matrix, mf.run_fisher, mf.run_noise_study):
+        with pytest.raises(mf.InputError, match=r"takes no `waveform`: the waveform model is `model`") as error:
+            call(**BINARY, waveform="IMRPhenomTHM")
+        assert call.__name__ in str(error.value) and error.value.parameter == "waveform"
+    with pytest.raises(mf.InputError, match=r"snr_from_grid\(\) takes no `waveform`: .*a grid fixes its waveform model"):
+        mf.snr_from_grid("default", **BINARY, waveform="IMRPhenomTHM")
+    with pytest.raises(mf.InputError, match=r"fisher_matrix\(\) takes no keyword `n_cylces`"):
+        mf.fisher_matrix(**BINARY, n_cylces=8)

@@ -12,8 +12,8 @@ x``, ``from ..grid import y`` and so on, at module level (``imports``) or inside
 (``lazy imports``; a module imported both ways is listed under ``imports`` only). ``from .grid
 import interp`` imports the module ``grid/interp``; ``from .grid import load_grid`` imports the
 package ``grid/`` (its ``__init__.py``); ``from .. import __version__`` imports ``memforecast``
-(the package's own ``__init__.py``). Imports by name at run time (``importlib.import_module``) are
-not counted.
+(the package's own ``__init__.py``). Imports by name at run time (``importlib.import_module``) and
+imports under ``if TYPE_CHECKING:`` (read by type checkers only, never run) are not counted.
 
 Run ``python tests/test_design.py`` to print the table as the code has it today (with the §
 of each module taken from docs/design.md, ``§?`` for a module it does not list).
@@ -96,6 +96,8 @@ def imports_of(name, path, modules):
 
     def visit(node, lazy):
         for child in ast.iter_child_nodes(node):
+            if _type_checking_only(child):
+                continue
             inner = lazy or isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda))
             if isinstance(child, ast.Import):
                 for alias in child.names:
@@ -120,6 +122,15 @@ def imports_of(name, path, modules):
 
     visit(tree, False)
     return found
+
+
+def _type_checking_only(node):
+    """Is ``node`` an ``if TYPE_CHECKING:`` (or ``typing.TYPE_CHECKING``) block without an ``else``?"""
+    if not isinstance(node, ast.If) or node.orelse:
+        return False
+    test = node.test
+    return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
+        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING")
 
 
 def code_graph(package=PACKAGE):
@@ -416,6 +427,17 @@ def test_the_checker_reads_imports_as_documented(tmp_path):
     assert graph["a"] == {"errors": (1, False), "g/sky": (4, True)}
     assert table_problems(SMALL_DOC, graph, paths) == []
     assert layering_problems(SMALL_DOC, graph, paths) == []  # a -> g/sky points down §2, and is listed
+
+
+def test_imports_for_type_checkers_only_are_not_counted(tmp_path):
+    # the root importing b under TYPE_CHECKING would be a cycle (b imports a, a nothing above it) and point down
+    # §2; only for type checkers, it is neither, and an import in the block's else is counted
+    files = dict(SMALL, **{"__init__.py": "from typing import TYPE_CHECKING\n\nif TYPE_CHECKING:\n    from .b import h\n",
+                           "errors.py": "import typing\n\nif typing.TYPE_CHECKING:\n    from . import b\n"
+                                        "if TYPE_CHECKING:\n    pass\nelse:\n    from . import a\n"})
+    graph, paths = code_graph(_package(tmp_path, files))
+    assert graph["memforecast"] == {}
+    assert graph["errors"] == {"a": (8, False)}
 
 
 @pytest.mark.parametrize("edit, expected", [

@@ -155,3 +155,37 @@ def test_sky_must_be_given_once(reference):
         compute_snr(**kwargs)
     with pytest.raises(ValueError, match="not both"):
         compute_snr(**reference, ecliptic_longitude=0.1, ecliptic_latitude=0.2)
+
+
+@needs("lalsimulation", "lisaorbits")
+def test_a_binary_record_gives_the_numbers_of_its_parameters(reference):
+    """``compute_snr(Binary)`` and the eleven numbers of the reference binary: the same result, bit for bit."""
+    from memforecast.physics.params import Binary
+
+    sky = {k: reference.pop(k) for k in ("ra", "dec")}
+    binary = Binary.from_equatorial(sky["ra"], sky["dec"], **reference)
+    spelt = compute_snr(**reference, **sky, model="IMRPhenomTHM")
+    record = compute_snr(binary, model="IMRPhenomTHM")
+    assert record == spelt
+    assert compute_snr(binary.with_(q=2.0), model="IMRPhenomTHM").snr_mem != spelt.snr_mem
+
+
+def test_the_model_is_model_and_unknown_waveform_keywords_are_named(reference):
+    """``waveform=`` (the CLI's --waveform) and a misspelt keyword are refused before any waveform work."""
+    from memforecast.errors import InputError
+    from memforecast.physics.params import Binary
+
+    with pytest.raises(InputError, match=r"compute_snr\(\) takes no `waveform`: the waveform model is `model`") as e:
+        compute_snr(**reference, waveform="IMRPhenomTHM")
+    assert e.value.parameter == "waveform"
+    with pytest.raises(InputError, match=r"no keyword `modle`; its waveform keywords are model, modes, .*dt") as e:
+        compute_snr(**reference, modle="IMRPhenomTHM")
+    assert e.value.parameters == ("modle",)
+    binary = Binary(1e6, 1.5, 0.4, 0.4, 1e4)
+    with pytest.raises(InputError, match=r"a Binary holds every parameter of the binary: drop `q`, `ra`, `dec`"):
+        compute_snr(binary, q=2.0, ra=1.0, dec=0.2)
+    with pytest.raises(InputError, match=r"a Binary's mass is detector-frame: drop `mass_frame='source'`"):
+        compute_snr(binary, mass_frame="source")
+    with pytest.raises(InputError, match=r"the binary needs `chi2z`, `distance_mpc`") as e:
+        compute_snr(1e6, 1.5, 0.4, inclination=1.0, phase=0.0, psi=0.0, ra=1.0, dec=0.2)
+    assert e.value.parameters == ("chi2z", "distance_mpc")

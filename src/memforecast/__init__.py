@@ -20,7 +20,10 @@ LISA-simulation package; those are imported only by the backends that use them, 
 names below are imported on first use.
 """
 
+from __future__ import annotations
+
 import logging
+from typing import TYPE_CHECKING, Any
 
 from .runtime import moved as _moved
 from .runtime import resources as _resources
@@ -81,8 +84,21 @@ _API = {
     "InputError": ("memforecast.errors", "InputError"),
 }
 
+if TYPE_CHECKING:  # the names of _API as type checkers see them (imported on first use at run time)
+    from .commands import (Accuracy, Compilation, Fisher, Forecast, GridBuild, GridChoice, GridList, GridSNR,
+                           NoiseStudyResult, Precision, Report, SyntheticCatalogs, Systematics, Thresholds, Waterfall,
+                           build_grid_file, build_named_grid, grid_config, list_grids, load_grid, register_grid,
+                           resolve_grid, run_compile, run_fisher, run_forecasts, run_noise_study, run_precision,
+                           run_report, run_synth_catalogs, run_systematics, run_thresholds, run_waterfall,
+                           snr_from_grid, validate_grid)
+    from .errors import InputError
+    from .grid.interp import SNRGrid
+    from .physics.fisher import FisherResult, fisher_matrix
+    from .physics.snr import SNRResult, compute_snr
+    from .population.catalogs import PopulationModel, load_models
 
-def __getattr__(name):
+
+def __getattr__(name: str) -> Any:
     if name in _API:
         import importlib
 
@@ -100,7 +116,7 @@ def __getattr__(name):
     raise AttributeError(f"module 'memforecast' has no attribute {name!r}")
 
 
-def __dir__():
+def __dir__() -> list[str]:
     return sorted(set(globals()) | set(_API))
 
 

@@ -5,9 +5,19 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
-from ..physics.waveforms import DEFAULT_MODEL
+from ..physics.waveforms import DEFAULT_MODEL, refuse_waveform_keyword
+
+if TYPE_CHECKING:
+    import pandas as pd
+    from matplotlib.figure import Figure
+
+    from ..physics.bfnoise import NoiseStudy
+    from ..physics.noise import InstrumentNoise
+    from ..runtime.executors import Executor
 
 
 @dataclass
@@ -21,28 +31,28 @@ class NoiseStudyResult:
         What the figure's title says of the binary and the run.
     """
 
-    study: object
+    study: NoiseStudy
     title: str
 
     @property
-    def table(self):
+    def table(self) -> pd.DataFrame:
         """Mean and spread of Delta log10 L per distance (``bf_noise.csv``)."""
         import pandas as pd
 
         s = self.study
         return pd.DataFrame({"distance_mpc": s.distances_mpc, "snr_mem": s.snr_mem, "mean": s.mean, "sd": s.sd})
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         """The fitted slopes, the memory-free data and the false-detection rate (``bf_noise.json``)."""
         return self.study.to_dict()
 
-    def plot(self):
+    def plot(self) -> Figure:
         """The study's two panels: a matplotlib Figure."""
         from ..report.figures import noise_study_figure
 
         return noise_study_figure(self.study, self.title)
 
-    def write(self, out_dir):
+    def write(self, out_dir: str | os.PathLike[str]) -> list[str]:
         """Write ``bf_noise.png``, ``.pdf``, ``.csv`` and ``.json`` into ``out_dir``; return the paths."""
         from ..report.figures import plot_noise_study
 
@@ -56,11 +66,16 @@ class NoiseStudyResult:
         return paths + [stem + ".csv", stem + ".json"]
 
 
-def run_noise_study(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi, ra=None, dec=None,
-                    ecliptic_longitude=None, ecliptic_latitude=None, t_c=0.0, realisations=5000, seed=0,
-                    distances_mpc=None, model=DEFAULT_MODEL, modes="all", memory_terms="all", mass_frame="detector",
-                    n_cycles=10.0, f_start_hz=None, galactic=False, observation_years=4.0, galactic_convention=None,
-                    noise_budget=None, progress=None, executor=None):
+@refuse_waveform_keyword()
+def run_noise_study(mass_msun: float, q: float, chi1z: float, chi2z: float, distance_mpc: float, inclination: float,
+                    phase: float, psi: float, ra: float | None = None, dec: float | None = None,
+                    ecliptic_longitude: float | None = None, ecliptic_latitude: float | None = None, t_c: float = 0.0,
+                    realisations: int = 5000, seed: int = 0, distances_mpc: Sequence[float] | None = None,
+                    model: str = DEFAULT_MODEL, modes: str = "all", memory_terms: str = "all",
+                    mass_frame: str = "detector", n_cycles: float = 10.0, f_start_hz: float | None = None,
+                    galactic: bool = False, observation_years: float = 4.0, galactic_convention: str | None = None,
+                    noise_budget: str | dict | InstrumentNoise | None = None,
+                    progress: Callable[[int], Any] | None = None, executor: Executor | None = None) -> NoiseStudyResult:
     """How well ``log10 B ~ SNR_mem^2 / (2 ln 10)`` describes the memory's Bayes factor in noise, for one binary.
 
     ``realisations`` Gaussian noise realisations at each distance of a series give the mean and spread of

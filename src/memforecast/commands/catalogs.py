@@ -3,7 +3,15 @@
 
 from __future__ import annotations
 
+import os
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from ..population.catalogs.synthetic import PopulationPreset
 
 
 @dataclass
@@ -18,18 +26,18 @@ class SyntheticCatalogs:
     seed : int
     """
 
-    presets: tuple
+    presets: tuple[PopulationPreset, ...]
     years: int
     seed: int
 
     @property
-    def table(self):
+    def table(self) -> pd.DataFrame:
         """One row per preset: its parameters (:class:`~memforecast.population.catalogs.synthetic.PopulationPreset`)."""
         import pandas as pd
 
         return pd.DataFrame([asdict(p) for p in self.presets])
 
-    def write(self, out_dir, recorded_out=None):
+    def write(self, out_dir: str | os.PathLike[str], recorded_out: str | None = None) -> list[str]:
         """Draw and write ``out_dir/<preset>/`` with :attr:`years` one-year Parquet files each; return the paths.
 
         ``recorded_out`` is the directory each file's command records (default ``out_dir``;
@@ -40,12 +48,13 @@ class SyntheticCatalogs:
         return [path for preset in self.presets
                 for path in write_preset(preset, out_dir, self.years, self.seed, recorded_out=recorded_out)]
 
-    def text(self, out_dir):
+    def text(self, out_dir: str | os.PathLike[str]) -> str:
         """One line per preset, its files and directory (what ``memforecast synth-catalogs`` prints)."""
         return "\n".join(f"{p.name}: {self.years} files in {out_dir}/{p.name}/" for p in self.presets)
 
 
-def run_synth_catalogs(names=None, years=None, seed=None):
+def run_synth_catalogs(names: Sequence[str] | None = None, years: int | None = None,
+                       seed: int | None = None) -> SyntheticCatalogs:
     """The synthetic presets ``{light,heavy}-{short,delays}-{sn,nosn}`` to draw as one-year catalogue files.
 
     The defaults regenerate the shipped catalogs/ (:data:`memforecast.population.catalogs.synthetic.DEFAULT_YEARS`

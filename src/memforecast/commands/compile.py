@@ -4,6 +4,10 @@ scripts/install.sh) runs, so that no later run waits for a compiler (docs/perfor
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .grids import GridSpec
 
 #: What a forecast imports besides the kernels: imported once, so that their byte code is written and read once.
 FORECAST_IMPORTS = ("memforecast.population.catalogs", "memforecast.report.outputs", "memforecast.report.figures", "pandas",
@@ -26,21 +30,21 @@ class Compilation:
     """
 
     seconds: float
-    cache_path: object
+    cache_path: str | None
     cache_reason: str
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         """The fields as a dict."""
         return {"seconds": self.seconds, "cache_path": self.cache_path, "cache_reason": self.cache_reason}
 
-    def text(self):
+    def text(self) -> str:
         """One line: the time and the cache (what ``memforecast compile`` prints)."""
         where = ("beside the package's modules" if self.cache_path is None
                  else f"{self.cache_path} ({self.cache_reason})")
         return f"kernels compiled and cached in {self.seconds:.1f} s: {where}"
 
 
-def run_compile(grid="default"):
+def run_compile(grid: GridSpec = "default") -> Compilation:
     """Compile (or load from numba's cache) every kernel of forecasts and reports, build matplotlib's font list,
     and import what a forecast imports (:func:`memforecast.population.forecast.compile_kernels`).
 

@@ -5,9 +5,17 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
-from ..physics.waveforms import DEFAULT_MODEL, PAPER_N_CYCLES
+from ..physics.waveforms import DEFAULT_MODEL, PAPER_N_CYCLES, refuse_waveform_keyword
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from ..physics.fisher import FisherResult
+    from ..physics.noise import InstrumentNoise
 
 
 @dataclass
@@ -22,11 +30,11 @@ class Fisher:
         ``2.5 SNR_mem^-1.1`` (:func:`memforecast.population.stats.amplitude_precision`), the paper's law at this SNR_mem.
     """
 
-    result: object
+    result: FisherResult
     delta_gamma_law: float
 
     @property
-    def table(self):
+    def table(self) -> pd.DataFrame:
         """One row per free parameter: its value, 1-sigma error and correlation with ``gamma`` (NaN for ``gamma``
         itself and without memory); each parameter in its own unit (docs/fisher.md)."""
         import pandas as pd
@@ -37,12 +45,12 @@ class Fisher:
                              "sigma": [r.sigma[p] for p in r.parameters],
                              "gamma_correlation": [correlations.get(p, float("nan")) for p in r.parameters]})
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         """:meth:`memforecast.physics.fisher.FisherResult.to_dict` with ``delta_gamma_law`` (what ``memforecast fisher
         --json`` prints)."""
         return {**self.result.to_dict(), "delta_gamma_law": self.delta_gamma_law}
 
-    def text(self):
+    def text(self) -> str:
         """The SNRs, ``delta_gamma`` and the parameter table (what ``memforecast fisher`` prints)."""
         r = self.result
         lines = [f"SNR_tot {r.snr_tot:.6g}   SNR_mem {r.snr_mem:.6g}   condition number {r.condition_number:.3g}"]
@@ -58,7 +66,7 @@ class Fisher:
             lines.append(f"fixed: {', '.join(r.fixed)}")
         return "\n".join(lines)
 
-    def write(self, out_dir):
+    def write(self, out_dir: str | os.PathLike[str]) -> list[str]:
         """Write ``fisher.json`` (:meth:`to_dict`) and ``fisher.csv`` (:attr:`table`) into ``out_dir``; return the
         paths."""
         os.makedirs(out_dir, exist_ok=True)
@@ -70,10 +78,14 @@ class Fisher:
         return [stem + ".json", stem + ".csv"]
 
 
-def run_fisher(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi, ra=None, dec=None,
-               ecliptic_longitude=None, ecliptic_latitude=None, t_c=0.0, *, fix=(), memory=True, model=DEFAULT_MODEL,
-               modes="all", memory_terms="all", mass_frame="detector", n_cycles=PAPER_N_CYCLES, galactic=False,
-               observation_years=4.0, galactic_convention=None, noise_budget=None):
+@refuse_waveform_keyword()
+def run_fisher(mass_msun: float, q: float, chi1z: float, chi2z: float, distance_mpc: float, inclination: float,
+               phase: float, psi: float, ra: float | None = None, dec: float | None = None,
+               ecliptic_longitude: float | None = None, ecliptic_latitude: float | None = None, t_c: float = 0.0, *,
+               fix: Sequence[str] = (), memory: bool = True, model: str = DEFAULT_MODEL, modes: str = "all",
+               memory_terms: str = "all", mass_frame: str = "detector", n_cycles: float = PAPER_N_CYCLES,
+               galactic: bool = False, observation_years: float = 4.0, galactic_convention: str | None = None,
+               noise_budget: str | dict | InstrumentNoise | None = None) -> Fisher:
     """Fisher matrix of one binary over its parameters and the memory amplitude ``gamma``: the marginalised
     ``delta_gamma``, the 1-sigma errors and the correlations of ``gamma``, beside the law ``2.5 SNR_mem^-1.1``.
 

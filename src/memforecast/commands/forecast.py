@@ -9,10 +9,25 @@ does the same for several grids on the same universes.
 
 from __future__ import annotations
 
+import os
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, TypeAlias
 
 from ..population.stats import N_ORDERINGS
 from ..population.universes import DEFAULT_UNIVERSES
+
+if TYPE_CHECKING:
+    import pandas as pd
+    from matplotlib.figure import Figure
+
+    from ..population.catalogs import PopulationModel
+    from ..population.forecast import ForecastResult, ForecastRun
+    from ..population.systematics import SystematicsRun
+    from .grids import GridChoice, GridSpec
+
+    #: What a ``models`` parameter takes: population models (a ``ModelList``), or None for those of ``catalog``.
+    ModelsSpec: TypeAlias = "Sequence[PopulationModel] | None"
 
 
 def _population(models, catalog, names, columns, strict, years, gaps, duty_cycle):
@@ -140,14 +155,14 @@ class Forecast:
         What ``forecast.json`` records under ``options``.
     """
 
-    run: object
-    grid: object
-    models: list
-    options: dict
-    _frames: dict = field(default_factory=dict, repr=False)
+    run: ForecastRun
+    grid: GridChoice
+    models: Sequence[PopulationModel]
+    options: dict[str, Any]
+    _frames: dict[str, pd.DataFrame] = field(default_factory=dict, repr=False)
 
     @property
-    def results(self):
+    def results(self) -> list[ForecastResult]:
         """The :class:`memforecast.population.forecast.ForecastResult` of each model and duration."""
         return self.run.results
 
@@ -160,27 +175,27 @@ class Forecast:
         return self._frames[name]
 
     @property
-    def table(self):
+    def table(self) -> pd.DataFrame:
         """The paper-style table (``forecast.csv``): one row per model and duration, units in the column names."""
         return self._frame("summary")
 
     @property
-    def p_max(self):
+    def p_max(self) -> pd.DataFrame:
         """P(max SNR_mem > x) per model, duration and x (``p_max_snr_mem.csv``)."""
         return self._frame("p_max")
 
     @property
-    def universes(self):
+    def universes(self) -> pd.DataFrame:
         """The per-universe values behind every statistic (``universes.parquet``)."""
         return self._frame("universes")
 
-    def text(self):
+    def text(self) -> str:
         """The table as the terminal shows it."""
         from ..report import tables
 
         return tables.text_table(self.table)
 
-    def plot(self, kind="p_max", years=None):
+    def plot(self, kind: str = "p_max", years: Sequence[float] | None = None) -> Figure:
         """A figure of the forecast.
 
         Parameters
@@ -208,7 +223,7 @@ class Forecast:
             return figures.memory_count_figure(self.results, years)
         raise InputError(f"kind={kind!r}: use 'p_max' or 'counts'")
 
-    def write(self, out_dir):
+    def write(self, out_dir: str | os.PathLike[str]) -> list[str]:
         """Write the tables, figures and JSON record into ``out_dir`` (those of ``memforecast forecast --out``).
 
         Returns
@@ -222,9 +237,11 @@ class Forecast:
         return paths
 
 
-def run_forecasts(models=None, grid="default", years=(4,), universes=DEFAULT_UNIVERSES, seed=0, bf_noise="mean",
-                  orderings=N_ORDERINGS, gaps=None, duty_cycle=None, catalog=None, names=None, columns=None,
-                  strict=False, progress=None, while_waiting=None):
+def run_forecasts(models: ModelsSpec = None, grid: GridSpec = "default", years: Sequence[float] = (4,),
+                  universes: int = DEFAULT_UNIVERSES, seed: int = 0, bf_noise: str = "mean", orderings: int = N_ORDERINGS,
+                  gaps: Any = None, duty_cycle: float | None = None, catalog: str | os.PathLike[str] | None = None,
+                  names: Sequence[str] | None = None, columns: str | Mapping[str, Any] | None = None,
+                  strict: bool = False, progress: Any = None, while_waiting: Callable[[], Any] | None = None) -> Forecast:
     """Forecast how many mergers LISA observes with a detectable memory, for population models on a grid.
 
     For each model and duration, ``universes`` mission realisations are drawn from the model's
@@ -300,19 +317,19 @@ class Systematics:
         What ``systematics.json`` records under ``options``.
     """
 
-    run: object
-    grids: list
-    models: list
-    options: dict
+    run: SystematicsRun
+    grids: list[GridChoice]
+    models: Sequence[PopulationModel]
+    options: dict[str, Any]
 
     @property
-    def table(self):
+    def table(self) -> pd.DataFrame:
         """One row per model, duration and quantity, one column per grid (``systematics.csv``)."""
         from ..report.systematics_outputs import systematics_frame
 
         return systematics_frame(self.run)
 
-    def write(self, out_dir, figure_model=None):
+    def write(self, out_dir: str | os.PathLike[str], figure_model: str | None = None) -> tuple[list[str], str]:
         """Write the systematics files into ``out_dir`` (those of ``memforecast forecast --grid A --grid B --out``).
 
         Parameters
@@ -335,9 +352,12 @@ class Systematics:
         return paths, text
 
 
-def run_systematics(grids, models=None, years=(4,), universes=DEFAULT_UNIVERSES, seed=0, bf_noise="mean",
-                    orderings=N_ORDERINGS, gaps=None, duty_cycle=None, catalog=None, names=None, columns=None,
-                    strict=False, progress=None):
+def run_systematics(grids: Sequence[GridSpec], models: ModelsSpec = None, years: Sequence[float] = (4,),
+                    universes: int = DEFAULT_UNIVERSES, seed: int = 0, bf_noise: str = "mean",
+                    orderings: int = N_ORDERINGS, gaps: Any = None, duty_cycle: float | None = None,
+                    catalog: str | os.PathLike[str] | None = None, names: Sequence[str] | None = None,
+                    columns: str | Mapping[str, Any] | None = None, strict: bool = False,
+                    progress: Any = None) -> Systematics:
     """Run the same forecasts on several grids: the systematics table of waveform, noise and grid choices.
 
     >>> sys_ = mf.run_systematics(["default", "modes-22"])

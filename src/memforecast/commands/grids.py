@@ -11,8 +11,22 @@ from __future__ import annotations
 
 import dataclasses
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple, TypeAlias, cast
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from ..grid.accuracy import GridAccuracy
+    from ..grid.build import GridConfig
+    from ..grid.interp import SNRGrid
+    from ..grid.registry import NamedGrid
+    from ..runtime.executors import Executor
+
+    #: What a ``grid`` parameter takes: ``"default"`` (or None), a registered name, a file's path, a loaded grid
+    #: or a :class:`GridChoice`.
+    GridSpec: TypeAlias = "str | os.PathLike[str] | SNRGrid | GridChoice | None"
 
 
 class GridChoice(NamedTuple):
@@ -28,11 +42,12 @@ class GridChoice(NamedTuple):
     """
 
     label: str
-    grid: object
-    provenance: dict
+    grid: SNRGrid
+    provenance: dict[str, Any]
 
 
-def resolve_grid(spec="default", build_missing=False, progress=None):
+def resolve_grid(spec: GridSpec = "default", build_missing: bool = False,
+                 progress: Callable[..., Any] | None = None) -> GridChoice:
     """The grid a name or a path stands for, with its label and provenance.
 
     Parameters
@@ -61,11 +76,12 @@ def resolve_grid(spec="default", build_missing=False, progress=None):
     else:
         grid, provenance = registry.resolve(None if spec is None else os.fspath(spec), build_missing=build_missing,
                                             progress=progress)
-    label = provenance["name"] or os.path.splitext(os.path.basename(grid.path))[0]
+    label = provenance["name"] or os.path.splitext(os.path.basename(cast(str, grid.path)))[0]  # a file's grid
     return GridChoice(label, grid, provenance)
 
 
-def load_grid(spec="default", build_missing=False, progress=None):
+def load_grid(spec: GridSpec = "default", build_missing: bool = False,
+              progress: Callable[..., Any] | None = None) -> SNRGrid:
     """Load an SNR grid: ``"default"``, a registered name, or a path.
 
     >>> import memforecast as mf
@@ -96,10 +112,13 @@ AXIS_OPTIONS = {"mass_points": (("log10_mass",), "linear"), "q_points": (("q",),
                 "chi_points": (("chi1z", "chi2z"), "linear")}
 
 
-def grid_config(config=None, *, waveform=None, modes=None, memory_terms=None, galactic=None,
-                observation_years=None, galactic_convention=None, noise_budget=None, acc_amplitude=None,
-                oms_amplitude=None, acc_scale=None, oms_scale=None, noise_psd=None, mass_points=None, q_points=None,
-                chi_points=None):
+def grid_config(config: str | os.PathLike[str] | GridConfig | None = None, *, waveform: str | None = None,
+                modes: str | None = None, memory_terms: str | None = None, galactic: bool | None = None,
+                observation_years: float | None = None, galactic_convention: str | None = None,
+                noise_budget: str | None = None, acc_amplitude: float | None = None,
+                oms_amplitude: float | None = None, acc_scale: float | None = None, oms_scale: float | None = None,
+                noise_psd: str | None = None, mass_points: int | None = None, q_points: int | None = None,
+                chi_points: int | None = None) -> GridConfig:
     """A grid build's configuration: a TOML file (or the defaults, which build the shipped grid), then the options.
 
     >>> import memforecast as mf
@@ -193,16 +212,16 @@ class GridBuild:
 
     path: str
     data_checksum: str
-    record: dict
-    name: str = None
-    seconds: float = None
+    record: dict[str, Any]
+    name: str | None = None
+    seconds: float | None = None
     skipped: bool = False
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         """The file's metadata, or the named grid's build record."""
         return dict(self.record)
 
-    def text(self, rebuild="force=True"):
+    def text(self, rebuild: str = "force=True") -> str:
         """The line ``memforecast build-grid`` / ``grids build`` prints (``rebuild``: how a rebuild is asked for)."""
         if self.name is None:
             return f"wrote {self.path}  data checksum {self.data_checksum}"
@@ -212,7 +231,9 @@ class GridBuild:
         return f"built {self.name} in {self.seconds:.0f} s: {self.path} (data checksum {self.data_checksum})"
 
 
-def build_grid_file(out, config=None, *, resume=False, progress=None, executor=None, **options):
+def build_grid_file(out: str | os.PathLike[str], config: str | os.PathLike[str] | GridConfig | None = None, *,
+                    resume: bool = False, progress: Callable[..., Any] | None = None, executor: Executor | None = None,
+                    **options: Any) -> GridBuild:
     """Build an SNR grid file: Gram tables over (M, q, chi1z, chi2z) from real waveforms and the LISA response.
 
     Needs the ``[build]`` extra; minutes on 2 cores, in proportion to the waveform nodes (the default
@@ -246,7 +267,8 @@ def build_grid_file(out, config=None, *, resume=False, progress=None, executor=N
     return GridBuild(out, meta["data_checksum"], meta)
 
 
-def build_named_grid(name, workers=None, scheduler=None, force=False, progress=None):
+def build_named_grid(name: str, workers: int | None = None, scheduler: str | None = None, force: bool = False,
+                     progress: Callable[..., Any] | None = None) -> GridBuild:
     """Build a registered grid into the cache (resuming an interrupted build of it).
 
     Parameters
@@ -275,7 +297,8 @@ def build_named_grid(name, workers=None, scheduler=None, force=False, progress=N
                      skipped=bool(record.get("skipped")))
 
 
-def register_grid(name, config, description=None, replace=False):
+def register_grid(name: str, config: str | os.PathLike[str], description: str | None = None,
+                  replace: bool = False) -> NamedGrid:
     """Register a TOML configuration under a name, so that ``grid=name`` works wherever a grid does.
 
     The file is copied into the cache (later edits of the original do not change the grid); build it
@@ -322,25 +345,25 @@ class Accuracy:
     label: str
     path: str
     description: str
-    measurement: object
-    stored: dict = None
+    measurement: GridAccuracy
+    stored: dict[str, Any] | None = None
 
     @property
-    def record(self):
+    def record(self) -> dict[str, Any]:
         """The summary stored in the grid's metadata (:attr:`~memforecast.grid.accuracy.GridAccuracy.record`)."""
         return self.measurement.record
 
     @property
-    def passed(self):
+    def passed(self) -> bool:
         """Whether both SNRs meet the targets."""
         return self.record["passed"]
 
     @property
-    def table(self):
+    def table(self) -> pd.DataFrame:
         """One row per point: its parameters, both SNRs both ways and the errors (units in the column names)."""
         return self.measurement.frame()
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         """The record stored in the grid's metadata under ``accuracy``."""
         return self.record
 
@@ -348,7 +371,7 @@ class Accuracy:
         """The grid's two lines: name and path, then its description (:func:`grid_heading`)."""
         return grid_heading(self.label, self.path, self.description)
 
-    def text(self, heading=True):
+    def text(self, heading: bool = True) -> str:
         """What ``memforecast grids validate`` prints: the grid, the errors against the targets, the worst
         points, the verdict and where it was stored (``heading=False``: without the grid's lines)."""
         r = self.record
@@ -381,8 +404,9 @@ class Accuracy:
         return "\n".join(lines)
 
 
-def validate_grid(grid="default", points=500, seed=0, workers=None, store=True, progress=None, executor=None,
-                  on_start=None):
+def validate_grid(grid: GridSpec = "default", points: int = 500, seed: int = 0, workers: int | None = None,
+                  store: bool = True, progress: Callable[..., Any] | None = None, executor: Executor | None = None,
+                  on_start: Callable[..., Any] | None = None) -> Accuracy:
     """Measure a grid's accuracy against the direct SNRs with its own settings, and store it in the file.
 
     ``points`` binaries drawn over the grid's whole range (:func:`memforecast.grid.accuracy.sample_points`)
@@ -423,7 +447,7 @@ def validate_grid(grid="default", points=500, seed=0, workers=None, store=True, 
 
     check_validation(points, workers)
     choice = resolve_grid(grid)
-    path = choice.grid.path
+    path = cast(str, choice.grid.path)  # a grid file's (resolve_grid)
     if store:  # before the work: a file that cannot take the result is refused now, not after it
         if not os.access(path, os.W_OK) or not os.access(os.path.dirname(path), os.W_OK):
             raise InputError(f"cannot store the accuracy in {path} (not writable): copy the grid somewhere "
@@ -450,11 +474,11 @@ class GridList:
         The cache directory the grids are built into.
     """
 
-    rows: list
+    rows: list[dict[str, Any]]
     cache: str
 
     @property
-    def table(self):
+    def table(self) -> pd.DataFrame:
         """One row per name: name, state, checksum, size_mb, path, description, accuracy (a built grid's
         measured accuracy in one line), fix."""
         import pandas as pd
@@ -467,11 +491,11 @@ class GridList:
                               "accuracy": summary_line(r["accuracy"]) if r["state"] == "built" else None,
                               "fix": r["fix"]} for r in self.rows])
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         """The rows and the cache directory."""
         return {"grids": [dict(r) for r in self.rows], "cache": self.cache}
 
-    def text(self):
+    def text(self) -> str:
         """What ``memforecast grids list`` prints."""
         from ..grid.accuracy import summary_line
         from ..runtime.resources import CACHE_ENV
@@ -494,7 +518,7 @@ class GridList:
         return "\n".join(lines)
 
 
-def list_grids(verify=True):
+def list_grids(verify: bool = True) -> GridList:
     """Every registered name: built or not, where, checksum, size, description, measured accuracy.
 
     >>> import memforecast as mf

@@ -6,6 +6,16 @@ from __future__ import annotations
 import json
 import os
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    import pandas as pd
+    from matplotlib.figure import Figure
+
+    from ..population.catalogs import PopulationModel
+    from ..population.precision import PrecisionStudy
+    from ..runtime.executors import Executor
+    from .grids import GridSpec
 
 
 @dataclass
@@ -19,28 +29,28 @@ class Precision:
         The data checksum of the grid the events were drawn on.
     """
 
-    study: object
+    study: PrecisionStudy
     grid_checksum: str
 
     @property
-    def table(self):
+    def table(self) -> pd.DataFrame:
         """One row per event (``precision_{model}.csv``)."""
         return self.study.table
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         """The record ``precision_{model}.json`` keeps: model, duration, universes, seed, grid, the summary."""
         s = self.study
         return {"model": s.model, "years": s.years, "universes": s.n_universes, "seed": s.seed,
                 "grid_checksum": self.grid_checksum, **s.summary}
 
-    def plot(self):
+    def plot(self) -> Figure:
         """Fisher ``delta_gamma`` against SNR_mem with the law, and their ratio: a matplotlib Figure."""
         from ..population.precision import SNR_MEM_CUT
         from ..report.figures import precision_figure
 
         return precision_figure(self.study, SNR_MEM_CUT)
 
-    def write(self, out_dir):
+    def write(self, out_dir: str | os.PathLike[str]) -> list[str]:
         """Write ``precision_{model}.csv``, ``.json``, ``.png`` and ``.pdf`` into ``out_dir``; return the paths."""
         from ..population.precision import SNR_MEM_CUT
         from ..report.figures import plot_precision
@@ -54,7 +64,9 @@ class Precision:
         return [stem + ".csv", stem + ".json"] + plot_precision(self.study, stem, SNR_MEM_CUT)
 
 
-def run_precision(model, grid="default", events=None, years=4, universes=None, seed=0, progress=None, executor=None):
+def run_precision(model: PopulationModel, grid: GridSpec = "default", events: int | None = None, years: float = 4,
+                  universes: int | None = None, seed: int = 0, progress: Any = None,
+                  executor: Executor | None = None) -> Precision:
     """Fisher ``delta_gamma`` of a model's loud events (grid SNR_mem > 3) beside the law 2.5 SNR_mem^-1.1.
 
     Parameters

@@ -15,7 +15,9 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING, Any
 
 from ..population.stats import N_ORDERINGS
 from ..population.universes import DEFAULT_UNIVERSES
@@ -24,6 +26,15 @@ from .forecast import _population, run_forecasts, run_systematics
 from .grids import resolve_grid
 from .thresholds import run_thresholds
 from .waterfall import check_points, run_waterfall
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from ..report.bundle import Index
+    from .bfnoise import NoiseStudyResult
+    from .forecast import Forecast, ModelsSpec, Systematics
+    from .grids import GridSpec
+    from .waterfall import Waterfall
 
 #: Stages run in a forked process while the others run here (Linux; elsewhere in turn).
 BACKGROUND_STAGES = ("bf-noise",)
@@ -56,29 +67,31 @@ class Report:
     """
 
     index_path: str
-    files: list
-    timings: dict
-    forecast: object = None
-    waterfalls: list = field(default_factory=list)
-    noise_study: object = None
-    systematics: object = None
+    files: list[str]
+    timings: dict[str, float]
+    forecast: Forecast | None = None
+    waterfalls: list[Waterfall] = field(default_factory=list)
+    noise_study: NoiseStudyResult | None = None
+    systematics: Systematics | None = None
 
     @property
-    def out_dir(self):
+    def out_dir(self) -> str:
         """The bundle's directory."""
         return os.path.dirname(self.index_path)
 
     @property
-    def table(self):
+    def table(self) -> pd.DataFrame:
         """The forecast table of the bundle (``forecast/forecast.csv``)."""
+        if self.forecast is None:
+            raise AttributeError("a Report without its forecast has no table")
         return self.forecast.table
 
-    def text(self):
+    def text(self) -> str:
         """``index.md``, the bundle's Markdown."""
         with open(self.index_path) as handle:
             return handle.read()
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         """Where the bundle is and what it took: ``index``, ``files``, ``timings``."""
         return {"index": self.index_path, "files": list(self.files), "timings": dict(self.timings)}
 
@@ -90,9 +103,13 @@ def _column_text(columns):
     return ",".join(f"{name}={value}" for name, value in columns.items())
 
 
-def run_report(out_dir, models=None, grid="default", years=(4, 10), universes=DEFAULT_UNIVERSES, seed=0,
-               bf_noise="mean", points=(61, 36), noise_study=True, realisations=5000, catalog=None, names=None,
-               columns=None, strict=False, systematics=None, systematics_model=None, progress=None):
+def run_report(out_dir: str | os.PathLike[str], models: ModelsSpec = None, grid: GridSpec = "default",
+               years: Sequence[float] = (4, 10), universes: int = DEFAULT_UNIVERSES, seed: int = 0,
+               bf_noise: str = "mean", points: tuple[int, int] = (61, 36), noise_study: bool = True,
+               realisations: int = 5000, catalog: str | os.PathLike[str] | None = None,
+               names: Sequence[str] | None = None, columns: str | Mapping[str, Any] | None = None,
+               strict: bool = False, systematics: Sequence[GridSpec] | None = None,
+               systematics_model: str | None = None, progress: Any = None) -> Report:
     """Write the science-report bundle into ``out_dir``: forecasts, waterfalls, detectability maps, tables,
     the noise study and, optionally, a systematics table, with an ``index.md`` that shows every file and the
     command that remakes it.
@@ -181,8 +198,8 @@ class _ReportRun:
     """The settings a report's stages share, each stage a method that writes its files and returns its
     part of ``index.md``; the results behind them gather in ``results``."""
 
-    out_dir: str
-    index: object
+    out_dir: str | os.PathLike[str]
+    index: Index
     models: list
     choice: object
     years: tuple

@@ -4,11 +4,21 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING, Any
 
 from ..errors import InputError
 from ..physics.noise import DEFAULT_GALACTIC_CONVENTION
-from ..physics.waveforms import DEFAULT_MODEL
+from ..physics.waveforms import DEFAULT_MODEL, refuse_waveform_keyword
+
+if TYPE_CHECKING:
+    import numpy as np
+    from numpy.typing import ArrayLike
+
+    from ..grid.interp import SNRGrid
+    from ..physics.noise import InstrumentNoise
+    from ..physics.params import Binary
 
 #: The physics options a grid fixes when it is built, with the direct computation's defaults
 #: (:func:`memforecast.physics.snr.compute_snr`); ``memforecast snr`` takes each as ``--name-with-dashes``.
@@ -34,7 +44,8 @@ class OutsideGridError(InputError):
         The grid's one-line description.
     """
 
-    def __init__(self, binary, axes, grid, fix="compute it directly, or give a grid that covers it"):
+    def __init__(self, binary: str, axes: str, grid: str,
+                 fix: str = "compute it directly, or give a grid that covers it") -> None:
         self.binary, self.axes, self.grid = binary, axes, grid
         super().__init__(f"the binary ({binary}) lies outside the grid on {axes} ({grid}); nothing is extrapolated: "
                          f"{fix}")
@@ -42,36 +53,36 @@ class OutsideGridError(InputError):
 
 @dataclass(frozen=True)
 class GridSNR:
-    """SNRs of one binary looked up in a grid.
+    """SNRs of a binary looked up in a grid (floats), or of several (arrays of their broadcast shape).
 
     Attributes
     ----------
-    snr_tot, snr_mem : float
-    log10_bayes_factor : float
+    snr_tot, snr_mem : float or ndarray
+    log10_bayes_factor : float or ndarray
         Mean log10 Bayes factor of the memory (:func:`memforecast.physics.dispersion.log10_bayes_factor`).
-    mass_msun : float
+    mass_msun : float or ndarray
         Detector-frame total mass [Msun] that was looked up.
-    redshift : float
+    redshift : float or ndarray
         ``z(d_L)`` in Planck15.
     grid, grid_checksum, model : str
         The grid file, its data checksum and its waveform model.
     """
 
-    snr_tot: float
-    snr_mem: float
-    log10_bayes_factor: float
-    mass_msun: float
-    redshift: float
-    grid: str
+    snr_tot: float | np.ndarray
+    snr_mem: float | np.ndarray
+    log10_bayes_factor: float | np.ndarray
+    mass_msun: float | np.ndarray
+    redshift: float | np.ndarray
+    grid: str | None
     grid_checksum: str
     model: str
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         """The fields as a dict (what ``memforecast snr --grid --json`` prints)."""
         return asdict(self)
 
 
-def instrument_from_options(options):
+def instrument_from_options(options: Mapping[str, Any]) -> InstrumentNoise:
     """The :class:`memforecast.physics.noise.InstrumentNoise` of the noise options (:data:`NOISE_OPTIONS`) in ``options``."""
     from ..physics.noise import instrument_noise
 
@@ -79,7 +90,8 @@ def instrument_from_options(options):
                             tdi=str(options.get("tdi") or "2.0"))
 
 
-def grid_contradictions(meta, given, labels=None):
+def grid_contradictions(meta: Mapping[str, Any], given: Mapping[str, Any],
+                        labels: Mapping[str, str] | None = None) -> list[str]:
     """The physics options asked for that a grid's metadata contradicts.
 
     Parameters
@@ -158,70 +170,104 @@ def _noise_contradiction(meta, given, labels):
             f"{meta['noise'].get('model', record.get('budget'))}{old}"]
 
 
-def snr_from_grid(grid, mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi, ra=None, dec=None,
-                  ecliptic_longitude=None, ecliptic_latitude=None, t_c=0.0, mass_frame="detector"):
-    """SNR_tot, SNR_mem and the mean log10 Bayes factor of one binary, looked up in a grid.
+@refuse_waveform_keyword("a grid fixes its waveform model (memforecast grids list shows it); compute_snr(..., "
+                         "model=...) computes another directly")
+def snr_from_grid(grid: SNRGrid | str, mass_msun: ArrayLike | Binary | Sequence[Binary],
+                  q: ArrayLike | None = None, chi1z: ArrayLike | None = None, chi2z: ArrayLike | None = None,
+                  distance_mpc: ArrayLike | None = None, inclination: ArrayLike | None = None,
+                  phase: ArrayLike | None = None, psi: ArrayLike | None = None, ra: ArrayLike | None = None,
+                  dec: ArrayLike | None = None, ecliptic_longitude: ArrayLike | None = None,
+                  ecliptic_latitude: ArrayLike | None = None, t_c: ArrayLike | None = None,
+                  mass_frame: str = "detector") -> GridSNR:
+    """SNR_tot, SNR_mem and the mean log10 Bayes factor of a binary, looked up in a grid.
 
     The same binary as :func:`memforecast.physics.snr.compute_snr` takes, with the grid's waveform and noise
-    (:func:`grid_contradictions` says which options a grid fixes).
+    (:func:`grid_contradictions` says which options a grid fixes); several binaries as arrays that broadcast
+    together, or as a sequence of :class:`~memforecast.physics.params.Binary`.
 
     Parameters
     ----------
     grid : memforecast.grid.SNRGrid or str
         A loaded grid, or what :func:`memforecast.commands.load_grid` takes (a name or a path).
-    mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi, t_c
-        As :func:`memforecast.physics.snr.compute_snr` (mass detector-frame unless ``mass_frame="source"``).
-    ra, dec : float, optional
+    mass_msun : float, array_like, Binary or sequence of Binary
+        Total mass [Msun] (detector-frame unless ``mass_frame="source"``), or the binary (binaries) as
+        :class:`~memforecast.physics.params.Binary` (detector frame), and then no other parameter of the binary.
+    q, chi1z, chi2z, distance_mpc, inclination, phase, psi : float or array_like
+        As :func:`memforecast.physics.snr.compute_snr` (needed without a Binary).
+    ra, dec : float or array_like, optional
         ICRS sky position [rad] (converted to ecliptic coordinates with astropy).
-    ecliptic_longitude, ecliptic_latitude : float, optional
+    ecliptic_longitude, ecliptic_latitude : float or array_like, optional
         Or the sky position in ecliptic coordinates [rad].
+    t_c : float or array_like, optional
+        Merger time [s]; default 0.
     mass_frame : {"detector", "source"}
-        ``"source"``: the mass is redshifted by ``1 + z(d_L)`` (Planck15).
+        ``"source"``: the mass is redshifted by ``1 + z(d_L)`` (Planck15; for an array of distances through
+        :func:`memforecast.physics.params.redshift_from_distance`'s table).
 
     Returns
     -------
     GridSNR
+        Floats for one binary; arrays of the broadcast shape for several.
 
     Raises
     ------
     OutsideGridError
         For a binary outside the grid's axes (naming the axis): nothing is extrapolated.
     InputError
-        For a parameter outside its range, or an incomplete or double sky position.
+        For a parameter outside its range or missing, arrays that do not broadcast together (naming them and
+        their lengths, as :meth:`memforecast.grid.SNRGrid.snr`), an incomplete or double sky position, or
+        ``waveform=`` (the grid fixes the model).
     """
+    import numpy as np
+
     from ..physics.dispersion import log10_bayes_factor
-    from ..grid.interp import GridRangeWarning, SNRGrid
-    from ..physics.params import check_parameters, redshift_from_distance
+    from ..grid.interp import GridRangeWarning, SNRGrid, broadcast_shape
+    from ..physics.params import binary_keywords, check_parameters, redshift_from_distance
     from ..physics.response import equatorial_to_ecliptic
     from .grids import load_grid
 
-    if not isinstance(grid, SNRGrid):
-        grid = load_grid(grid)
     if mass_frame not in ("detector", "source"):
         raise InputError(f"mass_frame={mass_frame!r} must be 'detector' or 'source'")
-    values = dict(mass_msun=mass_msun, q=q, chi1z=chi1z, chi2z=chi2z, distance_mpc=distance_mpc,
-                  inclination=inclination, phase=phase, psi=psi, t_c=t_c)
-    check_parameters(values)
-    if (ra is None) == (ecliptic_longitude is None) or (ra is None) != (dec is None) \
-            or (ecliptic_longitude is None) != (ecliptic_latitude is None):
+    given = dict(q=q, chi1z=chi1z, chi2z=chi2z, distance_mpc=distance_mpc, inclination=inclination, phase=phase,
+                 psi=psi, ra=ra, dec=dec, ecliptic_longitude=ecliptic_longitude,
+                 ecliptic_latitude=ecliptic_latitude, t_c=t_c)
+    b = binary_keywords(mass_msun, given, mass_frame, many=True)
+    if not isinstance(grid, SNRGrid):
+        grid = load_grid(grid)
+    ra, dec, lon, lat = b["ra"], b["dec"], b["ecliptic_longitude"], b["ecliptic_latitude"]
+    if (ra is None) == (lon is None) or (ra is None) != (dec is None) or (lon is None) != (lat is None):
         raise InputError("give the sky position as ra and dec, or as ecliptic_longitude and ecliptic_latitude")
+    names = ("mass_msun", "q", "chi1z", "chi2z", "distance_mpc", "inclination", "phase", "psi",
+             *(("ra", "dec") if ra is not None else ("ecliptic_longitude", "ecliptic_latitude")), "t_c")
+    shape = broadcast_shape("snr_from_grid", names, [np.asarray(b[name], dtype=float) for name in names])
+    values = {name: b[name] for name in names[:8] + ("t_c",)}
+    check_parameters(values)
     if ra is not None:
         check_parameters({"ra": ra, "dec": dec})
-        lon, lat = equatorial_to_ecliptic(ra, dec)
+        lon, lat = equatorial_to_ecliptic(*np.broadcast_arrays(ra, dec))
     else:
-        check_parameters({"ecliptic_longitude": ecliptic_longitude, "ecliptic_latitude": ecliptic_latitude})
-        lon, lat = ecliptic_longitude, ecliptic_latitude
+        check_parameters({"ecliptic_longitude": lon, "ecliptic_latitude": lat})
+    distance_mpc = b["distance_mpc"]
     redshift = redshift_from_distance(distance_mpc)
-    mass = mass_msun * (1 + redshift) if mass_frame == "source" else mass_msun
+    mass = b["mass_msun"] * (1 + redshift) if mass_frame == "source" else b["mass_msun"]
+    intrinsic = [np.broadcast_to(np.asarray(v, dtype=float), shape) for v in (mass, b["q"], b["chi1z"], b["chi2z"])]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", GridRangeWarning)  # counted just below, and refused
-        prepared = grid.prepare(mass, q, chi1z, chi2z)
+        prepared = grid.prepare(intrinsic[0], intrinsic[1], intrinsic[2], intrinsic[3])
     if prepared.n_outside:
         axis = ", ".join(prepared.outside_by_axis())
-        binary = (f"detector-frame M={float(mass):.4g} Msun, q={float(q):g}, chi1={float(chi1z):g}, "
-                  f"chi2={float(chi2z):g}")
+        first = int(np.flatnonzero(prepared.status)[0])
+        m, q_, c1, c2 = (float(v.ravel()[first]) for v in intrinsic)
+        binary = f"detector-frame M={m:.4g} Msun, q={q_:g}, chi1={c1:g}, chi2={c2:g}"
+        if prepared.status.size > 1:
+            binary = f"{prepared.n_outside} of {prepared.status.size}; the first, {binary}"
         raise OutsideGridError(binary, axis, grid.describe())
-    tot, mem = grid.evaluate(prepared, [0], distance_mpc, inclination, phase, psi, float(lon), float(lat), t_c)
-    snr_tot, snr_mem = float(tot[0]), float(mem[0])
-    return GridSNR(snr_tot, snr_mem, float(log10_bayes_factor(snr_mem)), mass, redshift, grid.path, grid.checksum,
-                   grid.meta["waveform"]["model"])
+    event = np.arange(prepared.status.size).reshape(shape)
+    tot, mem = grid.evaluate(prepared, event, distance_mpc, b["inclination"], b["phase"], b["psi"],
+                             np.asarray(lon, dtype=float), np.asarray(lat, dtype=float), b["t_c"])
+    if shape == ():
+        snr_tot, snr_mem = float(tot), float(mem)
+        return GridSNR(snr_tot, snr_mem, float(log10_bayes_factor(snr_mem)), float(mass), redshift, grid.path,
+                       grid.checksum, grid.meta["waveform"]["model"])
+    return GridSNR(tot, mem, np.asarray(log10_bayes_factor(mem), dtype=float), np.broadcast_to(mass, shape).copy(),
+                   np.broadcast_to(redshift, shape).copy(), grid.path, grid.checksum, grid.meta["waveform"]["model"])

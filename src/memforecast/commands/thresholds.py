@@ -3,7 +3,12 @@ precision needs (its Table IV): what ``memforecast thresholds`` tabulates (docs/
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 @dataclass
@@ -24,21 +29,21 @@ class Thresholds:
     """
 
     bf_noise: str
-    table: object
-    precision: object
+    table: pd.DataFrame
+    precision: pd.DataFrame
 
-    def note(self):
+    def note(self) -> str:
         """One sentence on why the law's SNRs differ from the paper's Table IV."""
         from ..report import tables
 
         return tables.rounding_note(self.precision)
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         """The tables as records (what ``memforecast thresholds --json`` prints)."""
         return {"bf_noise": self.bf_noise, "thresholds": self.table.to_dict(orient="records"),
                 "amplitude_precision": self.precision.to_dict(orient="records"), "note": self.note()}
 
-    def text(self):
+    def text(self) -> str:
         """Both tables in Markdown with their titles and the note (what ``memforecast thresholds`` prints)."""
         from ..report import tables
 
@@ -48,7 +53,7 @@ class Thresholds:
             "SNR_mem needed for an amplitude precision (delta_gamma = 2.5 SNR_mem^-1.1; paper's Table IV beside)\n",
             tables.markdown_table(self.precision, tables.PRECISION_FORMATS), self.note()])
 
-    def write(self, out_dir):
+    def write(self, out_dir: str | os.PathLike[str]) -> list[str]:
         """Write ``thresholds_{bf_noise}`` and ``amplitude_precision`` as Markdown, LaTeX and CSV into ``out_dir``;
         return the paths (:func:`memforecast.report.tables.write_threshold_tables`)."""
         from ..report import tables
@@ -56,7 +61,7 @@ class Thresholds:
         return tables.write_threshold_tables(self.bf_noise, out_dir)
 
 
-def run_thresholds(bf_noise="paper"):
+def run_thresholds(bf_noise: str = "paper") -> Thresholds:
     """The SNR_mem thresholds of ``log10 B > 2`` for M = 1e5, 1e6, 1e7 Msun, and the SNR_mem of each amplitude
     precision, each beside the paper's table.
 

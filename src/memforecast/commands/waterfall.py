@@ -4,9 +4,18 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 from ..physics.waveforms import DEFAULT_MODEL
+
+if TYPE_CHECKING:
+    import pandas as pd
+    from matplotlib.figure import Figure
+
+    from ..population.maps import WaterfallMap
+    from .grids import GridSpec
 
 #: The quantities a map holds (:meth:`memforecast.population.maps.WaterfallMap.quantity`).
 QUANTITIES = ("snr_mem", "snr_tot", "p_detect")
@@ -22,14 +31,14 @@ class Waterfall:
         The plane's axes, SNRs and detection probability.
     """
 
-    map: object
+    map: WaterfallMap
 
     @property
-    def table(self):
+    def table(self) -> pd.DataFrame:
         """One row per point of the plane (the CSV that ``memforecast waterfall`` writes)."""
         return self.map.to_frame()
 
-    def plot(self, quantity="snr_mem", title=None):
+    def plot(self, quantity: str = "snr_mem", title: str | None = None) -> Figure:
         """Filled contours of ``quantity`` (``"snr_mem"``, ``"snr_tot"`` or ``"p_detect"``): a matplotlib Figure."""
         from ..errors import InputError
         from ..report.figures import waterfall_figure
@@ -38,22 +47,22 @@ class Waterfall:
             raise InputError(f"quantity={quantity!r}: use one of {', '.join(QUANTITIES)}")
         return waterfall_figure(self.map, quantity, title)
 
-    def with_bf_noise(self, bf_noise):
+    def with_bf_noise(self, bf_noise: str) -> Waterfall:
         """The same plane with ``p_detect`` under another dispersion model (the SNRs are reused)."""
         return Waterfall(self.map.with_bf_noise(bf_noise))
 
-    def write_table(self, path):
+    def write_table(self, path: str) -> str:
         """Write :attr:`table` as CSV (6 significant digits) to ``path``; return the path."""
         with open(path, "w") as handle:
             handle.write(self.table.to_csv(index=False, float_format="%.6g", lineterminator="\n"))
         return path
 
-    def file_stem(self, quantity):
+    def file_stem(self, quantity: str) -> str:
         """``waterfall_{quantity}_mass_{y}`` (with the spread model for ``p_detect``): the files' common name."""
         return (f"waterfall_{quantity}_mass_{self.map.y_axis}"
                 + (f"_{self.map.bf_noise}" if quantity == "p_detect" else ""))
 
-    def write(self, out_dir, quantity="snr_mem"):
+    def write(self, out_dir: str | os.PathLike[str], quantity: str = "snr_mem") -> list[str]:
         """Write the figure (PNG, PDF) and the map's CSV into ``out_dir``; return the paths."""
         from ..report.figures import plot_waterfall
 
@@ -76,8 +85,10 @@ def check_points(points):
     return n_x, n_y
 
 
-def run_waterfall(y_axis="q", grid="default", direct=False, points=None, bf_noise="gaussian", fixed=None,
-                  model=DEFAULT_MODEL, progress=None):
+def run_waterfall(y_axis: str = "q", grid: GridSpec = "default", direct: bool = False,
+                  points: tuple[int, int] | None = None, bf_noise: str = "gaussian",
+                  fixed: Mapping[str, float] | None = None, model: str = DEFAULT_MODEL,
+                  progress: Any = None) -> Waterfall:
     """SNR_tot, SNR_mem and P(log10 B > 2) over a (mass, q) or (mass, redshift) plane.
 
     >>> wf = mf.run_waterfall("q")      # on the default grid, the paper's reference binary off the axes

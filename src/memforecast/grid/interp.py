@@ -20,9 +20,12 @@ import logging
 import math
 import os
 import warnings
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..physics import strain
 from ..errors import InputError, MemforecastWarning
@@ -49,22 +52,23 @@ class PreparedEvents:
 
     Attributes
     ----------
-    gram_ae, gram_t : float32 ndarray, shape (n, D (D + 1))
+    gram_ae, gram_t : float32 ndarray, shape (n, D (D + 1)), or None
         Gram matrices at 1 Mpc, packed upper triangles (:func:`memforecast.grid.layout.pack_hermitian`
-        order; NaN outside the grid): about 4.8 KB per event for the default grid.
+        order; NaN outside the grid): about 4.8 KB per event for the default grid. None where only the
+        status is kept (:meth:`SNRGrid.snr` counting the events outside).
     status : ndarray of int8
         0 inside; 1 + index into :data:`AXES` of the first axis out of range.
     """
 
-    gram_ae: np.ndarray
-    gram_t: np.ndarray
+    gram_ae: np.ndarray | None
+    gram_t: np.ndarray | None
     status: np.ndarray
 
     @property
-    def n_outside(self):
+    def n_outside(self) -> int:
         return int(np.count_nonzero(self.status))
 
-    def outside_by_axis(self):
+    def outside_by_axis(self) -> dict[str, int]:
         """``{axis: count}`` of events outside the grid."""
         return {AXES[i]: int(np.count_nonzero(self.status == i + 1)) for i in range(4)
                 if np.any(self.status == i + 1)}
@@ -209,7 +213,8 @@ class SNRGrid:
     path : str, optional
     """
 
-    def __init__(self, columns, aux, meta, path=None):
+    def __init__(self, columns: Mapping[str, Any], aux: Mapping[str, Any], meta: dict[str, Any],
+                 path: str | None = None) -> None:
         self.meta = meta
         self.path = path
         self.checksum = meta["data_checksum"]
@@ -270,16 +275,16 @@ class SNRGrid:
             _group_tables(self.layouts["T"], sky_offset=4 * rank_ae, rank=rank_t, n_channels=1))
 
     @property
-    def galactic_convention(self):
+    def galactic_convention(self) -> str | None:
         """The grid's Galactic convention (:func:`galactic_convention`), None without the foreground."""
         return galactic_convention(self.meta)
 
     # -- ranges ------------------------------------------------------------
     @property
-    def mass_range_msun(self):
+    def mass_range_msun(self) -> tuple[float, float]:
         return float(10 ** self.log10_mass[0]), float(10 ** self.log10_mass[-1])
 
-    def describe(self):
+    def describe(self) -> str:
         """One line: model, modes, noise and ranges."""
         w, n = self.meta["waveform"], self.meta["noise"]
         lo, hi = self.mass_range_msun
@@ -292,7 +297,8 @@ class SNRGrid:
                 f"{galactic} M=[{lo:.3g}, {hi:.3g}] Msun q=[{self.q[0]:g}, {self.q[-1]:g}] "
                 f"chi=[{self.chi1z[0]:g}, {self.chi1z[-1]:g}] checksum {self.checksum[:12]}")
 
-    def segment_bounds_s(self, mass_msun, q, chi1z, chi2z):
+    def segment_bounds_s(self, mass_msun: ArrayLike, q: ArrayLike, chi1z: ArrayLike,
+                         chi2z: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Start and end of each event's analysed segment about its merger (the (2,2) peak) [s].
 
         The grid stores them per (q, chi1z, chi2z) node in units of M (the first and last
@@ -343,7 +349,7 @@ class SNRGrid:
             return (np.ascontiguousarray(np.log10(mass.ravel())), mass_ratio_coordinate(q.ravel()),
                     spin_coordinate(chi1z.ravel()), spin_coordinate(chi2z.ravel()))
 
-    def locate(self, mass_msun, q, chi1z, chi2z):
+    def locate(self, mass_msun: ArrayLike, q: ArrayLike, chi1z: ArrayLike, chi2z: ArrayLike) -> np.ndarray:
         """Where events lie, without interpolating: int8 status as in :class:`PreparedEvents` (0 inside)."""
         return self._status(self._coordinates(mass_msun, q, chi1z, chi2z))
 
@@ -353,7 +359,8 @@ class SNRGrid:
         threads.run_split(kernels.grid_status, status.size, self.intrinsic_tables, *coordinates, status)
         return status
 
-    def prepare(self, mass_msun, q, chi1z, chi2z, warn=True):
+    def prepare(self, mass_msun: ArrayLike, q: ArrayLike, chi1z: ArrayLike, chi2z: ArrayLike,
+                warn: bool = True) -> PreparedEvents:
         """Interpolate the intrinsic part of each event once (on all lookup threads).
 
         Parameters
@@ -387,8 +394,9 @@ class SNRGrid:
                       GridRangeWarning, stacklevel=3)
 
     # -- stage 2 -----------------------------------------------------------
-    def evaluate(self, prepared, event, distance_mpc, inclination, phase, psi, ecliptic_longitude,
-                 ecliptic_latitude, t_c=0.0):
+    def evaluate(self, prepared: PreparedEvents, event: ArrayLike, distance_mpc: ArrayLike, inclination: ArrayLike,
+                 phase: ArrayLike, psi: ArrayLike, ecliptic_longitude: ArrayLike, ecliptic_latitude: ArrayLike,
+                 t_c: ArrayLike = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """SNR_tot and SNR_mem of extrinsic draws of prepared events.
 
         Parameters
@@ -412,7 +420,7 @@ class SNRGrid:
         event = np.asarray(event, dtype=np.int64)
         values = [np.asarray(a, dtype=float) for a in
                   (distance_mpc, inclination, phase, psi, ecliptic_longitude, ecliptic_latitude, t_c)]
-        shape = _broadcast_shape("SNRGrid.evaluate", ("event",) + _DRAW_INPUTS, [event] + values)
+        shape = broadcast_shape("SNRGrid.evaluate", ("event",) + _DRAW_INPUTS, [event] + values)
         event = _kernel_array(event, shape)
         d, iota, phi, psi_, lon, lat, tc = (_kernel_array(a, shape) for a in values)
         if event.size and (event.min() < 0 or event.max() >= prepared.status.size):
@@ -435,7 +443,9 @@ class SNRGrid:
         return out_tot.reshape(shape), out_mem.reshape(shape)
 
     # -- one shot ----------------------------------------------------------
-    def snr(self, mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi, ra, dec, t_c=0.0):
+    def snr(self, mass_msun: ArrayLike, q: ArrayLike, chi1z: ArrayLike, chi2z: ArrayLike, distance_mpc: ArrayLike,
+            inclination: ArrayLike, phase: ArrayLike, psi: ArrayLike, ra: ArrayLike, dec: ArrayLike,
+            t_c: ArrayLike = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """SNR_tot and SNR_mem of binaries (arrays broadcast together; ICRS ra, dec [rad]).
 
         Both stages in one kernel pass (``kernels.snr_events``), on all lookup threads: the same
@@ -453,7 +463,7 @@ class SNRGrid:
 
         arrays = [np.asarray(a, dtype=float) for a in
                   (mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi, ra, dec, t_c)]
-        shape = _broadcast_shape("SNRGrid.snr", _SNR_INPUTS, arrays)
+        shape = broadcast_shape("SNRGrid.snr", _SNR_INPUTS, arrays)
         if not all(np.isfinite(a).all() for a in arrays[:4]):
             # a NaN mass, q or spin is no binary, not one outside the grid: named, not a NaN SNR
             check_parameters(dict(zip(_SNR_INPUTS[:4], arrays[:4])))
@@ -481,12 +491,12 @@ class SNRGrid:
 _SNR_INPUTS = ("mass_msun", "q", "chi1z", "chi2z", "distance_mpc", "inclination", "phase", "psi", "ra", "dec", "t_c")
 
 
-def _broadcast_shape(method, names, arrays):
+def broadcast_shape(method: str, names: Sequence[str], arrays: Sequence[np.ndarray]) -> tuple[int, ...]:
     """The shape ``arrays`` broadcast to; :class:`InputError` naming the arguments and their lengths if they do not."""
     try:
         return np.broadcast_shapes(*(a.shape for a in arrays))
     except ValueError:
-        shapes = {}
+        shapes: dict[tuple[int, ...], list[str]] = {}
         for name, a in zip(names, arrays):
             if a.ndim:
                 shapes.setdefault(a.shape, []).append(name)
@@ -519,7 +529,7 @@ def _load_cached(path, mtime):
     return SNRGrid(columns, aux, meta, path)
 
 
-def load_grid(path=None):
+def load_grid(path: str | os.PathLike[str] | None = None) -> SNRGrid:
     """Load (and verify) a grid; ``None`` or ``"default"`` is the shipped default grid."""
     if path in (None, "default"):
         path = default_grid_path()

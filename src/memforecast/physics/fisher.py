@@ -50,7 +50,9 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -58,10 +60,13 @@ from . import response, strain
 from ..constants import MSUN_S
 from ..errors import InputError
 from .params import FISHER_PARAMETERS as PARAMETERS
-from .waveforms import DEFAULT_DT
+from .waveforms import DEFAULT_DT, check_waveform_keywords
 from .waveforms.segment import PAPER_N_CYCLES
 from .snr import (binary_signal, channel_signals, channel_spectra, fourier_transform, inner_product,
                   polarization_spectra, prepare_signal, spectrum_scale)
+
+if TYPE_CHECKING:
+    from .noise import InstrumentNoise
 
 #: Parameters whose derivatives need regenerated waveforms.
 INTRINSIC = ("q", "chi1z", "chi2z")
@@ -109,34 +114,34 @@ class FisherResult:
         Whether the memory is part of the signal model.
     """
 
-    parameters: tuple
-    values: dict
-    fixed: tuple
+    parameters: tuple[str, ...]
+    values: dict[str, float]
+    fixed: tuple[str, ...]
     fisher: np.ndarray
     covariance: np.ndarray
     correlation: np.ndarray
-    sigma: dict
+    sigma: dict[str, float]
     delta_gamma: float
     delta_gamma_fixed: float
     snr_tot: float
     snr_mem: float
     condition_number: float
-    step_check: dict = field(default_factory=dict)
-    timings: dict = field(default_factory=dict)
+    step_check: dict[str, Any] = field(default_factory=dict)
+    timings: dict[str, float] = field(default_factory=dict)
     memory: bool = True
 
-    def gamma_correlations(self):
+    def gamma_correlations(self) -> dict[str, float]:
         """Correlation of ``gamma`` with each other free parameter, ``{name: rho}``."""
         if "gamma" not in self.parameters:
             return {}
         g = self.parameters.index("gamma")
         return {p: float(self.correlation[g, i]) for i, p in enumerate(self.parameters) if p != "gamma"}
 
-    def correlation_of(self, a, b):
+    def correlation_of(self, a: str, b: str) -> float:
         """Correlation coefficient of two free parameters."""
         return float(self.correlation[self.parameters.index(a), self.parameters.index(b)])
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         """Plain-JSON dictionary (the ``memforecast fisher --json`` record)."""
         return {"snr_tot": self.snr_tot, "snr_mem": self.snr_mem, "delta_gamma": self.delta_gamma,
                 "delta_gamma_fixed": self.delta_gamma_fixed, "parameters": list(self.parameters),
@@ -541,10 +546,14 @@ def _gram(derivatives, channels):
     return 0.5 * (fisher + fisher.T)
 
 
-def fisher_matrix(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi, ra=None, dec=None,
-                  ecliptic_longitude=None, ecliptic_latitude=None, t_c=0.0, *, fix=(), memory=True, steps=None,
-                  check_steps=True, max_condition=MAX_CONDITION, galactic=False, observation_years=4.0,
-                  orbits=None, constellation=None, galactic_convention=None, noise_budget=None, **waveform):
+def fisher_matrix(mass_msun: float, q: float, chi1z: float, chi2z: float, distance_mpc: float, inclination: float,
+                  phase: float, psi: float, ra: float | None = None, dec: float | None = None,
+                  ecliptic_longitude: float | None = None, ecliptic_latitude: float | None = None, t_c: float = 0.0,
+                  *, fix: Sequence[str] = (), memory: bool = True, steps: dict[str, float] | None = None,
+                  check_steps: bool = True, max_condition: float = MAX_CONDITION, galactic: bool = False,
+                  observation_years: float = 4.0, orbits: object = None,
+                  constellation: response.Constellation | None = None, galactic_convention: str | None = None,
+                  noise_budget: str | dict | InstrumentNoise | None = None, **waveform: Any) -> FisherResult:
     """Fisher matrix, covariance and ``delta_gamma`` of one binary (module docstring).
 
     Parameters
@@ -566,9 +575,9 @@ def fisher_matrix(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, 
         Noise and response, as in :func:`memforecast.physics.snr.compute_snr`.
     **waveform
         ``model``, ``modes``, ``memory_terms``, ``mass_frame``, ``n_cycles``, ``dt``
-        (:func:`memforecast.physics.snr.binary_signal`).  A longer inspiral (``f_start_hz``) is
-        refused: its segment depends on the mass, which the analytic mass derivative assumes
-        it does not.
+        (:func:`memforecast.physics.snr.binary_signal`; the model is ``model``, the command line's
+        ``--waveform``).  A longer inspiral (``f_start_hz``) is refused: its segment depends on the
+        mass, which the analytic mass derivative assumes it does not.
 
     Returns
     -------
@@ -580,10 +589,11 @@ def fisher_matrix(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, 
         For bad parameters, a pole of the inclination or sky with that angle free, or a
         singular / ill-conditioned matrix (naming the degenerate direction).
     """
+    check_waveform_keywords(waveform, "fisher_matrix")
     if waveform.get("f_start_hz") is not None:
         raise InputError("the Fisher matrix uses the paper's n-cycle segment; drop `f_start_hz`", parameter="f_start_hz")
     free = free_parameters(fix, memory)
-    timings = {}
+    timings: dict[str, float] = {}
     binary, signal, channels = _binary_channels(
         dict(mass_msun=mass_msun, q=q, chi1z=chi1z, chi2z=chi2z, distance_mpc=distance_mpc, inclination=inclination,
              phase=phase, psi=psi, ra=ra, dec=dec, ecliptic_longitude=ecliptic_longitude,

@@ -14,8 +14,10 @@ from __future__ import annotations
 import functools
 import math
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from types import MappingProxyType
+from typing import Any
 
 import numpy as np
 
@@ -64,20 +66,82 @@ class Binary:
     ecliptic_latitude: float = 0.0
     t_c: float = 0.0
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         validate_binary(self)
 
     @classmethod
-    def from_equatorial(cls, ra, dec, **kwargs):
+    def from_equatorial(cls, ra: float, dec: float, **kwargs: float) -> Binary:
         """Build from ICRS ``ra, dec`` [rad] (converted with astropy)."""
         from .response import equatorial_to_ecliptic
 
         lam, beta = equatorial_to_ecliptic(ra, dec)
         return cls(ecliptic_longitude=float(lam), ecliptic_latitude=float(beta), **kwargs)
 
-    def with_(self, **changes):
+    def with_(self, **changes: float) -> Binary:
         """A copy with some parameters changed (validated again)."""
         return replace(self, **changes)
+
+
+#: A :class:`Binary`'s fields, in order: the keywords of one binary in ``compute_snr`` and ``snr_from_grid``
+#: (with ``ra, dec`` in place of the ecliptic pair, if so given).
+BINARY_FIELDS = ("mass_msun", "q", "chi1z", "chi2z", "distance_mpc", "inclination", "phase", "psi",
+                 "ecliptic_longitude", "ecliptic_latitude", "t_c")
+#: The keywords that follow the first (``mass_msun`` or a :class:`Binary`) in ``compute_snr`` and ``snr_from_grid``.
+BINARY_KEYWORDS = ("q", "chi1z", "chi2z", "distance_mpc", "inclination", "phase", "psi", "ra", "dec",
+                   "ecliptic_longitude", "ecliptic_latitude", "t_c")
+
+
+def binary_keywords(first: object, given: Mapping[str, Any], mass_frame: str = "detector",
+                    many: bool = False) -> dict[str, Any]:
+    """One binary's keywords, from a :class:`Binary` or from its parameters as given.
+
+    Parameters
+    ----------
+    first : Binary, float or array_like
+        A :class:`Binary` (detector frame), or the total mass; with ``many``, also a sequence of Binaries.
+    given : mapping
+        The other keywords as passed (:data:`BINARY_KEYWORDS`; None: not given).
+    mass_frame : {"detector", "source"}
+        As passed; a Binary's mass is detector-frame.
+    many : bool
+        Accept a sequence of Binaries (their fields as arrays).
+
+    Returns
+    -------
+    dict
+        ``mass_msun`` and every keyword of :data:`BINARY_KEYWORDS`, ``t_c`` 0.0 when not given; from a
+        Binary its fields with ``ra = dec = None``, the same numbers as its parameters would give.
+
+    Raises
+    ------
+    InputError
+        For a Binary with another parameter or ``mass_frame="source"``, or for a parameter missing.
+    """
+    binaries = None
+    if isinstance(first, Binary):
+        binaries = [first]
+    elif many and isinstance(first, (list, tuple)) and first and all(isinstance(b, Binary) for b in first):
+        binaries = list(first)
+    if binaries is None:
+        missing = [name for name in BINARY_KEYWORDS[:7] if given.get(name) is None]
+        if first is None or missing:
+            names = ", ".join(f"`{name}`" for name in ["mass_msun"] * (first is None) + missing)
+            raise InputError(f"the binary needs {names}: give every parameter, or a Binary as the first argument",
+                             parameter=tuple(["mass_msun"] * (first is None) + missing))
+        return {"mass_msun": first, **{name: given.get(name) for name in BINARY_KEYWORDS},
+                "t_c": 0.0 if given.get("t_c") is None else given["t_c"]}
+    extra = [name for name in BINARY_KEYWORDS if given.get(name) is not None]
+    if extra:
+        raise InputError(f"a Binary holds every parameter of the binary: drop {', '.join(f'`{n}`' for n in extra)} "
+                         "(or give the parameters without a Binary; Binary.with_() changes some)", parameter=tuple(extra))
+    if mass_frame != "detector":
+        raise InputError(f"a Binary's mass is detector-frame: drop `mass_frame={mass_frame!r}` (or give the "
+                         "parameters without a Binary)", parameter="mass_frame")
+    if len(binaries) == 1 and isinstance(first, Binary):
+        values: dict[str, Any] = {name: getattr(first, name) for name in BINARY_FIELDS}
+    else:
+        values = {name: np.array([getattr(b, name) for b in binaries]) for name in BINARY_FIELDS}
+    return {**values, "ra": None, "dec": None}
 
 
 #: The allowed range of each parameter of a binary, ``name: (low, high, low_inclusive, high_inclusive,

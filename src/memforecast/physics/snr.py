@@ -23,7 +23,9 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, replace
+from typing import Any
 
 import numba
 import numpy as np
@@ -32,8 +34,8 @@ from . import noise, response, strain
 from ..constants import F_MAX_HZ, F_MIN_HZ, MPC_M, MSUN_M, MSUN_S
 from .dispersion import log10_bayes_factor
 from .memory import memory_rate, memory_terms_used
-from .params import Binary, check_parameters, redshift_from_distance
-from .waveforms import DEFAULT_DT, DEFAULT_MODEL, generate_modes, model_modes, model_version
+from .params import Binary, binary_keywords, check_parameters, redshift_from_distance
+from .waveforms import DEFAULT_DT, DEFAULT_MODEL, check_waveform_keywords, generate_modes, model_modes, model_version
 from .waveforms.segment import PAPER_N_CYCLES, planck_taper
 from ..errors import InputError
 
@@ -72,7 +74,7 @@ class GeometricSignal:
     mode_set: str
     memory_terms: str
     terms_used: tuple
-    taper_m: float = None
+    taper_m: float | None = None
 
     @property
     def dt(self):
@@ -388,13 +390,13 @@ class SNRResult:
     model_version: str
     modes: str
     memory_terms: str
-    terms_used: tuple
+    terms_used: tuple[str, ...]
     tdi: str
     galactic: bool
-    galactic_convention: str = None
-    noise: dict = None
+    galactic_convention: str | None = None
+    noise: dict[str, Any] | None = None
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         """Plain-JSON dictionary."""
         out = asdict(self)
         out["terms_used"] = list(self.terms_used)
@@ -554,18 +556,28 @@ def binary_signal(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, 
     return binary, signal, redshift
 
 
-def compute_snr(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi, ra=None, dec=None,
-                ecliptic_longitude=None, ecliptic_latitude=None, t_c=0.0, *, tdi="2.0", galactic=False,
-                observation_years=4.0, galactic_convention=None, noise_budget=None, f_min_hz=F_MIN_HZ, f_max_hz=F_MAX_HZ,
-                orbits=None, constellation=None, gaps_s=None, gap_taper_s=None, **waveform):
+def compute_snr(mass_msun: float | Binary, q: float | None = None, chi1z: float | None = None,
+                chi2z: float | None = None, distance_mpc: float | None = None, inclination: float | None = None,
+                phase: float | None = None, psi: float | None = None, ra: float | None = None, dec: float | None = None,
+                ecliptic_longitude: float | None = None, ecliptic_latitude: float | None = None,
+                t_c: float | None = None, *, tdi: str = "2.0", galactic: bool = False, observation_years: float = 4.0,
+                galactic_convention: str | None = None, noise_budget: str | dict | noise.InstrumentNoise | None = None,
+                f_min_hz: float = F_MIN_HZ, f_max_hz: float = F_MAX_HZ, orbits: object = None,
+                constellation: response.Constellation | None = None, gaps_s: Sequence[tuple[float, float]] | None = None,
+                gap_taper_s: float | None = None, **waveform: Any) -> SNRResult:
     """SNR_tot, SNR_mem and the mean log10 Bayes factor of one binary.
+
+    ``compute_snr(binary)`` with a :class:`~memforecast.physics.params.Binary` gives the same numbers as its
+    parameters spelt out (``compute_snr(1e6, 1.5, ..., ecliptic_longitude=..., ecliptic_latitude=...)``).
 
     Parameters
     ----------
-    mass_msun : float
-        Total mass [Msun], detector frame unless ``mass_frame="source"``.
+    mass_msun : float or Binary
+        Total mass [Msun], detector frame unless ``mass_frame="source"``; or a
+        :class:`~memforecast.physics.params.Binary` (detector frame), and then no other parameter of the binary.
     q, chi1z, chi2z : float
-        Mass ratio ``>= 1`` and aligned spins.
+        Mass ratio ``>= 1`` and aligned spins (needed without a Binary, as ``distance_mpc``, ``inclination``,
+        ``phase``, ``psi`` and a sky position).
     distance_mpc : float
         Luminosity distance [Mpc].
     inclination, phase, psi : float
@@ -574,8 +586,8 @@ def compute_snr(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, ps
         ICRS sky position [rad] (converted with astropy).
     ecliptic_longitude, ecliptic_latitude : float, optional
         Sky position [rad]; give either these or ``ra, dec``.
-    t_c : float
-        Merger time [s]: the constellation is frozen there (lisaorbits).
+    t_c : float, optional
+        Merger time [s]: the constellation is frozen there (lisaorbits); default 0.
     tdi : {"2.0", "1.5"}
     galactic : bool
         Add the Galactic confusion noise for ``observation_years``.
@@ -599,16 +611,26 @@ def compute_snr(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, ps
         Taper of each gap's edges [s] (:func:`mask_gaps`).
     **waveform
         ``model``, ``modes``, ``memory_terms``, ``mass_frame``, ``n_cycles``, ``f_start_hz``, ``dt``:
-        the waveform and its conditioning, with their defaults, as in :func:`binary_signal`.
+        the waveform and its conditioning, with their defaults, as in :func:`binary_signal`
+        (:data:`memforecast.physics.waveforms.WAVEFORM_KEYWORDS`). The model is ``model``, the command
+        line's ``--waveform``.
 
     Returns
     -------
     SNRResult
+
+    Raises
+    ------
+    memforecast.errors.InputError
+        For a parameter out of its range or missing, a Binary with other parameters of the binary, or a
+        keyword that is not a waveform keyword (``waveform=``: the model is ``model``).
     """
+    check_waveform_keywords(waveform, "compute_snr")
+    given = dict(q=q, chi1z=chi1z, chi2z=chi2z, distance_mpc=distance_mpc, inclination=inclination, phase=phase,
+                 psi=psi, ra=ra, dec=dec, ecliptic_longitude=ecliptic_longitude,
+                 ecliptic_latitude=ecliptic_latitude, t_c=t_c)
     binary, signal, redshift = binary_signal(
-        mass_msun=mass_msun, q=q, chi1z=chi1z, chi2z=chi2z, distance_mpc=distance_mpc, inclination=inclination,
-        phase=phase, psi=psi, ra=ra, dec=dec, ecliptic_longitude=ecliptic_longitude,
-        ecliptic_latitude=ecliptic_latitude, t_c=t_c, **waveform)
+        **binary_keywords(mass_msun, given, waveform.get("mass_frame", "detector")), **waveform)
     if gaps_s is not None:
         signal = mask_gaps(signal, binary.mass_msun, gaps_s, gap_taper_s)
     convention = noise.check_galactic_convention(

@@ -9,7 +9,10 @@ model is asked for.
 
 from __future__ import annotations
 
+import functools
 import math
+from collections.abc import Callable, Iterable
+from typing import ParamSpec, TypeVar
 
 import numpy as np
 
@@ -26,13 +29,67 @@ MODE_SELECTIONS = ("all", "22")
 #: Default sampling step [M]; fine enough for 4th-order spline derivatives of the (4,4) ringdown.
 DEFAULT_DT = 0.5
 
+#: The keywords of a binary's waveform and its conditioning, as :func:`memforecast.physics.snr.binary_signal`
+#: takes them (the ``**waveform`` of ``compute_snr`` and ``fisher_matrix``).
+WAVEFORM_KEYWORDS = ("model", "modes", "memory_terms", "mass_frame", "n_cycles", "f_start_hz", "dt")
+
+_P = ParamSpec("_P")
+_R = TypeVar("_R")
+
 #: First orbital frequency tried for the 10-cycle segment [1/M] (about 2.5 orbits more than needed).
 _OMEGA_SEGMENT_START = 0.022
 
 
-def available_models():
+def available_models() -> tuple[str, ...]:
     """Names of the waveform models memforecast knows."""
     return tuple(BACKENDS)
+
+
+def _waveform_is_model(function: str, fix: str | None = None) -> str:
+    """The message for ``waveform=`` given to ``function``: the command line's ``--waveform`` is the API's ``model``."""
+    return (f"{function}() takes no `waveform`: the waveform model is `model` in Python (the command line's "
+            f"--waveform); {fix or 'give e.g. model=' + repr(phenom.NAME)}")
+
+
+def check_waveform_keywords(keywords: Iterable[str], function: str,
+                            accepted: tuple[str, ...] = WAVEFORM_KEYWORDS) -> None:
+    """Refuse a keyword of a ``**waveform`` that ``function`` does not take.
+
+    Parameters
+    ----------
+    keywords : iterable of str
+        The keywords given.
+    function : str
+        The function's name, for the message.
+    accepted : tuple of str
+        The keywords it takes (default :data:`WAVEFORM_KEYWORDS`).
+
+    Raises
+    ------
+    InputError
+        For ``waveform`` (the model is ``model``), or for any other keyword not in ``accepted``, naming it
+        and the accepted ones.
+    """
+    keywords = list(keywords)
+    if "waveform" in keywords:
+        raise InputError(_waveform_is_model(function), parameter="waveform")
+    unknown = [k for k in keywords if k not in accepted]
+    if unknown:
+        raise InputError(f"{function}() takes no keyword {', '.join(f'`{k}`' for k in unknown)}; its waveform "
+                         f"keywords are {', '.join(accepted)}", parameter=tuple(unknown))
+
+
+def refuse_waveform_keyword(fix: str | None = None) -> Callable[[Callable[_P, _R]], Callable[_P, _R]]:
+    """A decorator: the function refuses ``waveform=`` with an :class:`InputError` naming ``model``
+    (instead of Python's ``TypeError``), ``fix`` saying what to do instead (default: give ``model=``)."""
+    def decorate(function: Callable[_P, _R]) -> Callable[_P, _R]:
+        @functools.wraps(function)
+        def checked(*args: _P.args, **kwargs: _P.kwargs) -> _R:
+            if "waveform" in kwargs:
+                raise InputError(_waveform_is_model(function.__name__, fix), parameter="waveform")
+            return function(*args, **kwargs)
+        return checked
+    return decorate
 
 
 def backend(model):

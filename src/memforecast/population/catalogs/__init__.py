@@ -5,14 +5,24 @@
 presets under ``catalogs/`` (``$MEMFORECAST_CATALOGS`` overrides the location).
 """
 
+from __future__ import annotations
+
 import os
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 from ...runtime.resources import default_catalog_root
 from .readers import (CatalogueError, Catalogue, ModelList, PopulationModel, catalog_layout, describe_skipped,
                       parse_column_map, read_catalogue, read_model)
 from .synthetic import PRESETS
 
-def load_models(root=None, names=None, columns=None, strict=False, executor=None):
+if TYPE_CHECKING:
+    from ...runtime.executors import Executor
+
+
+def load_models(root: str | os.PathLike[str] | None = None, names: Sequence[str] | None = None,
+                columns: str | Mapping[str, Any] | None = None, strict: bool = False,
+                executor: Executor | None = None) -> ModelList:
     """Read population models.
 
     Parameters

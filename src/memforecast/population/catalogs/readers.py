@@ -69,7 +69,9 @@ import gzip
 import json
 import lzma
 import os
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -187,34 +189,34 @@ class PopulationModel:
 
     name: str
     directory: str
-    years: list
+    years: list[Catalogue]
     synthetic: bool = False
-    meta: dict = field(default_factory=dict)
-    skipped: dict = field(default_factory=dict)
+    meta: dict[str, Any] = field(default_factory=dict)
+    skipped: dict[str, str] = field(default_factory=dict)
 
     @property
-    def n_files(self):
+    def n_files(self) -> int:
         return len(self.years)
 
     @property
-    def label(self):
+    def label(self) -> str:
         """Name as shown in tables and figures (synthetic presets say so)."""
         return f"{self.name} (synthetic)" if self.synthetic else self.name
 
-    def dropped(self):
+    def dropped(self) -> dict[str, int]:
         """``{reason: count}`` of validation drops summed over the files."""
-        total = {}
+        total: dict[str, int] = {}
         for cat in self.years:
             for reason, count in cat.dropped.items():
                 total[reason] = total.get(reason, 0) + count
         return total
 
     @property
-    def n_read(self):
+    def n_read(self) -> int:
         return sum(cat.n_read for cat in self.years)
 
     @property
-    def n_swapped(self):
+    def n_swapped(self) -> int:
         return sum(cat.swapped for cat in self.years)
 
 
@@ -1109,7 +1111,7 @@ def read_model(directory, columns=None, strict=False, name=None, executor=None):
                            skipped=_directory_entries(directory)[3])
 
 
-class ModelList(list):
+class ModelList(list["PopulationModel"]):
     """The models read from a catalogue root (:func:`memforecast.population.catalogs.load_models`), a list.
 
     Attributes
@@ -1120,7 +1122,8 @@ class ModelList(list):
         hidden entries, directories without files); empty when the root is itself a model.
     """
 
-    def __init__(self, models=(), root="", skipped=None):
+    def __init__(self, models: Iterable[PopulationModel] = (), root: str | os.PathLike[str] = "",
+                 skipped: Mapping[str, str] | None = None) -> None:
         super().__init__(models)
         self.root = root
         self.skipped = dict(skipped or {})
