@@ -21,14 +21,22 @@ import os
 import re
 import shutil
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple, TypeAlias, cast
 
 from ..errors import GridFileError, GridNotBuiltError, InputError  # noqa: F401 (re-exported)
 from ..runtime.resources import CACHE_ENV, cache_dir  # noqa: F401  (re-exported: the registry's cache)
 from .schema import BUILD_REVISION, GridFileError, build_revision
 from .accuracy import stored_accuracy
 from .build import DEFAULT_Q, GridConfig
+
+if TYPE_CHECKING:
+    from .interp import SNRGrid
+
+    #: What a ``grid`` parameter takes: ``"default"`` (or None), a registered name, a file's path, a loaded grid
+    #: or a :class:`GridChoice`.
+    GridSpec: TypeAlias = "str | os.PathLike[str] | SNRGrid | GridChoice | None"
 
 #: A registered name: lower-case letters, digits, '-', '_' and '.'.
 NAME_PATTERN = re.compile(r"^[a-z0-9][a-z0-9._-]{0,63}$")
@@ -402,11 +410,12 @@ class GridChoice(NamedTuple):
     """
 
     label: str
-    grid: object
-    provenance: dict
+    grid: SNRGrid
+    provenance: dict[str, Any]
 
 
-def resolve_grid(spec="default", build_missing=False, progress=None, executor=None):
+def resolve_grid(spec: GridSpec = "default", build_missing: bool = False, progress: Callable[..., Any] | None = None,
+                 executor: Any = None) -> GridChoice:
     """The grid a name or a path stands for, with its label and provenance: the one resolver of a grid.
 
     ``mf.load_grid``, ``mf.resolve_grid``, every command's ``grid=`` and the command line's ``--grid``
@@ -445,11 +454,12 @@ def resolve_grid(spec="default", build_missing=False, progress=None, executor=No
         grid, record = spec, path_provenance(spec)
     else:
         grid, record = _resolve(None if spec is None else os.fspath(spec), build_missing, progress, executor)
-    label = record["name"] or os.path.splitext(os.path.basename(grid.path))[0]
+    label = record["name"] or os.path.splitext(os.path.basename(cast(str, grid.path)))[0]  # a file's grid
     return GridChoice(label, grid, record)
 
 
-def load_grid(spec="default", build_missing=False, progress=None):
+def load_grid(spec: GridSpec = "default", build_missing: bool = False,
+              progress: Callable[..., Any] | None = None) -> SNRGrid:
     """Load an SNR grid: ``"default"``, a registered name, or a path (:func:`resolve_grid`'s grid).
 
     >>> import memforecast as mf

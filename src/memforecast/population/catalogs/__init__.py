@@ -6,7 +6,11 @@ presets under ``catalogs/`` (``$MEMFORECAST_CATALOGS`` overrides the location).
 ``register_format(name, endings, reader)`` reads a format of one's own (docs/design.md §2.18).
 """
 
+from __future__ import annotations
+
 import os
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 from ...errors import CatalogueError
 from ...runtime.resources import default_catalog_root
@@ -15,7 +19,13 @@ from .model import Catalogue, ModelList, PopulationModel, catalog_layout, descri
 from .registry import CatalogueFormat, catalogue_formats, register_format, unregister_format
 from .synthetic import PRESETS
 
-def load_models(root=None, names=None, columns=None, strict=False, executor=None):
+if TYPE_CHECKING:
+    from ...runtime.executors import Executor
+
+
+def load_models(root: str | os.PathLike[str] | None = None, names: Sequence[str] | None = None,
+                columns: str | Mapping[str, Any] | None = None, strict: bool = False,
+                executor: Executor | None = None) -> ModelList:
     """Read population models.
 
     Parameters
