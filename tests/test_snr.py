@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from conftest import needs
 
-from memforecast.physics import snr as snr_module
+from memforecast.physics import fourier
 from memforecast.constants import LN10
 from memforecast.physics.snr import compute_snr, frequency_grid, log10_bayes_factor
 
@@ -76,8 +76,8 @@ def test_result_converged_in_sampling_and_padding(reference, monkeypatch):
     fine = compute_snr(**reference, dt=0.25)
     assert fine.snr_tot == pytest.approx(base.snr_tot, rel=5e-3)
     assert fine.snr_mem == pytest.approx(base.snr_mem, rel=5e-3)
-    monkeypatch.setattr(snr_module, "PAD_FACTOR", 16)
-    monkeypatch.setattr(snr_module, "LOW_FREQUENCY_PER_DECADE", 200)
+    monkeypatch.setattr(fourier, "PAD_FACTOR", 16)  # read by fourier.frequency_grid
+    monkeypatch.setattr(fourier, "LOW_FREQUENCY_PER_DECADE", 200)
     padded = compute_snr(**reference)  # same cached waveform, denser frequency grid
     assert padded.snr_tot == pytest.approx(base.snr_tot, rel=2e-3)
     assert padded.snr_mem == pytest.approx(base.snr_mem, rel=2e-3)

@@ -7,12 +7,16 @@ Its modules, in the order the data flows:
 * :mod:`~memforecast.physics.memory`: the (2,0) displacement memory from the balance law;
 * :mod:`~memforecast.physics.strain`: spin-weighted harmonics and the polarisations;
 * :mod:`~memforecast.physics.response`: the static constellation's TDI response;
-* :mod:`~memforecast.physics.noise`: the noise budgets and the Galactic foreground;
+* :mod:`~memforecast.physics.noise`: the SciRD PSDs; :mod:`~memforecast.physics.instrument`, the other
+  noise budgets and tabulated PSDs; :mod:`~memforecast.physics.galactic`, the Galactic foreground;
 * :mod:`~memforecast.physics.dispersion`: the Bayes-factor models of ``log10 B``;
-* :mod:`~memforecast.physics.snr`: the inner product and :func:`~memforecast.physics.snr.compute_snr`;
+* :mod:`~memforecast.physics.fourier`, :mod:`~memforecast.physics.signals`,
+  :mod:`~memforecast.physics.snr`: the Fourier transforms and the inner product, one binary's signal
+  and its TDI spectra, and :func:`~memforecast.physics.snr.compute_snr`;
 * :mod:`~memforecast.physics.gaps`: data-gap models;
 * :mod:`~memforecast.physics.validation`, :mod:`~memforecast.physics.bfnoise`,
-  :mod:`~memforecast.physics.fisher`: the independent reference chains, the Bayes-factor noise
+  :mod:`~memforecast.physics.fisher` (with :mod:`~memforecast.physics.derivatives` and
+  :mod:`~memforecast.physics.covariance`): the independent reference chains, the Bayes-factor noise
   study and the Fisher matrix of one binary.
 
 May import: :mod:`memforecast.errors`, :mod:`memforecast.constants`, ``runtime/`` and its own

@@ -5,7 +5,7 @@ library versions; on another CPU they agree to the tolerances below (docs/reprod
 numpy's transcendental functions take other SIMD paths, OpenBLAS other kernels, and numba
 compiles the lookup kernels for another vector width. :func:`platform_fingerprint` is the one
 record of what decides the bits; ``forecast.json`` (:func:`memforecast.report.outputs.run_record`),
-``systematics.json`` and every newly built grid's metadata (:func:`memforecast.grid.build.merge_parts`)
+``systematics.json`` and every newly built grid's metadata (:func:`memforecast.grid.merge.merge_parts`)
 store it. It holds no timestamp and no host name, so a rerun on the same machine writes the same
 bytes. :func:`instruction_set_key` names cached tables (:mod:`memforecast.physics.params`) after the
 instruction set, and :func:`generic_x86_64_v3_environment` is the emulated CPU of the CI's second
