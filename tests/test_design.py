@@ -372,6 +372,32 @@ def test_imports_flow_one_way(graph):
     assert not problems, "\n".join(problems)
 
 
+#: The layout's limits (docs/design.md §2): modules at the package root, and lines of any one module.
+MAX_ROOT_MODULES = 8
+MAX_MODULE_LINES = 600
+#: The layer sub-packages, each with a docstring that says what it holds and what it may import.
+LAYERS = ("runtime", "physics", "grid", "population", "report", "commands", "cli")
+
+
+def test_the_layout_stays_legible(graph):
+    """At most 8 modules at the root, none over 600 lines, and each layer says what it may import."""
+    _, paths = graph
+    root = sorted(m for m in paths if "/" not in m)
+    assert len(root) <= MAX_ROOT_MODULES, f"src/memforecast holds {len(root)} modules ({', '.join(root)}); put " \
+                                          f"the new one in the layer it belongs to (docs/design.md §2)"
+    long = {}
+    for module, path in paths.items():
+        with open(path, encoding="utf-8") as handle:
+            lines = sum(1 for _ in handle)
+        if lines > MAX_MODULE_LINES:
+            long[os.path.relpath(path, ROOT)] = lines
+    assert len(paths) > 50 and not long, f"modules over {MAX_MODULE_LINES} lines: {long}; split them along their jobs"
+    for layer in LAYERS:
+        with open(os.path.join(PACKAGE, layer, "__init__.py"), encoding="utf-8") as handle:
+            doc = ast.get_docstring(ast.parse(handle.read())) or ""
+        assert "May import" in doc or "may import" in doc, f"{layer}/__init__.py does not say what it may import"
+
+
 # --- the checker itself, on a small package ------------------------------------------------------
 
 def _package(tmp_path, files):

@@ -5,6 +5,9 @@ exit status, so it can be tested directly (gwpy's ``create_parser`` + ``main``
 pattern).  Each command's parser and the mapping of its arguments onto
 :mod:`memforecast.commands` sit together in one module of this package
 (docs/design.md §2.26); what they share is in :mod:`memforecast.cli.common`.
+
+May import: every other layer; it is the top of the one-way graph (docs/design.md §3), and nothing
+imports it but ``memforecast.__main__``.
 """
 
 from __future__ import annotations

@@ -27,6 +27,9 @@ function                        command                                     resu
 ==============================  ==========================================  =============================
 
 docs/design.md §4.
+
+May import: everything below it (``runtime/``, ``physics/``, ``grid/``, ``population/``, ``report/``)
+and its own modules; nothing of ``cli/`` (docs/design.md §3).
 """
 
 from .bfnoise import NoiseStudyResult, run_noise_study
