@@ -219,8 +219,12 @@ def test_models_forecast_in_other_processes_give_the_serial_results():
     models = load_models()[:4]
     grid = load_grid()
     serial = run_forecasts(models, grid, (4,), 60, 3, executor=executors.SerialExecutor())
-    seen = []
-    forked = run_forecasts(models, grid, (4,), 60, 3, executor=executors.ProcessExecutor(2), progress=lambda n, label: seen.append(n))
+    class Seen(list):  # a tqdm-like object (docs/usage.md, "Progress")
+        def update(self, n=1):
+            self.append(n)
+
+    seen = Seen()
+    forked = run_forecasts(models, grid, (4,), 60, 3, executor=executors.ProcessExecutor(2), progress=seen)
     assert [r.model.name for r in forked.results] == [r.model.name for r in serial.results]
     for a, b in zip(serial.results, forked.results):
         assert a.summary == b.summary

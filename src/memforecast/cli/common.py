@@ -122,12 +122,25 @@ def _instrument_from_options(options):
     return instrument_from_options(options)
 
 
-def _executor_from_args(args):
-    """The executor of ``--workers``, ``--threads`` and ``--scheduler`` (:func:`memforecast.runtime.executors.make_executor`)."""
+def _executor_from_args(args, scheduler=True):
+    """The executor of ``--workers``, ``--threads`` and ``--scheduler`` (:func:`memforecast.runtime.executors.make_executor`):
+    the one place the CLI reads them (``scheduler=False``: local processes only, as ``grids validate``)."""
     from ..runtime.executors import make_executor
 
     return make_executor(workers=getattr(args, "workers", None), threads=getattr(args, "threads", None),
-                         scheduler=getattr(args, "scheduler", None))
+                         scheduler=getattr(args, "scheduler", None) if scheduler else None)
+
+
+def _add_progress_argument(p):
+    """``--no-progress``, of every long command."""
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (bars go to stderr)")
+
+
+def _progress(args):
+    """The ``progress`` a long command passes (docs/usage.md, "Progress"): ``True``, a tqdm bar on stderr made by
+    :func:`memforecast.runtime.progress.as_progress` (the one place the CLI's bars are made), or ``False`` with
+    ``--no-progress``."""
+    return not getattr(args, "no_progress", False)
 
 
 def _binary_from_args(args):
@@ -167,22 +180,12 @@ def _check_seed(args, flag="--seed"):
     check_seed(args.seed, flag)
 
 
-def _resolve_grid(spec, build_missing=False):
-    """The :class:`memforecast.commands.GridChoice` ``(label, grid, provenance)`` of ``--grid NAME|PATH``."""
+def _resolve_grid(spec, build_missing=False, progress=True):
+    """The :class:`memforecast.commands.GridChoice` ``(label, grid, provenance)`` of ``--grid NAME|PATH`` (a bar
+    on stderr, if ``progress``, only while a grid is built)."""
     from ..commands import resolve_grid
 
-    bars = []
-
-    def progress(done, total):  # the bar appears only if a build starts
-        if not bars:
-            bars.append(_grid_bar(f"building grid {spec}"))
-        bars[0][1](done, total)
-
-    try:
-        choice = resolve_grid(spec, build_missing=build_missing, progress=progress)
-    finally:
-        for bar, _ in bars:
-            bar.close()
+    choice = resolve_grid(spec, build_missing=build_missing, progress=progress)
     _watch_compilation()
     return choice
 
@@ -208,19 +211,6 @@ def _watch_compilation():
 
     _command_exits[-1].watching = True
     _command_exits[-1].enter_context(on_first_compile(say))
-
-
-def _grid_bar(desc):
-    from tqdm import tqdm
-
-    bar = tqdm(total=None, unit="chunk", desc=desc, dynamic_ncols=True)
-
-    def progress(done, total):
-        bar.total = total
-        bar.n = done
-        bar.refresh()
-
-    return bar, progress
 
 
 def _print_warning(command, message):

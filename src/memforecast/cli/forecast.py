@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .common import CliError, _staged
+from .common import CliError, _add_progress_argument, _progress, _staged
 from .population import (_add_population_arguments, _check_population_values, _check_run_size, _gap_setting,
                          _population_inputs)
 
@@ -34,7 +34,7 @@ def _add_forecast_parser(subparsers):
                    help="random orderings of the detected events per universe (default 500)")
     p.add_argument("--out", metavar="DIR", default="forecast",
                    help="output directory for tables, figures and the JSON record (default ./forecast)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _add_progress_argument(p)
     p.set_defaults(func=_run_forecast)
 
 
@@ -74,8 +74,6 @@ def _forecast_into(args, stage):
     """``forecast`` after its values are checked: the work, written into ``stage``."""
     import time
 
-    from tqdm import tqdm
-
     from ..commands import run_forecasts
     from ..report.outputs import prepare_writing
 
@@ -86,20 +84,10 @@ def _forecast_into(args, stage):
     _check_run_size(args, models, years, len(args.grids))
     if len(args.grids) > 1:
         return _run_systematics(args, root, columns, models, years, stage)
-    total = len(models) * len(years) * args.universes
-    bar = tqdm(total=total, unit="universe", desc="forecast", dynamic_ncols=True, disable=args.no_progress)
-
-    def progress(n, label):
-        bar.set_postfix_str(label, refresh=False)
-        bar.update(n)
-
-    try:
-        # while the models' processes work, this one sets up the figure drawing that follows
-        forecast = run_forecasts(models, args.grids[0], years, args.universes, args.seed, args.bf_noise,
-                                 args.orderings, gaps=_gap_setting(args), catalog=root, columns=columns,
-                                 strict=args.strict, progress=progress, while_waiting=prepare_writing)
-    finally:
-        bar.close()
+    # while the models' processes work, this one sets up the figure drawing that follows
+    forecast = run_forecasts(models, args.grids[0], years, args.universes, args.seed, args.bf_noise,
+                             args.orderings, gaps=_gap_setting(args), catalog=root, columns=columns,
+                             strict=args.strict, progress=_progress(args), while_waiting=prepare_writing)
     run = forecast.run
     start = time.perf_counter()
     paths = forecast.write(stage.path)
@@ -145,25 +133,13 @@ def _gap_lines(results):
 
 def _run_systematics(args, root, columns, models, years, stage):
     """``forecast --grid A --grid B ...``: the same universes on each grid, side by side."""
-    from tqdm import tqdm
-
     from ..commands import run_systematics
 
-    total = len(args.grids) * len(models) * len(years) * args.universes
-    bar = tqdm(total=total, unit="universe", desc="systematics", dynamic_ncols=True, disable=args.no_progress)
-
-    def progress(n, label):
-        bar.set_postfix_str(label, refresh=False)
-        bar.update(n)
-
-    try:
-        systematics = run_systematics(args.grids, models, years, args.universes, args.seed, args.bf_noise,
-                                      args.orderings, gaps=_gap_setting(args), catalog=root, columns=columns,
-                                      strict=args.strict, progress=progress)
-        paths, text = systematics.write(stage.path)
-        stage.commit()
-    finally:
-        bar.close()
+    systematics = run_systematics(args.grids, models, years, args.universes, args.seed, args.bf_noise,
+                                  args.orderings, gaps=_gap_setting(args), catalog=root, columns=columns,
+                                  strict=args.strict, progress=_progress(args))
+    paths, text = systematics.write(stage.path)
+    stage.commit()
     for label, grid, _ in args.grids:
         print(f"grid {label}: {grid.describe()}")
     print(text)

@@ -8,8 +8,8 @@ import sys
 from ..commands.snr import NOISE_OPTIONS
 from ..errors import InputError
 from ..physics.waveforms import DEFAULT_MODEL
-from .common import (CliError, _add_galactic_convention_argument, _add_noise_budget_arguments, _executor_from_args,
-                     _grid_bar, _resolve_grid)
+from .common import (CliError, _add_galactic_convention_argument, _add_noise_budget_arguments,
+                     _add_progress_argument, _executor_from_args, _progress, _resolve_grid)
 
 
 def _add_build_grid_parser(subparsers):
@@ -36,6 +36,7 @@ def _add_build_grid_parser(subparsers):
     p.add_argument("--chi-points", type=int, metavar="N",
                    help="N evenly spaced points over each spin axis's range in the configuration")
     _add_validate_option(p)
+    _add_progress_argument(p)
     p.set_defaults(func=_run_build_grid, parameter_flags=VALIDATE_FLAGS)
 
 
@@ -73,55 +74,34 @@ def _run_build_grid(args):
     config = _grid_config(args)
     check_validation(points=args.validate)
     args.grid_parts = f"{args.out}.parts"
-    bars = []
-
-    def progress(done, total):  # the bar appears with the first chunk count, after the checks
-        if not bars:
-            bars.append(_grid_bar("build-grid"))
-        bars[0][1](done, total)
-
-    try:  # an earlier build's parts without --resume: build_grid's PartsExistError names the fix
-        built = build_grid_file(args.out, config, resume=args.resume, progress=progress,
-                                executor=_executor_from_args(args))
-    finally:
-        for bar, _ in bars:
-            bar.close()
+    # the bar appears after the checks; an earlier build's parts without --resume: PartsExistError names the fix
+    built = build_grid_file(args.out, config, resume=args.resume, progress=_progress(args),
+                            executor=_executor_from_args(args))
     print(built.text())
     if args.validate:
         args.grid_parts, args.interrupted_note = None, f"{args.out} is built; its accuracy was not stored"
-        _validate_grid(args.out, args.validate, seed=0, workers=args.workers)
+        _validate_grid(args, args.out, args.validate, seed=0)
     return 0
 
 
-def _validate_grid(spec, n_points, seed=0, workers=None, store=True):
+def _validate_grid(args, spec, n_points, seed=0, store=True):
     """Measure a grid's accuracy (:func:`memforecast.commands.validate_grid`) with a bar; print it."""
-    from tqdm import tqdm
-
     from .. import commands
     from ..grid.accuracy import DIRECT_POINTS_PER_SECOND
     from ..runtime.threads import get_threads
 
-    choice = _resolve_grid(spec)
-    bars = []
+    choice = _resolve_grid(spec, progress=_progress(args))
+    executor = _executor_from_args(args, scheduler=False)  # the direct SNRs run here, on local processes
 
     def start(choice):
-        processes = workers or get_threads()
+        processes = executor.workers or get_threads()
         print(commands.grids.grid_heading(choice.label, choice.grid.path, choice.grid.describe()))
         print(f"measuring {n_points} binaries directly with the grid's settings on {processes} process(es), about "
               f"{n_points / DIRECT_POINTS_PER_SECOND / processes:.0f} s (+ ~40 s for the first waveform)",
               file=sys.stderr, flush=True)
-        bars.append(tqdm(total=n_points, unit="point", desc=f"grids validate {choice.label}", dynamic_ncols=True))
 
-    def progress(done, total):
-        bars[0].n = done
-        bars[0].refresh()
-
-    try:
-        result = commands.validate_grid(choice, n_points, seed=seed, workers=workers, store=store,
-                                        progress=progress, on_start=start)
-    finally:
-        for bar in bars:
-            bar.close()
+    result = commands.validate_grid(choice, n_points, seed=seed, store=store, progress=_progress(args),
+                                    executor=executor, on_start=start)
     print(result.text(heading=False))
     return result
 
@@ -142,6 +122,7 @@ def _add_grids_parser(subparsers):
     b.add_argument("--scheduler", default=None, metavar="ADDRESS", help="dask.distributed scheduler address")
     b.add_argument("--force", action="store_true", help="rebuild even if a valid grid is cached (or it is damaged)")
     _add_validate_option(b)
+    _add_progress_argument(b)
     b.set_defaults(parameter_flags=VALIDATE_FLAGS)
     v = actions.add_parser(
         "validate", help="measure a grid's accuracy against the direct SNRs and store it in the grid file",
@@ -158,6 +139,7 @@ def _add_grids_parser(subparsers):
     v.add_argument("--workers", type=int, default=None,
                    help="processes for the direct SNRs (default: all cores); the numbers do not depend on it")
     v.add_argument("--no-store", action="store_true", help="print the accuracy without writing it into the file")
+    _add_progress_argument(v)
     r = actions.add_parser("register", help="register your own TOML configuration under a name")
     r.add_argument("name")
     r.add_argument("config", help="TOML file with GridConfig keys (see grids/default.toml)")
@@ -174,7 +156,7 @@ def _run_grids(args):
     try:
         if args.grids_command == "validate":
             commands.check_validation(args.points, args.workers)
-            _validate_grid(args.name, args.points, seed=args.seed, workers=args.workers, store=not args.no_store)
+            _validate_grid(args, args.name, args.points, seed=args.seed, store=not args.no_store)
             return 0
         if args.grids_command == "list":
             print(commands.list_grids().text())
@@ -185,16 +167,12 @@ def _run_grids(args):
             return 0
         commands.check_validation(points=args.validate)
         args.grid_parts = f"{registry.get(args.name).path}.parts"
-        bar, progress = _grid_bar(f"grids build {args.name}")
-        try:
-            built = commands.build_named_grid(args.name, workers=args.workers, scheduler=args.scheduler,
-                                              force=args.force, progress=progress)
-        finally:
-            bar.close()
+        built = commands.build_named_grid(args.name, force=args.force, progress=_progress(args),
+                                          executor=_executor_from_args(args))
         print(built.text(rebuild="--force"))
         if args.validate:
             args.grid_parts, args.interrupted_note = None, f"{built.path} is built; its accuracy was not stored"
-            _validate_grid(args.name, args.validate, seed=0, workers=args.workers)
+            _validate_grid(args, args.name, args.validate, seed=0)
         return 0
     except InputError:
         raise  # shown by cli.main as it is: one line, status 2

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..physics.waveforms import DEFAULT_MODEL
-from .common import BINARY_SKY_FLAGS, REFERENCE_POINT, CliError, _dest, _resolve_grid, _staged
+from .common import (BINARY_SKY_FLAGS, REFERENCE_POINT, CliError, _add_progress_argument, _dest, _progress,
+                     _resolve_grid, _staged)
 
 
 def _add_waterfall_parser(subparsers):
@@ -40,6 +41,7 @@ def _add_waterfall_parser(subparsers):
         p.add_argument(flag, type=float, default=None, help=f"{unit} (default {ref[key]:g})")
     p.add_argument("--tc", type=float, default=0.0, help="merger time [s] (constellation orientation; default 0)")
     p.add_argument("--out", metavar="DIR", default="waterfalls", help="output directory (default ./waterfalls)")
+    _add_progress_argument(p)
     p.set_defaults(func=_run_waterfall)
 
 
@@ -57,8 +59,6 @@ def _waterfall_fixed(args):
 
 
 def _run_waterfall(args):
-    from tqdm import tqdm
-
     from ..commands import run_waterfall
 
     fixed = _waterfall_fixed(args)
@@ -66,13 +66,9 @@ def _run_waterfall(args):
     if min(n_x, n_y) < 2:
         raise CliError(f"--points {n_x} {n_y}: a map needs at least 2 x 2 points")
     stage = _staged(args, mode="merge")
-    grid = None if args.direct else _resolve_grid(args.grid, args.build_missing)
-    bar = tqdm(total=n_x * n_y, unit="point", desc="waterfall", disable=not args.direct, dynamic_ncols=True)
-    try:
-        result = run_waterfall(args.y, grid=grid, direct=args.direct, points=(n_x, n_y), bf_noise=args.bf_noise,
-                               fixed=fixed, model=args.model, progress=bar.update)
-    finally:
-        bar.close()
+    grid = None if args.direct else _resolve_grid(args.grid, args.build_missing, _progress(args))
+    result = run_waterfall(args.y, grid=grid, direct=args.direct, points=(n_x, n_y), bf_noise=args.bf_noise,
+                           fixed=fixed, model=args.model, progress=_progress(args))
     with stage:
         paths = result.write(stage.path, args.quantity)
         stage.commit()

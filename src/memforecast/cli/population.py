@@ -3,7 +3,7 @@ inputs, their checks before any work and what they read."""
 
 from __future__ import annotations
 
-from .common import _check_seed, _print_warning, _resolve_grid
+from .common import _check_seed, _print_warning, _progress, _resolve_grid
 
 
 def _add_input_arguments(p):
@@ -79,7 +79,7 @@ def _population_inputs(args):
         if grids is not None:
             grids.cancel()  # a loader that has started finishes before the error propagates
         raise
-    args.grids = grids.results()[0] if grids is not None else [_resolve_grid(spec, True) for spec in specs]
+    args.grids = grids.results()[0] if grids is not None else [_resolve_grid(spec, True, _progress(args)) for spec in specs]
     for message in shared_file_warnings(models, years):
         _print_warning(args.command, message)
     return root, columns, models, args.grids[0][1]

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .common import CliError, _resolve_grid, _staged
+from .common import CliError, _add_progress_argument, _progress, _resolve_grid, _staged
 from .population import _add_population_arguments, _check_population_values, _check_run_size, _population_inputs
 
 
@@ -23,6 +23,7 @@ def _add_report_parser(subparsers):
                    help="add a systematics section: the same universes on each of these grids (names or files)")
     p.add_argument("--systematics-model", metavar="NAME", default=None,
                    help="model of the systematics figure (default: the one whose P(max SNR_mem > 20) differs most)")
+    _add_progress_argument(p)
     p.set_defaults(func=_run_report)
 
 
@@ -39,13 +40,13 @@ def _run_report(args):
         raise CliError("report takes one --grid; compare grids with --systematics NAME...")
     years = sorted(set(args.years))
     _check_run_size(args, models, years, 1 + len(args.systematics or ()))
-    systematics = [_resolve_grid(s, args.build_missing) for s in args.systematics] if args.systematics else None
+    systematics = [_resolve_grid(s, args.build_missing, _progress(args)) for s in args.systematics] if args.systematics else None
     with stage:
         report = run_report(stage.path, models, args.grids[0], years, args.universes, args.seed, args.bf_noise,
                             tuple(args.points), not args.no_noise_study, args.realizations, catalog=args.catalog,
                             columns=args.columns, strict=args.strict, systematics=systematics,
                             systematics_model=args.systematics_model,
-                            progress=lambda name: print(f"report: {name} ...", flush=True))
+                            progress=_progress(args))
         stage.commit()
     index = stage.final(report.index_path)
     stages = ", ".join(f"{k} {v:.1f} s" for k, v in report.timings.items())

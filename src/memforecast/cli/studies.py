@@ -10,8 +10,8 @@ import math
 
 import numpy as np
 
-from .common import (CliError, _add_binary_arguments, _binary_from_args, _check_seed, _executor_from_args,
-                     _instrument_from_options, _physics_options, _staged)
+from .common import (CliError, _add_binary_arguments, _add_progress_argument, _binary_from_args, _check_seed,
+                     _executor_from_args, _instrument_from_options, _physics_options, _progress, _staged)
 from .population import _add_input_arguments, _check_population_values, _population_inputs
 
 
@@ -62,13 +62,12 @@ def _add_bf_noise_parser(subparsers):
     p.add_argument("--json", action="store_true", help="print the fitted numbers as one JSON object")
     p.add_argument("--out", metavar="DIR", default="bf-noise", help="output directory of the figure and table "
                    "(default ./bf-noise)")
+    _add_progress_argument(p)
     p.set_defaults(func=_run_bf_noise)
 
 
 def _run_bf_noise(args):
-    from tqdm import tqdm
-
-    from ..physics.bfnoise import DEFAULT_SNR_MEM_SERIES, MIN_REALISATIONS
+    from ..physics.bfnoise import MIN_REALISATIONS
     from ..commands import run_noise_study
 
     values, sky = _binary_from_args(args)
@@ -78,18 +77,13 @@ def _run_bf_noise(args):
         raise CliError(f"--realizations {args.realizations}: give at least {MIN_REALISATIONS} (the study fits a mean "
                        "and a spread)")
     stage = _staged(args)
-    n_distances = len(args.distances) if args.distances else len(DEFAULT_SNR_MEM_SERIES)
-    bar = tqdm(total=n_distances, unit="distance", desc="bf-noise", dynamic_ncols=True, disable=args.json)
-    try:
-        result = run_noise_study(
-            **values, **sky, realisations=args.realizations, seed=args.seed, distances_mpc=args.distances,
-            model=options["waveform"], modes=options["modes"], memory_terms=options["memory_terms"],
-            mass_frame="source" if args.source_frame else "detector", n_cycles=options["n_cycles"],
-            f_start_hz=options["f_start"], galactic=options["galactic"], observation_years=options["years"],
-            galactic_convention=options["galactic_convention"], noise_budget=_instrument_from_options(options),
-            progress=bar.update)
-    finally:
-        bar.close()
+    result = run_noise_study(
+        **values, **sky, realisations=args.realizations, seed=args.seed, distances_mpc=args.distances,
+        model=options["waveform"], modes=options["modes"], memory_terms=options["memory_terms"],
+        mass_frame="source" if args.source_frame else "detector", n_cycles=options["n_cycles"],
+        f_start_hz=options["f_start"], galactic=options["galactic"], observation_years=options["years"],
+        galactic_convention=options["galactic_convention"], noise_budget=_instrument_from_options(options),
+        progress=_progress(args) and not args.json)
     with stage:
         paths = result.write(stage.path)
         stage.commit()
@@ -160,12 +154,11 @@ def _add_precision_parser(subparsers):
     p.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="dask.distributed scheduler address")
     p.add_argument("--out", metavar="DIR", default="precision", help="output directory (default ./precision)")
+    _add_progress_argument(p)
     p.set_defaults(func=_run_precision)
 
 
 def _run_precision(args):
-    from tqdm import tqdm
-
     from ..commands import run_precision
 
     model_name = args.model
@@ -178,12 +171,8 @@ def _run_precision(args):
     _, _, models, _ = _population_inputs(inputs)
     if len(inputs.grids) > 1:
         raise CliError("precision takes one --grid")
-    bar = tqdm(total=args.events, unit="event", desc=f"precision {model_name}", dynamic_ncols=True)
-    try:
-        result = run_precision(models[0], inputs.grids[0], args.events, args.years, args.universes, args.seed,
-                               progress=bar.update, executor=_executor_from_args(args))
-    finally:
-        bar.close()
+    result = run_precision(models[0], inputs.grids[0], args.events, args.years, args.universes, args.seed,
+                           progress=_progress(args), executor=_executor_from_args(args))
     study = result.study
     with stage:
         paths = [stage.final(p) for p in result.write(stage.path)]

@@ -81,9 +81,10 @@ def run_noise_study(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase
         Waveform options (:func:`memforecast.physics.snr.binary_signal`).
     galactic, observation_years, galactic_convention, noise_budget
         Noise options (:func:`memforecast.physics.snr.channel_signals`).
-    progress : callable, optional
-        ``progress(n)`` after each distance.
+    progress : bool or tqdm-like, optional
+        (docs/usage.md, "Progress") in distances. The old ``progress(n)`` warns.
     executor : object with a ``.map``, optional
+        Where the distances' realisations are computed (:func:`memforecast.physics.bfnoise.run_noise_study`).
 
     Returns
     -------
@@ -91,6 +92,7 @@ def run_noise_study(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase
     """
     from ..physics.bfnoise import run_noise_study as noise_study
     from ..physics.snr import binary_signal, channel_signals
+    from ..runtime.progress import as_progress
 
     binary, signal, _ = binary_signal(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi, ra=ra,
                                       dec=dec, ecliptic_longitude=ecliptic_longitude,
@@ -99,8 +101,10 @@ def run_noise_study(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase
                                       f_start_hz=f_start_hz)
     channels = channel_signals(signal, binary, galactic, observation_years, galactic_convention=galactic_convention,
                                noise_budget=noise_budget)
-    study = noise_study(channels, binary.distance_mpc, realisations, seed, distances_mpc=distances_mpc,
-                        progress=progress, executor=executor)
+    with as_progress(progress, desc="bf-noise", unit="distance", legacy="n",
+                     where="memforecast.run_noise_study") as bar:
+        study = noise_study(channels, binary.distance_mpc, realisations, seed, distances_mpc=distances_mpc,
+                            progress=bar, executor=executor)
     title = (f"{model}, M = {binary.mass_msun:.3g} Msun, q = {q:g}, chi = ({chi1z:g}, {chi2z:g}), "
              f"iota = {inclination:.3g}; {realisations} realisations per distance, seed {seed}")
     return NoiseStudyResult(study, title)

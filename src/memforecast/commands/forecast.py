@@ -267,8 +267,9 @@ def run_forecasts(models=None, grid="default", years=(4,), universes=DEFAULT_UNI
         Column map of the catalogue files (:func:`memforecast.population.catalogs.parse_column_map`).
     strict : bool
         Refuse, instead of dropping and counting, events with unphysical values.
-    progress : callable, optional
-        ``progress(n_universes_done, label)``.
+    progress : bool or tqdm-like, optional
+        (docs/usage.md, "Progress") ``update(n)`` in universes, summing to ``len(models) * len(years) *
+        universes``. The old ``progress(n, label)`` warns.
     while_waiting : callable, optional
         Run once while the models' processes work.
     executor : object with a ``.map``, optional
@@ -281,13 +282,16 @@ def run_forecasts(models=None, grid="default", years=(4,), universes=DEFAULT_UNI
     Forecast
     """
     from ..population.forecast import check_run_values, run_forecasts as forecast_models
+    from ..runtime.progress import as_progress
     from .grids import resolve_grid
 
     check_run_values(years, universes, seed, bf_noise, orderings)  # before any reading
     models, root, years, setting = _population(models, catalog, names, columns, strict, years, gaps, duty_cycle)
     choice = resolve_grid(grid)
-    run = forecast_models(models, choice.grid, years, universes, seed, bf_noise, orderings, progress=progress,
-                          while_waiting=while_waiting, gaps=setting, executor=executor)
+    with as_progress(progress, desc="forecast", unit="universe", legacy="n, label",
+                     where="memforecast.run_forecasts") as bar:
+        run = forecast_models(models, choice.grid, years, universes, seed, bf_noise, orderings, progress=bar,
+                              while_waiting=while_waiting, gaps=setting, executor=executor)
     options = forecast_options(models, root, columns, strict, years, universes, seed, bf_noise, orderings,
                                choice.provenance, setting)
     return Forecast(run, choice, models, options)
@@ -356,7 +360,7 @@ def run_systematics(grids, models=None, years=(4,), universes=DEFAULT_UNIVERSES,
         (or ``duty_cycle``) the first grid runs once more with them, as one more column.
     models, years, universes, seed, bf_noise, orderings, gaps, duty_cycle, catalog, names, columns, strict, progress,
     executor
-        As :func:`run_forecasts`.
+        As :func:`run_forecasts` (``progress``: one count over every grid's universes).
 
     Returns
     -------
@@ -364,14 +368,17 @@ def run_systematics(grids, models=None, years=(4,), universes=DEFAULT_UNIVERSES,
     """
     from ..population.forecast import check_run_values
     from ..population.systematics import run_systematics as systematics_run
+    from ..runtime.progress import as_progress
     from .grids import resolve_grid
 
     check_run_values(years, universes, seed, bf_noise, orderings)  # before any reading
     models, root, years, setting = _population(models, catalog, names, columns, strict, years, gaps, duty_cycle)
     choices = [resolve_grid(g) for g in grids]
-    srun = systematics_run(models, [c.grid for c in choices], [c.label for c in choices],
-                           [c.provenance for c in choices], years, universes, seed, bf_noise, orderings,
-                           progress=progress, gaps=setting, executor=executor)
+    with as_progress(progress, desc="systematics", unit="universe", legacy="n, label",
+                     where="memforecast.run_systematics") as bar:
+        srun = systematics_run(models, [c.grid for c in choices], [c.label for c in choices],
+                               [c.provenance for c in choices], years, universes, seed, bf_noise, orderings,
+                               progress=bar, gaps=setting, executor=executor)
     options = {**forecast_options(models, root, columns, strict, years, universes, seed, bf_noise, orderings,
                                   None, setting), "grids": list(srun.labels)}
     del options["grid"]  # one per grid, in "grids" and systematics.json's own grid records

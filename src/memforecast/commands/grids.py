@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 # the one resolver of a grid (a name, a path, a loaded grid) is the registry's: these are the same objects
 from ..grid.registry import GridChoice, load_grid, resolve_grid  # noqa: F401 (re-exported)
+from ..runtime.executors import OLD_EXECUTOR_KEYWORDS
+from ..runtime.moved import renamed
 
 
 #: The axis options of :func:`grid_config`: the axes each resamples, and their spacing.
@@ -152,11 +154,12 @@ def build_grid_file(out, config=None, *, resume=False, progress=None, executor=N
         See :func:`grid_config` (None: the shipped grid's defaults).
     resume : bool
         Continue an interrupted build of ``out``, keeping its finished chunks.
-    progress : callable, optional
-        ``progress(done, total)`` in chunks.
+    progress : bool or tqdm-like, optional
+        (docs/usage.md, "Progress") in chunks, drawn once the checks have passed. The old
+        ``progress(done, total)`` warns.
     executor : object with a ``.map``, optional
-        Where the chunks are computed (default: local processes on all cores); the checksum does not
-        depend on it.
+        Where the chunks are computed (:func:`memforecast.runtime.executors.as_executor`; default:
+        local processes on all cores); the checksum does not depend on it.
     **options
         The options of :func:`grid_config`.
 
@@ -166,27 +169,32 @@ def build_grid_file(out, config=None, *, resume=False, progress=None, executor=N
     """
     from ..grid.build import build_grid
 
+    from ..runtime.progress import as_progress
+
     config = grid_config(config, **options)
     out = os.fspath(out)
-    meta = build_grid(config, out, resume=resume, progress=progress, executor=executor)
+    with as_progress(progress, desc="build-grid", unit="chunk", legacy="done, total",
+                     where="memforecast.build_grid_file") as bar:
+        meta = build_grid(config, out, resume=resume, progress=bar, executor=executor)
     return GridBuild(out, meta["data_checksum"], meta)
 
 
-def build_named_grid(name, workers=None, scheduler=None, force=False, progress=None):
+@renamed(**OLD_EXECUTOR_KEYWORDS)
+def build_named_grid(name, *, force=False, progress=None, executor=None):
     """Build a registered grid into the cache (resuming an interrupted build of it).
 
     Parameters
     ----------
     name : str
         A name of :func:`list_grids` (not ``"default"``: it is shipped).
-    workers : int, optional
-        Local processes (default: all cores).
-    scheduler : str, optional
-        A ``dask.distributed`` scheduler address.
     force : bool
         Rebuild even if a valid grid is cached (or it is damaged).
-    progress : callable, optional
-        ``progress(done, total)`` in chunks.
+    progress : bool or tqdm-like, optional
+        (docs/usage.md, "Progress") in chunks. The old ``progress(done, total)`` warns.
+    executor : object with a ``.map``, optional
+        Where the chunks are computed (:func:`memforecast.runtime.executors.as_executor`; default:
+        local processes on all cores). Until 0.3 ``workers=n`` and ``scheduler=address`` are
+        ``executor=make_executor(workers=n)`` and ``executor=make_executor(scheduler=address)``.
 
     Returns
     -------
@@ -195,7 +203,11 @@ def build_named_grid(name, workers=None, scheduler=None, force=False, progress=N
     """
     from ..grid import registry
 
-    record = registry.build(name, workers=workers, scheduler=scheduler, force=force, progress=progress)
+    from ..runtime.progress import as_progress
+
+    with as_progress(progress, desc=f"grids build {name}", unit="chunk", legacy="done, total",
+                     where="memforecast.build_named_grid") as bar:
+        record = registry.build(name, force=force, progress=bar, executor=executor)
     path = registry.get(name).path
     return GridBuild(path, record["data_checksum"], record, name=name, seconds=record.get("build_seconds"),
                      skipped=bool(record.get("skipped")))
@@ -307,8 +319,16 @@ class Accuracy:
         return "\n".join(lines)
 
 
-def validate_grid(grid="default", points=500, seed=0, workers=None, store=True, progress=None, executor=None,
-                  on_start=None):
+def _validation_executor(workers):
+    """``workers=n`` of :func:`validate_grid` (until 0.3): checked as ``--workers``, then ``make_executor(workers=n)``."""
+    from ..runtime.executors import make_executor
+
+    check_validation(workers=workers)
+    return make_executor(workers=workers)
+
+
+@renamed(workers=("executor", _validation_executor, "executor=make_executor(workers=n)"))
+def validate_grid(grid="default", points=500, seed=0, *, store=True, progress=None, executor=None, on_start=None):
     """Measure a grid's accuracy against the direct SNRs with its own settings, and store it in the file.
 
     ``points`` binaries drawn over the grid's whole range (:func:`memforecast.grid.accuracy.sample_points`)
@@ -327,16 +347,16 @@ def validate_grid(grid="default", points=500, seed=0, workers=None, store=True, 
         Binaries drawn (>= 1; 500 gives the 95th percentile to ~0.1 %).
     seed : int
         The same seed gives the same binaries and the same numbers.
-    workers : int, optional
-        Processes for the direct SNRs (default: all cores); the numbers do not depend on it.
     store : bool
         Write the record into the file's metadata (key ``accuracy``; the data and their checksum
         unchanged), where :func:`list_grids` shows it. A file that cannot take it is refused before
         the work.
-    progress : callable, optional
-        ``progress(done, total)`` in points.
+    progress : bool or tqdm-like, optional
+        (docs/usage.md, "Progress") in points. The old ``progress(done, total)`` warns.
     executor : object with a ``.map``, optional
-        Where the direct SNRs are computed (replaces ``workers``).
+        Where the direct SNRs are computed (:func:`memforecast.runtime.executors.as_executor`; default:
+        local processes on all cores); the numbers do not depend on it. Until 0.3 ``workers=n`` is
+        ``executor=make_executor(workers=n)``.
     on_start : callable, optional
         ``on_start(choice)`` with the :class:`GridChoice`, after the checks and before the measurement.
 
@@ -347,7 +367,9 @@ def validate_grid(grid="default", points=500, seed=0, workers=None, store=True, 
     from ..errors import InputError
     from ..grid import accuracy
 
-    check_validation(points, workers)
+    from ..runtime.progress import as_progress
+
+    check_validation(points)
     choice = resolve_grid(grid)
     path = choice.grid.path
     if store:  # before the work: a file that cannot take the result is refused now, not after it
@@ -356,8 +378,9 @@ def validate_grid(grid="default", points=500, seed=0, workers=None, store=True, 
                              "writable and validate the copy, or pass `store=False`", parameter="store")
     if on_start is not None:
         on_start(choice)
-    measurement = accuracy.measure_accuracy(choice.grid, points, seed=seed, workers=workers, progress=progress,
-                                            executor=executor)
+    with as_progress(progress, desc=f"grids validate {choice.label}", unit="point", legacy="done, total",
+                     where="memforecast.validate_grid") as bar:
+        measurement = accuracy.measure_accuracy(choice.grid, points, seed=seed, progress=bar, executor=executor)
     stored = accuracy.store_accuracy(path, measurement.record) if store else None
     return Accuracy(choice.label, path, choice.grid.describe(), measurement, stored)
 

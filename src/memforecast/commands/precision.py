@@ -66,8 +66,8 @@ def run_precision(model, grid="default", events=None, years=4, universes=None, s
         Loud draws to compute (default :data:`memforecast.population.precision.DEFAULT_EVENTS`).
     years, universes, seed
         The universes the draws come from.
-    progress : callable, optional
-        ``progress(n)`` after each event.
+    progress : bool or tqdm-like, optional
+        (docs/usage.md, "Progress") in events. The old ``progress(n)`` warns.
     executor : object with a ``.map``, optional
         Where the Fisher matrices are computed (they need the waveform model;
         :func:`memforecast.runtime.executors.as_executor`); the numbers do not depend on it.
@@ -80,8 +80,12 @@ def run_precision(model, grid="default", events=None, years=4, universes=None, s
     from ..population.universes import DEFAULT_UNIVERSES
     from .grids import load_grid
 
+    from ..runtime.progress import as_progress
+
     grid = load_grid(grid)
-    study = precision_study(model, grid, DEFAULT_EVENTS if events is None else events, years,
-                            DEFAULT_UNIVERSES if universes is None else universes, seed, progress=progress,
-                            executor=executor)
+    with as_progress(progress, desc=f"precision {model.name}", unit="event", legacy="n",
+                     where="memforecast.run_precision") as bar:
+        study = precision_study(model, grid, DEFAULT_EVENTS if events is None else events, years,
+                                DEFAULT_UNIVERSES if universes is None else universes, seed, progress=bar,
+                                executor=executor)
     return Precision(study, grid.checksum)

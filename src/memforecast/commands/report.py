@@ -135,8 +135,9 @@ def run_report(out_dir, models=None, grid="default", years=(4, 10), universes=DE
         (:func:`memforecast.commands.run_systematics`).
     systematics_model : str, optional
         The model of the systematics figure (default: the one whose P(max SNR_mem > 20) differs most).
-    progress : callable, optional
-        ``progress(stage_name)`` as each stage starts.
+    progress : bool or tqdm-like, optional
+        (docs/usage.md, "Progress") in stages (forecasts, maps, tables, bf-noise, systematics):
+        ``set_description(name)`` as each starts, ``update(1)`` as it ends. The old ``progress(name)`` warns.
 
     Returns
     -------
@@ -150,6 +151,7 @@ def run_report(out_dir, models=None, grid="default", years=(4, 10), universes=DE
     from ..population.catalogs import parse_column_map
     from ..report import bundle
     from ..report.systematics_outputs import check_figure_model
+    from ..runtime.progress import as_progress
 
     column_map = parse_column_map(columns) if isinstance(columns, str) else columns
     models, root, years, _ = _population(models, catalog, names, column_map, strict, years, None, None)
@@ -167,7 +169,9 @@ def run_report(out_dir, models=None, grid="default", years=(4, 10), universes=DE
         stages["bf-noise"] = run.noise
     if systematics is not None:
         stages["systematics"] = lambda: run.systematics_table(systematics)
-    timings, sections = _run_stages(stages, run, progress or (lambda name: None))
+    with as_progress(progress, total=len(stages), desc="report", unit="stage", legacy="name",
+                     where="memforecast.run_report") as bar:
+        timings, sections = _run_stages(stages, run, bar)
     index_path = os.path.join(out_dir, "index.md")
     with open(index_path, "w") as handle:
         handle.write(bundle.header(choice.grid, models, seed, catalog) + "\n" + "\n\n".join(sections) + "\n")
@@ -254,9 +258,10 @@ class _ReportRun:
                                           self.seed, self.bf_noise)
 
 
-def _run_stages(stages, run, step):
-    """Run the report's stages in order, the background ones in a second process beside the others;
-    returns (seconds per stage, the index sections in order)."""
+def _run_stages(stages, run, progress):
+    """Run the report's stages in order, the background ones in a second process beside the others, each
+    reported to ``progress`` (a :class:`memforecast.runtime.progress.Progress`); returns (seconds per stage,
+    the index sections in order)."""
     from ..runtime.executors import ProcessExecutor
 
     # the noise study (single-threaded waveform code) runs in a second process beside the others
@@ -264,21 +269,23 @@ def _run_stages(stages, run, step):
     background = {name: _start_stage(run.index, stages[name], beside) for name in BACKGROUND_STAGES
                   if name in stages and beside.forks(2)}
     for name in background:
-        step(f"{name} (in a second process)")
+        progress.set_description(f"{name} (in a second process)")
     timings, sections = {}, []
     for name, run_stage in stages.items():
         if name in background:
             [((text, run.results["noise_study"]), files, timings[name])] = background[name].results()
             run.index.add(*files)
             sections.append(text)
+            progress.update(1)
             continue
-        step(name)
+        progress.set_description(name)
         start = time.perf_counter()
         text = run_stage()
         if name == "bf-noise":
             text, run.results["noise_study"] = text
         sections.append(text)
         timings[name] = time.perf_counter() - start
+        progress.update(1)
     return timings, sections
 
 

@@ -98,17 +98,21 @@ def run_waterfall(y_axis="q", grid="default", direct=False, points=None, bf_nois
         Parameters held off the axes (default the paper's reference binary, :data:`memforecast.physics.params.REFERENCE_BINARY`).
     model : str
         Waveform model of ``direct``.
-    progress : callable, optional
-        ``progress(n)`` after each directly computed point.
+    progress : bool or tqdm-like, optional
+        (docs/usage.md, "Progress") in points, of a ``direct`` map (a grid's takes a second and reports
+        nothing). The old ``progress(n)`` warns.
 
     Returns
     -------
     Waterfall
     """
     from ..population.maps import waterfall
+    from ..runtime.progress import as_progress
     from .grids import load_grid
 
     n_x, n_y = check_points(points or ((21, 12) if direct else (61, 36)))
     loaded = None if direct else load_grid(grid)
-    return Waterfall(waterfall(y_axis, grid=loaded, direct=direct, n_mass=n_x, n_y=n_y, bf_noise=bf_noise,
-                               fixed=fixed, model=model, progress=progress))
+    with as_progress(progress, desc=f"waterfall {y_axis}", unit="point", legacy="n",
+                     where="memforecast.run_waterfall") as bar:
+        return Waterfall(waterfall(y_axis, grid=loaded, direct=direct, n_mass=n_x, n_y=n_y, bf_noise=bf_noise,
+                                   fixed=fixed, model=model, progress=bar))

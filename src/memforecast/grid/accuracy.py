@@ -24,6 +24,8 @@ import numpy as np
 
 from ..constants import YEAR_S
 from ..errors import InputError, whole_number
+from ..runtime.executors import OLD_EXECUTOR_KEYWORDS
+from ..runtime.moved import renamed
 
 #: Distances of the sample [Mpc]: log-uniform between these.
 DISTANCE_RANGE_MPC = (3e3, 3e4)
@@ -223,16 +225,16 @@ def _summary(points, direct, looked_up, j, name):
     return out
 
 
-def _direct_and_looked_up(grid, options, points, n, workers, progress, executor):
-    """Direct SNRs of the points in workers while the grid looks them up here (docs/grid.md §10), each (n, 2)."""
-    from ..runtime.executors import resolve
+def _direct_and_looked_up(grid, options, points, n, progress, executor):
+    """Direct SNRs of the points in workers while the grid looks them up here (docs/grid.md §10), each (n, 2);
+    ``progress`` is a :class:`memforecast.runtime.progress.Progress`."""
+    from ..runtime.executors import as_executor, make_executor
 
     direct = np.empty((n, 2))
     # the first point here: the waveform package, orbits and compiled functions are loaded once and
     # inherited by the forked workers (pyseobnr's first import alone takes ~40 s)
     direct[:1] = direct_snrs(options, points, 0, 1)
-    if progress:
-        progress(1, n)
+    progress.update(1)
     bounds = list(range(1, n, POINTS_PER_JOB)) + [n]
     jobs = [(direct_snrs, options, points, a, b) for a, b in zip(bounds[:-1], bounds[1:])]
     looked_up = []
@@ -245,16 +247,12 @@ def _direct_and_looked_up(grid, options, points, n, workers, progress, executor)
                                      points["ecliptic_latitude"], points["t_c"])
             looked_up.append(np.stack([tot, mem], axis=1))
 
-    done = [1]
-
     def arrived(number, rows):
         a = bounds[number]
         direct[a:a + rows.shape[0]] = rows
-        done[0] += rows.shape[0]
-        if progress:
-            progress(done[0], n)
+        progress.update(rows.shape[0])
 
-    resolve(executor, workers).run(jobs, on_result=arrived, while_waiting=look_up)
+    as_executor(executor, default=make_executor).run(jobs, on_result=arrived, while_waiting=look_up)
     look_up()
     looked_up = looked_up[0]
     if not np.all(np.isfinite(looked_up)):  # drawn inside the axes: a NaN is a bug, never a skipped point
@@ -263,7 +261,8 @@ def _direct_and_looked_up(grid, options, points, n, workers, progress, executor)
     return direct, looked_up
 
 
-def measure_accuracy(grid, n_points=500, seed=0, workers=None, progress=None, executor=None):
+@renamed(**OLD_EXECUTOR_KEYWORDS)
+def measure_accuracy(grid, n_points=500, seed=0, *, progress=None, executor=None):
     """Measure a grid against the direct SNRs with its own settings, over its whole range.
 
     Parameters
@@ -273,14 +272,13 @@ def measure_accuracy(grid, n_points=500, seed=0, workers=None, progress=None, ex
         Binaries drawn (:func:`sample_points`); the direct SNRs take ~0.25 s each per core.
     seed : int
         Seed of the sample: the same seed gives the same binaries and the same numbers.
-    workers : int, optional
-        Processes for the direct SNRs (:class:`memforecast.runtime.executors.ProcessExecutor`; default:
-        the package's threads, :func:`memforecast.runtime.threads.get_threads`). The numbers do not depend on it.
-    progress : callable, optional
-        ``progress(done, total)`` in points, after each finished batch.
+    progress : bool or tqdm-like, optional
+        (docs/usage.md, "Progress") in points, after each finished batch. The old ``progress(done,
+        total)`` warns.
     executor : object with a ``.map``, optional
-        Where the direct SNRs are computed (default: :func:`memforecast.runtime.executors.make_executor`
-        of ``workers``, which it replaces). The numbers do not depend on it.
+        Where the direct SNRs are computed (:func:`memforecast.runtime.executors.as_executor`; default:
+        :func:`memforecast.runtime.executors.make_executor`, processes on the package's threads). The
+        numbers do not depend on it. Until 0.3 ``workers=n`` is ``executor=make_executor(workers=n)``.
 
     Returns
     -------
@@ -289,18 +287,19 @@ def measure_accuracy(grid, n_points=500, seed=0, workers=None, progress=None, ex
     Raises
     ------
     InputError
-        For ``n_points`` < 1, ``workers`` < 1, or a grid whose settings cannot be reproduced directly.
+        For ``n_points`` < 1, or a grid whose settings cannot be reproduced directly.
     """
     from .. import __version__
+    from ..runtime.progress import as_progress
     from ..runtime.provenance import platform_fingerprint
 
     n = whole_number(n_points, "the number of points")
-    if workers is not None:
-        whole_number(workers, "workers")
     options = direct_options(grid.meta)
     points = sample_points(grid, n, seed)
     start = time.perf_counter()
-    direct, looked_up = _direct_and_looked_up(grid, options, points, n, workers, progress, executor)
+    with as_progress(progress, total=n, desc="validate", unit="point", legacy="done, total",
+                     where="memforecast.grid.accuracy.measure_accuracy") as bar:
+        direct, looked_up = _direct_and_looked_up(grid, options, points, n, bar, executor)
     record = {
         "sample": sample_law(grid), "n_points": n, "seed": int(seed),
         "thresholds": dict(THRESHOLDS), "targets": dict(TARGETS),

@@ -31,6 +31,9 @@ from ..physics.waveforms import DEFAULT_MODEL
 from . import schema
 from .layout import make_layout, normalising_modes, pack_hermitian
 from .sky import GROUPS
+from ..runtime.executors import OLD_EXECUTOR_KEYWORDS
+from ..runtime.moved import renamed
+from ..runtime.progress import as_progress
 from ..runtime.threads import limited_blas_threads
 from ..errors import InputError, PartsExistError  # noqa: F401 (PartsExistError: re-exported)
 from ..physics.noise import (DEFAULT_GALACTIC_CONVENTION, DEFAULT_NOISE_BUDGET, LEGACY_GALACTIC_CONVENTION,
@@ -374,7 +377,8 @@ def _git_commit():
         return "unknown"
 
 
-def build_grid(config, out, workers=None, scheduler=None, resume=False, progress=None, executor=None):
+@renamed(**OLD_EXECUTOR_KEYWORDS)
+def build_grid(config, out, *, resume=False, progress=None, executor=None):
     """Build a grid file.
 
     Parameters
@@ -382,18 +386,17 @@ def build_grid(config, out, workers=None, scheduler=None, resume=False, progress
     config : GridConfig
     out : str
         Output Parquet path; parts go to ``out + ".parts"``.
-    workers : int, optional
-        Local processes (default: all cores); ignored with ``scheduler``.
-    scheduler : str, optional
-        Address of a dask.distributed scheduler.
-    executor : object with a ``.map``, optional
-        Where the chunks are computed (default: :func:`memforecast.runtime.executors.make_executor` of
-        ``workers`` and ``scheduler``, which it replaces); the grid does not depend on it.
     resume : bool
         Keep finished parts of an interrupted build of the same configuration.
-    progress : callable, optional
-        ``progress(done, total)`` once the checks have passed (``total`` None: the sky
-        factorisation is being computed), then after each chunk (the CLI draws a bar).
+    progress : bool or tqdm-like, optional
+        (docs/usage.md, "Progress") in chunks: drawn once the checks have passed (while the sky
+        factorisation is computed), ``update(n)`` with the chunks kept from an interrupted build,
+        then after each chunk. The old ``progress(done, total)`` warns.
+    executor : object with a ``.map``, optional
+        Where the chunks are computed (:func:`memforecast.runtime.executors.as_executor`; default:
+        :func:`memforecast.runtime.executors.make_executor`, local processes on the package's threads);
+        the grid does not depend on it. Until 0.3 ``workers=n`` and ``scheduler=address`` are
+        ``executor=make_executor(workers=n)`` and ``executor=make_executor(scheduler=address)``.
 
     Returns
     -------
@@ -407,21 +410,25 @@ def build_grid(config, out, workers=None, scheduler=None, resume=False, progress
     parts_dir = f"{out}.parts"
     _refuse_stale_parts(parts_dir, resume)
     os.makedirs(parts_dir, exist_ok=True)
-    if progress:  # the checks have passed: the work starts (the sky factorisation first)
-        progress(0, None)
+    bar = as_progress(progress, desc=f"building {os.path.basename(out)}", unit="chunk", legacy="done, total",
+                      where="memforecast.grid.build.build_grid")
     try:
+        bar.start()  # the checks have passed: the work starts (the sky factorisation first)
         factorization = _sky_factorization(config, layouts)
         chunks = config.chunks()
         digest = config.digest()
         todo = [i for i in range(len(chunks)) if not (resume and _valid_part(_part_path(parts_dir, i), i, digest))]
-        if progress:
-            progress(len(chunks) - len(todo), len(chunks))
+        bar.set_total(len(chunks))
+        if len(chunks) > len(todo):
+            bar.update(len(chunks) - len(todo))
         if todo:
-            _run_chunks(config, factorization.basis, chunks, todo, parts_dir, executor, workers, scheduler, progress)
+            _run_chunks(config, factorization.basis, chunks, todo, parts_dir, executor, bar)
         meta = merge_parts(config, out, parts_dir, len(chunks), factorization, layouts)
     except BaseException:  # an error or an interruption: finished parts stay for --resume, nothing else
         tidy_parts(parts_dir)
         raise
+    finally:
+        bar.close()
     shutil.rmtree(parts_dir)  # the merged file holds everything the parts did
     logger.info("grid %s built in %.0f s", out, time.time() - start)
     return meta
@@ -451,19 +458,17 @@ def _sky_factorization(config, layouts):
                                    f_max_hz=config.f_max_hz)
 
 
-def _run_chunks(config, basis, chunks, todo, parts_dir, executor, workers, scheduler, progress):
-    """Compute the chunks ``todo`` into parts (docs/grid.md §9, order of work), reporting each to ``progress``."""
-    from ..runtime.executors import ProcessExecutor, resolve
+def _run_chunks(config, basis, chunks, todo, parts_dir, executor, progress):
+    """Compute the chunks ``todo`` into parts (docs/grid.md §9, order of work), each reported to ``progress``
+    (a :class:`memforecast.runtime.progress.Progress`)."""
+    from ..runtime.executors import ProcessExecutor, as_executor, make_executor
 
     config_dict = config.to_dict()
-    finished = [len(chunks) - len(todo)]
 
     def arrived(number, _):
-        finished[0] += 1
-        if progress:
-            progress(finished[0], len(chunks))
+        progress.update(1)
 
-    runner = resolve(executor, workers, scheduler)
+    runner = as_executor(executor, default=make_executor)
     if isinstance(runner, ProcessExecutor):
         _warm_up(config, basis, chunks[todo[0]][0])
     # an interruption stops the workers at once (processes killed, Dask futures cancelled); finished parts stay

@@ -29,6 +29,8 @@ from ..runtime.resources import CACHE_ENV, cache_dir  # noqa: F401  (re-exported
 from .schema import BUILD_REVISION, GridFileError, build_revision
 from .accuracy import stored_accuracy
 from .build import DEFAULT_Q, GridConfig
+from ..runtime.executors import OLD_EXECUTOR_KEYWORDS
+from ..runtime.moved import renamed
 
 #: A registered name: lower-case letters, digits, '-', '_' and '.'.
 NAME_PATTERN = re.compile(r"^[a-z0-9][a-z0-9._-]{0,63}$")
@@ -326,12 +328,16 @@ def status(entry, verify=False):
     return out
 
 
-def build(name, workers=None, scheduler=None, force=False, progress=None, executor=None):
+@renamed(**OLD_EXECUTOR_KEYWORDS)
+def build(name, *, force=False, progress=None, executor=None):
     """Build a named grid into the cache (resuming an interrupted build of it).
 
-    A valid file built from the same configuration is kept unless ``force``.
+    A valid file built from the same configuration is kept unless ``force``. ``progress`` (bool or
+    tqdm-like, docs/usage.md, "Progress") and ``executor`` are :func:`memforecast.grid.build.build_grid`'s
+    (until 0.3 also ``workers=`` and ``scheduler=``, through :func:`memforecast.runtime.executors.make_executor`).
     Returns the build record (name, checksum, seconds, command, configuration digest).
     """
+    from ..runtime.progress import as_progress
     from .build import build_grid
 
     entry = get(name)
@@ -349,20 +355,34 @@ def build(name, workers=None, scheduler=None, force=False, progress=None, execut
     parts = f"{entry.path}.parts"
     resume = os.path.isdir(parts)
     start = time.perf_counter()
-    meta = build_grid(entry.config, entry.path, workers=workers, scheduler=scheduler, resume=resume,
-                      progress=progress, executor=executor)
+    with as_progress(progress, desc=f"grids build {name}", unit="chunk", legacy="done, total",
+                     where="memforecast.grid.registry.build") as bar:
+        meta = build_grid(entry.config, entry.path, resume=resume, progress=bar, executor=executor)
     record = {
         "name": name, "description": entry.description, "config_source": entry.source,
         "config_digest": entry.config.digest(), "data_checksum": meta["data_checksum"],
         "build_seconds": round(time.perf_counter() - start, 1), "resumed": resume,
-        "command": entry.build_command() + (f" --workers {workers}" if workers else "")
-        + (f" --scheduler {scheduler}" if scheduler else ""),
+        "command": entry.build_command() + _executor_flags(executor),
         "package_version": meta["package_version"], "git_commit": meta["git_commit"],
         "built_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }
     with open(entry.build_record_path, "w") as handle:
         json.dump(record, handle, indent=1, sort_keys=True)
     return record
+
+
+def _executor_flags(executor):
+    """The ``--workers N`` or ``--scheduler ADDRESS`` a build record's command repeats ("" for the default)."""
+    from ..runtime.executors import DaskExecutor, ProcessExecutor, SerialExecutor, as_executor, get_threads
+
+    if executor is None:
+        return ""
+    executor = as_executor(executor)
+    if isinstance(executor, DaskExecutor) and isinstance(executor.scheduler, str):
+        return f" --scheduler {executor.scheduler}"
+    if isinstance(executor, (ProcessExecutor, SerialExecutor)) and executor.workers != get_threads():
+        return f" --workers {executor.workers}"
+    return ""
 
 
 def _verified(entry):
@@ -421,8 +441,9 @@ def resolve_grid(spec="default", build_missing=False, progress=None, executor=No
     build_missing : bool
         Build a registered grid that is not built yet (minutes), instead of raising
         :class:`~memforecast.errors.GridNotBuiltError`.
-    progress : callable, optional
-        ``progress(done, total)`` while a grid is built.
+    progress : bool or tqdm-like, optional
+        (docs/usage.md, "Progress") in chunks, while a grid is built (nothing is drawn otherwise).
+        The old ``progress(done, total)`` warns.
     executor : object with a ``map``, optional
         Where such a build runs (:mod:`memforecast.runtime.executors`).
 
@@ -437,6 +458,7 @@ def resolve_grid(spec="default", build_missing=False, progress=None, executor=No
     memforecast.errors.GridFileError
         A missing, damaged or stale file.
     """
+    from ..runtime.progress import as_progress
     from .interp import SNRGrid
 
     if isinstance(spec, GridChoice):
@@ -444,7 +466,9 @@ def resolve_grid(spec="default", build_missing=False, progress=None, executor=No
     if isinstance(spec, SNRGrid):
         grid, record = spec, path_provenance(spec)
     else:
-        grid, record = _resolve(None if spec is None else os.fspath(spec), build_missing, progress, executor)
+        with as_progress(progress, desc=f"building grid {spec}", unit="chunk", legacy="done, total",
+                         where="memforecast.resolve_grid") as bar:
+            grid, record = _resolve(None if spec is None else os.fspath(spec), build_missing, bar, executor)
     label = record["name"] or os.path.splitext(os.path.basename(grid.path))[0]
     return GridChoice(label, grid, record)
 

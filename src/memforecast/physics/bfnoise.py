@@ -168,8 +168,8 @@ def run_noise_study(channels, distance_mpc, n_realisations=5000, seed=0, snr_mem
         SNR_mem values whose distances form the series (ignored with ``distances_mpc``).
     distances_mpc : sequence of float, optional
         Explicit distance series [Mpc].
-    progress : callable, optional
-        ``progress(n)`` after each distance.
+    progress : bool or tqdm-like, optional
+        (docs/usage.md, "Progress") ``update(1)`` after each distance. The old ``progress(n)`` warns.
     executor : object with a ``.map``, optional
         Where the distances' realisations are computed (default: threads of this process,
         :class:`memforecast.runtime.executors.ThreadExecutor`); the numbers do not depend on it.
@@ -202,18 +202,21 @@ def run_noise_study(channels, distance_mpc, n_realisations=5000, seed=0, snr_mem
                  distance_mpc / null_distance, n_realisations, False))
 
     def arrived(number, _):
-        if progress is not None and number < len(distances):
-            progress(1)
+        if number < len(distances):
+            bar.update(1)
 
     # numpy's normal generator and the projection release the GIL, so the default is threads;
     # BLAS is held to one thread per projection (its own threads would only spin beside ours;
     # each output is one dot product either way, so the numbers do not change)
     from ..runtime.executors import ThreadExecutor, as_executor
+    from ..runtime.progress import as_progress
     from ..runtime.threads import get_threads, limited_blas_threads
 
     executor = as_executor(executor, default=lambda: ThreadExecutor(max(1, min(get_threads(), len(distances))),
                                                                     name="memforecast-bf-noise"))
-    with limited_blas_threads(1, required=False):
+    with limited_blas_threads(1, required=False), \
+            as_progress(progress, total=len(distances), desc="bf-noise", unit="distance", legacy="n",
+                        where="memforecast.physics.bfnoise.run_noise_study") as bar:
         *rows, null = executor.run(jobs, on_result=arrived)
     samples = np.array(rows).reshape(len(distances), n_realisations)
     snr_mem = snr_ref * distance_mpc / distances

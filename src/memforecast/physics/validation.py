@@ -247,15 +247,14 @@ def stochastic_background_tdi(strain_psd, constellation, duration_s, dt_s, nside
 
 def _background_links(background, n_pix, orbit, t, links, progress):
     """Link responses ``(N, 6)`` of the background: the sum over its HEALPix point sources, pixel by pixel."""
-    response_links = np.zeros((t.size, len(links)))
-    pixels = range(n_pix)
-    if progress:
-        from tqdm import tqdm
+    from ..runtime.progress import as_progress
 
-        pixels = tqdm(pixels, desc="sky pixels", unit="pixel")
-    for pixel in pixels:
-        source = background.point_source(pixel, **orbit)
-        response_links += source.compute_gw_response(t, np.array(links))
+    response_links = np.zeros((t.size, len(links)))
+    with as_progress(progress, total=n_pix, desc="sky pixels", unit="pixel") as bar:
+        for pixel in range(n_pix):
+            source = background.point_source(pixel, **orbit)
+            response_links += source.compute_gw_response(t, np.array(links))
+            bar.update(1)
     return response_links
 
 

@@ -113,8 +113,8 @@ def forecast_model(population, grid, years, universes=DEFAULT_UNIVERSES, seed=0,
     bf_noise : {"mean", "gaussian", "paper"}
     orderings : int
         Random orderings per universe for the cumulative Bayes factor.
-    progress : callable, optional
-        Called with the number of universes finished after each batch.
+    progress : bool or tqdm-like, optional
+        (docs/usage.md, "Progress") ``update(n)`` with the universes of each finished batch.
     timings : dict, optional
         Accumulates seconds per stage (``draws``, ``evaluate``, ``stats``).
     gaps : memforecast.physics.gaps.GapSetting, optional
@@ -124,15 +124,18 @@ def forecast_model(population, grid, years, universes=DEFAULT_UNIVERSES, seed=0,
     -------
     ForecastResult
     """
+    from ..runtime.progress import as_progress
+
     (years,) = check_run_values([years], universes, seed, bf_noise, orderings)
     timings = {} if timings is None else timings
+    progress = as_progress(progress, total=universes, desc=f"{population.model.name} {years} yr", unit="universe")
     summaries = []
     for batch in simulate(population, grid, years, universes, seed, timings=timings, gaps=gaps):
         start = time.perf_counter()
         summaries.append(stats.summarise_batch(batch, population.mass_msun, bf_noise, orderings))
         timings["stats"] = timings.get("stats", 0.0) + time.perf_counter() - start
-        if progress is not None:
-            progress(batch.n_universes)
+        progress.update(batch.n_universes)
+    progress.close()
     start = time.perf_counter()
     per_universe = stats.concatenate_batches(summaries)
     summary = stats.summarise(per_universe)
@@ -161,9 +164,10 @@ def run_forecasts(models, grid, years=DEFAULT_YEARS, universes=DEFAULT_UNIVERSES
         Mission durations (whole years); refused with their values by :func:`check_run_values`.
     universes, seed, bf_noise, orderings
         See :func:`forecast_model`.
-    progress : callable, optional
-        ``progress(n_done, label)`` after each batch of universes (after each model when the
-        models run in other processes).
+    progress : bool or tqdm-like, optional
+        (docs/usage.md, "Progress") ``update(n)`` with the universes of each finished batch (of each
+        model, when the models run in other processes), summing to ``len(models) * len(years) *
+        universes``; ``set_description("<model> <years> yr")``. The old ``progress(n, label)`` warns.
     executor : object with a ``.map``, optional
         Where the models are forecast, one job each (:func:`memforecast.runtime.executors.as_executor`:
         a ``concurrent.futures`` executor, a ``dask.distributed.Client``, ``multiprocessing.Pool``).
@@ -182,7 +186,8 @@ def run_forecasts(models, grid, years=DEFAULT_YEARS, universes=DEFAULT_UNIVERSES
     ForecastRun
         Results ordered model by model, duration by duration.
     """
-    from ..runtime import executors, threads
+    from ..runtime import executors
+    from ..runtime.progress import as_progress
 
     years = check_run_values(years, universes, seed, bf_noise, orderings)
     if not models:
@@ -196,6 +201,22 @@ def run_forecasts(models, grid, years=DEFAULT_YEARS, universes=DEFAULT_UNIVERSES
             warnings.warn(f"the grid's Galactic confusion noise is for {noise['observation_years']} years of "
                           f"observation; this forecast is for {duration} years", MemforecastWarning, stacklevel=2)
     executor = executors.as_executor(executor, default=executors.ProcessExecutor)
+    with as_progress(progress, total=len(models) * len(years) * universes, desc="forecast", unit="universe",
+                     legacy="n, label", where="memforecast.population.forecast.run_forecasts") as bar:
+        outcomes = _run_models(models, grid, years, universes, seed, bf_noise, orderings, bar, executor,
+                               while_waiting, gaps)
+    results, timings = [], {}
+    for model_results, model_timings in outcomes:
+        results.extend(model_results)
+        for key, seconds in model_timings.items():
+            timings[key] = timings.get(key, 0.0) + seconds
+    return ForecastRun(results=results, grid=grid, timings=timings)
+
+
+def _run_models(models, grid, years, universes, seed, bf_noise, orderings, progress, executor, while_waiting, gaps):
+    """Each model's ``(results, timings)`` (:func:`_model_forecasts`), in the models' order, on ``executor``."""
+    from ..runtime import executors, threads
+
     forked = isinstance(executor, executors.ProcessExecutor)
     processes = min(executor.workers, len(models)) if forked else None
     if isinstance(executor, executors.SerialExecutor) or forked and not executor.forks(len(models)):
@@ -211,19 +232,14 @@ def run_forecasts(models, grid, years=DEFAULT_YEARS, universes=DEFAULT_UNIVERSES
                  gaps) for i in order]
 
         def done(number, outcome):
-            if progress is not None:
-                for result in outcome[0]:
-                    progress(result.n_universes, f"{result.model.name} {result.years} yr")
+            for result in outcome[0]:
+                progress.set_description(f"{result.model.name} {result.years} yr")
+                progress.update(result.n_universes)
 
         outcomes = [None] * len(models)
         for i, outcome in zip(order, executor.run(jobs, on_result=done, while_waiting=while_waiting)):
             outcomes[i] = outcome
-    results, timings = [], {}
-    for model_results, model_timings in outcomes:
-        results.extend(model_results)
-        for key, seconds in model_timings.items():
-            timings[key] = timings.get(key, 0.0) + seconds
-    return ForecastRun(results=results, grid=grid, timings=timings)
+    return outcomes
 
 
 def _load_compiled_code(grid):
@@ -290,11 +306,10 @@ def _model_forecasts(model, grid, years, universes, seed, bf_noise, orderings, p
     timings["prepare"] = time.perf_counter() - start
     results = []
     for duration in years:
-        def step(n, label=f"{model.name} {duration} yr"):
-            if progress is not None:
-                progress(n, label)
+        if progress is not None:
+            progress.set_description(f"{model.name} {duration} yr")
         results.append(forecast_model(population, grid, duration, universes, seed, bf_noise, orderings,
-                                      progress=step, timings=timings, gaps=gaps))
+                                      progress=progress, timings=timings, gaps=gaps))
     light = replace(population, prepared=None)
     return [replace(r, population=light) for r in results], timings
 

@@ -136,8 +136,9 @@ def waterfall(y_axis="q", grid=None, direct=False, n_mass=61, n_y=36, bf_noise="
         default 1 there).
     model : str
         Waveform model of the direct computation.
-    progress : callable, optional
-        ``progress(n)`` after each directly computed point.
+    progress : bool or tqdm-like, optional
+        (docs/usage.md, "Progress") ``update(1)`` after each directly computed point. The old
+        ``progress(n)`` warns.
 
     Returns
     -------
@@ -148,15 +149,17 @@ def waterfall(y_axis="q", grid=None, direct=False, n_mass=61, n_y=36, bf_noise="
     angles = {k: fixed[k] for k in ("inclination", "phase", "psi", "ra", "dec", "t_c")}
     if direct:
         from ..physics.snr import compute_snr
+        from ..runtime.progress import as_progress
 
         tot = np.empty(det_mass.shape)
         mem = np.empty(det_mass.shape)
-        for idx in np.ndindex(det_mass.shape):
-            r = compute_snr(det_mass[idx], q[idx], fixed["chi1z"], fixed["chi2z"], distance[idx], model=model,
-                            **angles)
-            tot[idx], mem[idx] = r.snr_tot, r.snr_mem
-            if progress is not None:
-                progress(1)
+        with as_progress(progress, total=det_mass.size, desc=f"waterfall {y_axis}", unit="point", legacy="n",
+                         where="memforecast.population.maps.waterfall") as bar:
+            for idx in np.ndindex(det_mass.shape):
+                r = compute_snr(det_mass[idx], q[idx], fixed["chi1z"], fixed["chi2z"], distance[idx], model=model,
+                                **angles)
+                tot[idx], mem[idx] = r.snr_tot, r.snr_mem
+                bar.update(1)
         source = f"direct {model}"
         n_outside = 0
     else:

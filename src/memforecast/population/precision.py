@@ -24,6 +24,7 @@ import numpy as np
 
 from . import stats
 from ..errors import InputError
+from ..runtime.executors import OLD_EXECUTOR_KEYWORDS
 from ..runtime.moved import renamed
 from .universes import DEFAULT_UNIVERSES, draw_extrinsic, model_seed_sequence, prepare_population, simulate
 
@@ -124,32 +125,33 @@ def _rows(events):
     return [{k: events[k][i] for k in EVENT_COLUMNS} for i in range(n)]
 
 
-def run_fisher_events(events, workers=None, scheduler=None, progress=None, options=None, executor=None):
+@renamed(**OLD_EXECUTOR_KEYWORDS)
+def run_fisher_events(events, *, progress=None, options=None, executor=None):
     """:func:`event_fisher` of every event, in parallel, in input order.
 
     Parameters
     ----------
     events : dict of ndarray
-    workers : int, optional
-        Local processes (default: all cores); ``1`` runs in this process.
-    scheduler : str, optional
-        Address of a dask.distributed scheduler (as ``build-grid --scheduler``).
-    progress : callable, optional
-        Called with 1 after each event.
+    progress : bool or tqdm-like, optional
+        (docs/usage.md, "Progress") ``update(1)`` after each event. The old ``progress(n)`` warns.
+    options : dict, optional
+        :func:`event_fisher`'s.
     executor : object with a ``.map``, optional
-        Where the events are computed (default: :func:`memforecast.runtime.executors.make_executor` of
-        ``workers`` and ``scheduler``, which it replaces); the results do not depend on it.
+        Where the events are computed (:func:`memforecast.runtime.executors.as_executor`; default:
+        :func:`memforecast.runtime.executors.make_executor`, local processes on all cores); the results
+        do not depend on it. Until 0.3 ``workers=n`` and ``scheduler=address`` are
+        ``executor=make_executor(workers=n)`` and ``executor=make_executor(scheduler=address)``.
     """
     import functools
 
-    from ..runtime.executors import resolve
+    from ..runtime.executors import as_executor, make_executor
+    from ..runtime.progress import as_progress
 
-    def arrived(number, result):
-        if progress is not None:
-            progress(1)
-
-    return resolve(executor, workers, scheduler).map(functools.partial(event_fisher, options=options), _rows(events),
-                                                     on_result=arrived)
+    rows = _rows(events)
+    with as_progress(progress, total=len(rows), desc="precision", unit="event", legacy="n",
+                     where="memforecast.population.precision.run_fisher_events") as bar:
+        return as_executor(executor, default=make_executor).map(functools.partial(event_fisher, options=options),
+                                                                rows, on_result=lambda number, result: bar.update(1))
 
 
 @dataclass
@@ -204,13 +206,13 @@ def summarise_precision(table, n_loud, universes):
     return summary
 
 
-@renamed(n_events="events", n_universes="universes")
-def precision_study(model, grid, events=DEFAULT_EVENTS, years=4, universes=DEFAULT_UNIVERSES, seed=0,
-                    workers=None, scheduler=None, progress=None, options=None, executor=None):
+@renamed(n_events="events", n_universes="universes", **OLD_EXECUTOR_KEYWORDS)
+def precision_study(model, grid, events=DEFAULT_EVENTS, years=4, universes=DEFAULT_UNIVERSES, seed=0, *,
+                    progress=None, options=None, executor=None):
     """Draw a model's loud events and compute their Fisher ``delta_gamma`` (module docstring).
 
-    ``workers``, ``scheduler``, ``progress``, ``options`` and ``executor`` are
-    :func:`run_fisher_events`'s.
+    ``progress`` (bool or tqdm-like, docs/usage.md, "Progress"; in events), ``options`` and ``executor``
+    are :func:`run_fisher_events`'s (until 0.3 also ``workers=`` and ``scheduler=``).
 
     Returns
     -------
@@ -221,7 +223,7 @@ def precision_study(model, grid, events=DEFAULT_EVENTS, years=4, universes=DEFAU
     if events < 1:
         raise InputError(f"`events` must be >= 1, got {events}", parameter="events")
     loud, n_loud, universes = draw_loud_events(model, grid, events, years, universes, seed)
-    results = run_fisher_events(loud, workers, scheduler, progress, options, executor)
+    results = run_fisher_events(loud, progress=progress, options=options, executor=executor)
     table = pd.DataFrame({k: loud[k] for k in EVENT_COLUMNS})
     for key in results[0]:
         table[key] = [r[key] for r in results]

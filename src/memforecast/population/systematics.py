@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 from . import stats
 from ..errors import InputError
-from .forecast import run_forecasts
+from .forecast import check_run_values, run_forecasts
 from ..runtime.moved import renamed
 
 #: The level x of the P(max SNR_mem > x) column.
@@ -105,8 +105,11 @@ def run_systematics(models, grids, labels, provenance, years, universes, seed=0,
     grids : list of memforecast.grid.SNRGrid
     labels, provenance : list
         See :class:`SystematicsRun`.
-    years, universes, seed, bf_noise, orderings, progress, executor
+    years, universes, seed, bf_noise, orderings, executor
         See :func:`memforecast.population.forecast.run_forecasts`.
+    progress : bool or tqdm-like, optional
+        (docs/usage.md, "Progress") one count over every grid's universes; descriptions ``"<grid>: <model>
+        <years> yr"``. The old ``progress(n, label)`` warns.
     gaps : memforecast.physics.gaps.GapSetting, optional
         Data gaps as one more assumption: the grids run without them, and the first grid once more
         with them, labelled :func:`gaps_label` (docs/gaps.md §5). Gaps draw from their own streams,
@@ -122,23 +125,26 @@ def run_systematics(models, grids, labels, provenance, years, universes, seed=0,
     Grids with other axes keep other events of a model (:func:`differing_events`): their
     universes share the 1-year files but not the extrinsic draws, and the caption says so.
     """
+    from ..runtime.progress import as_progress
+
     if len(set(labels)) != len(labels):
         raise InputError(f"each grid of a systematics table needs its own name; got {labels}")
+    years = check_run_values(years, universes, seed, bf_noise, orderings)
+    n_runs = len(grids) + (gaps is not None)
     runs = []
-    for grid, label in zip(grids, labels):
-        def step(n, text, label=label):
-            if progress is not None:
-                progress(n, f"{label}: {text}")
-        runs.append(run_forecasts(models, grid, years, universes, seed, bf_noise, orderings, progress=step,
-                                  executor=executor))
     labels, provenance = list(labels), list(provenance)
-    if gaps is not None:
-        label = gaps_label(labels[0], gaps)
-        runs.append(run_forecasts(models, grids[0], years, universes, seed, bf_noise, orderings,
-                                  progress=lambda n, text: progress(n, f"{label}: {text}") if progress else None,
-                                  gaps=gaps, executor=executor))
-        labels.append(label)
-        provenance.append({**provenance[0], "gaps": gaps.to_dict()})
+    with as_progress(progress, total=n_runs * len(models) * len(years) * universes, desc="systematics",
+                     unit="universe", legacy="n, label",
+                     where="memforecast.population.systematics.run_systematics") as bar:
+        for grid, label in zip(grids, labels):
+            runs.append(run_forecasts(models, grid, years, universes, seed, bf_noise, orderings,
+                                      progress=as_progress(bar, prefix=f"{label}: "), executor=executor))
+        if gaps is not None:
+            label = gaps_label(labels[0], gaps)
+            runs.append(run_forecasts(models, grids[0], years, universes, seed, bf_noise, orderings,
+                                      progress=as_progress(bar, prefix=f"{label}: "), gaps=gaps, executor=executor))
+            labels.append(label)
+            provenance.append({**provenance[0], "gaps": gaps.to_dict()})
     return SystematicsRun(labels=labels, provenance=provenance, runs=runs)
 
 

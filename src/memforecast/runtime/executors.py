@@ -447,6 +447,24 @@ def as_executor(executor, default=None):
                      parameter="executor")
 
 
+def _from_workers(workers):
+    return make_executor(workers=workers)
+
+
+def _from_scheduler(scheduler):
+    return make_executor(scheduler=scheduler)
+
+
+#: The old ``workers=`` / ``scheduler=`` of the functions that now take ``executor=`` only, for
+#: :func:`memforecast.runtime.moved.renamed` (``@renamed(**OLD_EXECUTOR_KEYWORDS)``): ``workers=n`` is
+#: ``executor=make_executor(workers=n)``, ``scheduler=s`` is ``executor=make_executor(scheduler=s)``;
+#: they go in memforecast 0.3.
+OLD_EXECUTOR_KEYWORDS = {
+    "workers": ("executor", _from_workers, "executor=make_executor(workers=n)"),
+    "scheduler": ("executor", _from_scheduler, "executor=make_executor(scheduler=address)"),
+}
+
+
 def resolve(executor=None, workers=None, scheduler=None):
     """:func:`as_executor` of ``executor`` if given, else :func:`make_executor` of ``workers`` and ``scheduler``
     (for the functions that still take those parameters)."""

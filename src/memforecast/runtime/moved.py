@@ -99,10 +99,13 @@ def renamed(**old_names):
     "hint")`` passes ``convert(value)`` as ``new`` (``processes=2`` -> ``executor=ProcessExecutor(2)``)
     and names ``hint`` as what to write instead.
 
+    Several old keywords may share a new one (``workers=`` and ``scheduler=`` are both ``executor=``):
+    an old keyword given as ``None`` beside another is dropped.
+
     Raises
     ------
     memforecast.errors.InputError
-        A call that gives both the old and the new keyword.
+        A call that gives both the old and the new keyword (or two old ones of it, neither None).
     """
     table = {old: (new, None, None) if isinstance(new, str) else tuple(new) + (None,) * (3 - len(new))
              for old, new in old_names.items()}
@@ -112,14 +115,17 @@ def renamed(**old_names):
 
         @functools.wraps(function)
         def wrapper(*args, **kwargs):
-            for old in [k for k in kwargs if k in table]:
-                new, convert, hint = table[old]
-                if new in kwargs:
+            passed_on = set()  # the new keywords set here from an old one
+            for old in sorted((k for k in kwargs if k in table), key=lambda k: kwargs[k] is None):
+                new, convert, hint = table[old]  # (a None goes last: workers=None beside scheduler="tcp://...")
+                value = kwargs.pop(old)
+                if new in kwargs and not (value is None and new in passed_on):
                     from ..errors import InputError
 
                     raise InputError(f"`{old}` is the old name of `{new}`: give `{new}` only", parameter=new)
-                value = kwargs.pop(old)
-                kwargs[new] = value if convert is None else convert(value)
+                if new not in kwargs:
+                    kwargs[new] = value if convert is None else convert(value)
+                    passed_on.add(new)
                 if (where, old) not in _warned:
                     _warned.add((where, old))
                     warnings.warn(f"{where}({old}=...) is now `{hint or new + '='}`; the old name goes in memforecast "
