@@ -114,7 +114,8 @@ def forecast_model(population, grid, years, universes=DEFAULT_UNIVERSES, seed=0,
     orderings : int
         Random orderings per universe for the cumulative Bayes factor.
     progress : bool or tqdm-like, optional
-        (docs/usage.md, "Progress") ``update(n)`` with the universes of each finished batch.
+        (docs/usage.md, "Progress") ``update(n)`` with the universes of each finished batch. The old
+        ``progress(n)`` warns.
     timings : dict, optional
         Accumulates seconds per stage (``draws``, ``evaluate``, ``stats``).
     gaps : memforecast.physics.gaps.GapSetting, optional
@@ -128,14 +129,14 @@ def forecast_model(population, grid, years, universes=DEFAULT_UNIVERSES, seed=0,
 
     (years,) = check_run_values([years], universes, seed, bf_noise, orderings)
     timings = {} if timings is None else timings
-    progress = as_progress(progress, total=universes, desc=f"{population.model.name} {years} yr", unit="universe")
     summaries = []
-    for batch in simulate(population, grid, years, universes, seed, timings=timings, gaps=gaps):
-        start = time.perf_counter()
-        summaries.append(stats.summarise_batch(batch, population.mass_msun, bf_noise, orderings))
-        timings["stats"] = timings.get("stats", 0.0) + time.perf_counter() - start
-        progress.update(batch.n_universes)
-    progress.close()
+    with as_progress(progress, total=universes, desc=f"{population.model.name} {years} yr", unit="universe",
+                     legacy="n", where="memforecast.population.forecast.forecast_model") as bar:
+        for batch in simulate(population, grid, years, universes, seed, timings=timings, gaps=gaps):
+            start = time.perf_counter()
+            summaries.append(stats.summarise_batch(batch, population.mass_msun, bf_noise, orderings))
+            timings["stats"] = timings.get("stats", 0.0) + time.perf_counter() - start
+            bar.update(batch.n_universes)
     start = time.perf_counter()
     per_universe = stats.concatenate_batches(summaries)
     summary = stats.summarise(per_universe)
