@@ -26,7 +26,9 @@ if TYPE_CHECKING:
     from ..runtime.executors import Executor
 
 # the one resolver of a grid (a name, a path, a loaded grid) is the registry's: these are the same objects
-from ..grid.registry import GridChoice, load_grid, resolve_grid  # noqa: E402,F401 (re-exported)
+from ..grid.registry import GridChoice, load_grid, resolve_grid  # noqa: F401 (re-exported)
+from ..runtime.executors import OLD_EXECUTOR_KEYWORDS
+from ..runtime.moved import renamed
 
 
 #: The axis options of :func:`grid_config`: the axes each resamples, and their spacing.
@@ -169,11 +171,12 @@ def build_grid_file(out: str | os.PathLike[str], config: str | os.PathLike[str] 
         See :func:`grid_config` (None: the shipped grid's defaults).
     resume : bool
         Continue an interrupted build of ``out``, keeping its finished chunks.
-    progress : callable, optional
-        ``progress(done, total)`` in chunks.
+    progress : bool or tqdm-like, optional
+        (docs/usage.md, "Progress") in chunks, drawn once the checks have passed. The old
+        ``progress(done, total)`` warns.
     executor : object with a ``.map``, optional
-        Where the chunks are computed (default: local processes on all cores); the checksum does not
-        depend on it.
+        Where the chunks are computed (:func:`memforecast.runtime.executors.as_executor`; default:
+        local processes on all cores); the checksum does not depend on it.
     **options
         The options of :func:`grid_config`.
 
@@ -183,28 +186,33 @@ def build_grid_file(out: str | os.PathLike[str], config: str | os.PathLike[str] 
     """
     from ..grid.build import build_grid
 
+    from ..runtime.progress import as_progress
+
     config = grid_config(config, **options)
     out = os.fspath(out)
-    meta = build_grid(config, out, resume=resume, progress=progress, executor=executor)
+    with as_progress(progress, desc="build-grid", unit="chunk", legacy="done, total",
+                     where="memforecast.build_grid_file") as bar:
+        meta = build_grid(config, out, resume=resume, progress=bar, executor=executor)
     return GridBuild(out, meta["data_checksum"], meta)
 
 
-def build_named_grid(name: str, workers: int | None = None, scheduler: str | None = None, force: bool = False,
-                     progress: Callable[..., Any] | None = None) -> GridBuild:
+@renamed(**OLD_EXECUTOR_KEYWORDS)
+def build_named_grid(name: str, *, force: bool = False, progress: Any = None,
+                     executor: Any = None) -> GridBuild:
     """Build a registered grid into the cache (resuming an interrupted build of it).
 
     Parameters
     ----------
     name : str
         A name of :func:`list_grids` (not ``"default"``: it is shipped).
-    workers : int, optional
-        Local processes (default: all cores).
-    scheduler : str, optional
-        A ``dask.distributed`` scheduler address.
     force : bool
         Rebuild even if a valid grid is cached (or it is damaged).
-    progress : callable, optional
-        ``progress(done, total)`` in chunks.
+    progress : bool or tqdm-like, optional
+        (docs/usage.md, "Progress") in chunks. The old ``progress(done, total)`` warns.
+    executor : object with a ``.map``, optional
+        Where the chunks are computed (:func:`memforecast.runtime.executors.as_executor`; default:
+        local processes on all cores). Until 0.3 ``workers=n`` and ``scheduler=address`` are
+        ``executor=make_executor(workers=n)`` and ``executor=make_executor(scheduler=address)``.
 
     Returns
     -------
@@ -213,7 +221,11 @@ def build_named_grid(name: str, workers: int | None = None, scheduler: str | Non
     """
     from ..grid import registry
 
-    record = registry.build(name, workers=workers, scheduler=scheduler, force=force, progress=progress)
+    from ..runtime.progress import as_progress
+
+    with as_progress(progress, desc=f"grids build {name}", unit="chunk", legacy="done, total",
+                     where="memforecast.build_named_grid") as bar:
+        record = registry.build(name, force=force, progress=bar, executor=executor)
     path = registry.get(name).path
     return GridBuild(path, record["data_checksum"], record, name=name, seconds=record.get("build_seconds"),
                      skipped=bool(record.get("skipped")))
@@ -326,9 +338,17 @@ class Accuracy:
         return "\n".join(lines)
 
 
-def validate_grid(grid: GridSpec = "default", points: int = 500, seed: int = 0, workers: int | None = None,
-                  store: bool = True, progress: Callable[..., Any] | None = None, executor: Executor | None = None,
-                  on_start: Callable[..., Any] | None = None) -> Accuracy:
+def _validation_executor(workers):
+    """``workers=n`` of :func:`validate_grid` (until 0.3): checked as ``--workers``, then ``make_executor(workers=n)``."""
+    from ..runtime.executors import make_executor
+
+    check_validation(workers=workers)
+    return make_executor(workers=workers)
+
+
+@renamed(workers=("executor", _validation_executor, "executor=make_executor(workers=n)"))
+def validate_grid(grid: GridSpec = "default", points: int = 500, seed: int = 0, *, store: bool = True,
+                  progress: Any = None, executor: Any = None, on_start: Callable[..., Any] | None = None) -> Accuracy:
     """Measure a grid's accuracy against the direct SNRs with its own settings, and store it in the file.
 
     ``points`` binaries drawn over the grid's whole range (:func:`memforecast.grid.accuracy.sample_points`)
@@ -347,16 +367,16 @@ def validate_grid(grid: GridSpec = "default", points: int = 500, seed: int = 0, 
         Binaries drawn (>= 1; 500 gives the 95th percentile to ~0.1 %).
     seed : int
         The same seed gives the same binaries and the same numbers.
-    workers : int, optional
-        Processes for the direct SNRs (default: all cores); the numbers do not depend on it.
     store : bool
         Write the record into the file's metadata (key ``accuracy``; the data and their checksum
         unchanged), where :func:`list_grids` shows it. A file that cannot take it is refused before
         the work.
-    progress : callable, optional
-        ``progress(done, total)`` in points.
+    progress : bool or tqdm-like, optional
+        (docs/usage.md, "Progress") in points. The old ``progress(done, total)`` warns.
     executor : object with a ``.map``, optional
-        Where the direct SNRs are computed (replaces ``workers``).
+        Where the direct SNRs are computed (:func:`memforecast.runtime.executors.as_executor`; default:
+        local processes on all cores); the numbers do not depend on it. Until 0.3 ``workers=n`` is
+        ``executor=make_executor(workers=n)``.
     on_start : callable, optional
         ``on_start(choice)`` with the :class:`GridChoice`, after the checks and before the measurement.
 
@@ -367,7 +387,9 @@ def validate_grid(grid: GridSpec = "default", points: int = 500, seed: int = 0, 
     from ..errors import InputError
     from ..grid import accuracy
 
-    check_validation(points, workers)
+    from ..runtime.progress import as_progress
+
+    check_validation(points)
     choice = resolve_grid(grid)
     path = cast(str, choice.grid.path)  # a grid file's (resolve_grid)
     if store:  # before the work: a file that cannot take the result is refused now, not after it
@@ -376,8 +398,9 @@ def validate_grid(grid: GridSpec = "default", points: int = 500, seed: int = 0, 
                              "writable and validate the copy, or pass `store=False`", parameter="store")
     if on_start is not None:
         on_start(choice)
-    measurement = accuracy.measure_accuracy(choice.grid, points, seed=seed, workers=workers, progress=progress,
-                                            executor=executor)
+    with as_progress(progress, desc=f"grids validate {choice.label}", unit="point", legacy="done, total",
+                     where="memforecast.validate_grid") as bar:
+        measurement = accuracy.measure_accuracy(choice.grid, points, seed=seed, progress=bar, executor=executor)
     stored = accuracy.store_accuracy(path, measurement.record) if store else None
     return Accuracy(choice.label, path, choice.grid.describe(), measurement, stored)
 
