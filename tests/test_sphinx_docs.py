@@ -87,7 +87,7 @@ def test_the_api_reference_documents_every_public_function_and_class(site):
         assert not missing, f"{name}: no entry for {missing} (a public member without a docstring?)"
     snr = html.unescape(re.sub(r"<[^>]+>", "", _text(site / "api" / "memforecast.physics.snr.html")))
     # compute_snr's numpydoc sections are rendered, not shown as raw text
-    assert "compute_snr(mass_msun, q, chi1z" in snr and "Parameters" in snr and "-------" not in snr
+    assert "compute_snr(mass_msun, q=None, chi1z=None" in snr and "Parameters" in snr and "-------" not in snr
 
 
 def _commands(parser, prog):

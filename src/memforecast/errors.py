@@ -2,16 +2,16 @@
 
 Catch the whole family of bad input with ``except memforecast.errors.InputError``:
 
-=============================  ===============================================================
-:class:`InputError`            bad input (a ``ValueError``); every class below derives from it
-:class:`CatalogueError`        a catalogue file or directory that cannot be read as given
-:class:`GridFileError`         a grid file that cannot be trusted or read
-:class:`GridNotBuiltError`     a registered grid that is not built (the message gives the command)
-:class:`OutsideGridError`      a binary outside a grid's axes (nothing is extrapolated)
-:class:`PartsExistError`       a grid build into an output that holds an earlier build's parts
-:class:`MissingDependencyError`  an optional package that is not installed (also an ``ImportError``)
-:class:`SurrogateDataMissing`  the NRHybSur3dq8_CCE data file is not on this machine
-=============================  ===============================================================
+=================================  ===================================================================
+:class:`InputError`                bad input (a ``ValueError``); every class below derives from it
+:class:`CatalogueError`            a catalogue file or directory that cannot be read as given
+:class:`GridFileError`             a grid file that cannot be trusted or read
+:class:`GridNotBuiltError`         a registered grid that is not built (the message gives the command)
+:class:`OutsideGridError`          a binary outside a grid's axes (nothing is extrapolated)
+:class:`PartsExistError`           a grid build into an output that holds an earlier build's parts
+:class:`MissingDependencyError`    an optional package that is not installed (also an ``ImportError``)
+:class:`SurrogateDataMissing`      the NRHybSur3dq8_CCE data file is not on this machine
+=================================  ===================================================================
 
 :class:`MemforecastWarning` (and :class:`GridRangeWarning`) flag input that runs but maybe not as
 meant; :class:`Interrupted` is SIGINT or SIGTERM during a command.

@@ -528,7 +528,7 @@ def _resolve(spec, build_missing, progress, executor):
     entry = get(spec)
     state = status(entry)
     if entry.name == "default":
-        grid = load_grid_file(entry.path)
+        grid = load_grid_file("default")  # the shipped file, or $MEMFORECAST_GRID; its own message if missing
         return grid, provenance(entry, grid)
     if state["state"] == "missing":
         if not build_missing:
