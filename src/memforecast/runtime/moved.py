@@ -61,10 +61,12 @@ class _AliasLoader(importlib.abc.Loader):
         self.new = new
 
     def create_module(self, spec):
-        return importlib.import_module(self.new)
+        module = importlib.import_module(self.new)
+        self.spec = module.__spec__  # the import system sets the alias's spec on the module: put it back
+        return module
 
     def exec_module(self, module):
-        pass
+        module.__spec__ = self.spec
 
 
 class MovedModuleFinder(importlib.abc.MetaPathFinder):
