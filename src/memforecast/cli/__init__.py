@@ -33,6 +33,7 @@ from .maps import _add_waterfall_parser
 from .report import _add_report_parser
 from .snr import _add_snr_parser
 from .studies import _add_bf_noise_parser, _add_fisher_parser, _add_precision_parser, _add_thresholds_parser
+from ..runtime import parallel, staging
 
 __all__ = ["main", "create_parser", "CliError", "PARAMETER_FLAGS", "PHYSICS_FLAGS", "BINARY_FLAGS",
            "REFERENCE_POINT"]
@@ -80,7 +81,6 @@ def main(argv=None):
             show_warning(message, category, filename, lineno, file, line)
 
     warnings.showwarning = show_package_warning
-    from ..runtime import parallel, staging
 
     def report_interrupt():
         print(f"memforecast {_command_name(args)}: interrupted; {_interrupted_state(args)}", file=sys.stderr,

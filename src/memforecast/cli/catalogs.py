@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 from .common import CliError, _check_seed, _staged
+from ..commands import run_synth_catalogs
 
 
 def _add_synth_catalogs_parser(subparsers):
@@ -24,8 +25,6 @@ def _add_synth_catalogs_parser(subparsers):
 
 
 def _run_synth_catalogs(args):
-    from ..commands import run_synth_catalogs
-
     if args.years is not None and args.years < 1:
         raise CliError(f"--years must be >= 1, got {args.years}")
     if args.seed is not None:

@@ -5,12 +5,17 @@ from __future__ import annotations
 
 import sys
 
-from ..commands.snr import PHYSICS_DEFAULTS
+from ..commands.snr import PHYSICS_DEFAULTS, instrument_from_options
 from ..errors import InputError
 from ..physics.noise import (DEFAULT_GALACTIC_CONVENTION, DEFAULT_NOISE_BUDGET, GALACTIC_CONVENTIONS,
                              NOISE_BUDGETS)
-from ..physics.params import REFERENCE_BINARY
+from ..physics.params import REFERENCE_BINARY, check_parameters, check_seed
 from ..physics.waveforms import DEFAULT_MODEL
+from ..commands import resolve_grid
+from ..grid.jit import on_first_compile
+from ..population.forecast import compile_notice
+from ..runtime.executors import make_executor
+from ..runtime.staging import StagedOutput
 
 
 class CliError(InputError):
@@ -117,16 +122,12 @@ def _add_noise_budget_arguments(p):
 
 def _instrument_from_options(options):
     """The :class:`memforecast.physics.noise.InstrumentNoise` of the noise options given (:data:`NOISE_OPTIONS`)."""
-    from ..commands.snr import instrument_from_options
-
     return instrument_from_options(options)
 
 
 def _executor_from_args(args, scheduler=True):
     """The executor of ``--workers``, ``--threads`` and ``--scheduler`` (:func:`memforecast.runtime.executors.make_executor`):
     the one place the CLI reads them (``scheduler=False``: local processes only, as ``grids validate``)."""
-    from ..runtime.executors import make_executor
-
     return make_executor(workers=getattr(args, "workers", None), threads=getattr(args, "threads", None),
                          scheduler=getattr(args, "scheduler", None) if scheduler else None)
 
@@ -149,8 +150,6 @@ def _binary_from_args(args):
     One check for every command: :func:`memforecast.physics.params.check_parameters`, the rules of
     :class:`~memforecast.physics.params.Binary`, with messages naming the flag.
     """
-    from ..physics.params import check_parameters
-
     values = {key: getattr(args, _dest(flag)) for key, flag in BINARY_FLAGS.items()}
     check_parameters(values, flags=BINARY_FLAGS)
     if args.ecl_lon is not None or args.ecl_lat is not None:
@@ -175,16 +174,12 @@ def _physics_options(args):
 
 
 def _check_seed(args, flag="--seed"):
-    from ..physics.params import check_seed
-
     check_seed(args.seed, flag)
 
 
 def _resolve_grid(spec, build_missing=False, progress=True):
     """The :class:`memforecast.commands.GridChoice` ``(label, grid, provenance)`` of ``--grid NAME|PATH`` (a bar
     on stderr, if ``progress``, only while a grid is built)."""
-    from ..commands import resolve_grid
-
     choice = resolve_grid(spec, build_missing=build_missing, progress=progress)
     _watch_compilation()
     return choice
@@ -203,8 +198,6 @@ def _watch_compilation():
     """
     if not _command_exits or getattr(_command_exits[-1], "watching", False):
         return
-    from ..population.forecast import compile_notice
-    from ..grid.jit import on_first_compile
 
     def say():
         print(f"memforecast: {compile_notice()}", file=sys.stderr, flush=True)
@@ -250,7 +243,5 @@ def _interrupted_state(args):
 
 def _staged(args, command=None, mode="replace"):
     """The command's :class:`~memforecast.runtime.staging.StagedOutput` for ``--out`` (checked now, before any work)."""
-    from ..runtime.staging import StagedOutput
-
     args.stage = StagedOutput(args.out, command or args.command, mode)
     return args.stage

@@ -8,6 +8,8 @@ import numpy as np
 from .common import CliError, _add_progress_argument, _progress, _staged
 from .population import (_add_population_arguments, _check_population_values, _check_run_size, _gap_setting,
                          _population_inputs)
+from ..commands import run_forecasts, run_systematics
+from ..report.outputs import prepare_writing
 
 
 def _add_forecast_parser(subparsers):
@@ -74,9 +76,6 @@ def _forecast_into(args, stage):
     """``forecast`` after its values are checked: the work, written into ``stage``."""
     import time
 
-    from ..commands import run_forecasts
-    from ..report.outputs import prepare_writing
-
     start = time.perf_counter()
     root, columns, models, grid = _population_inputs(args)
     read_time = time.perf_counter() - start
@@ -133,8 +132,6 @@ def _gap_lines(results):
 
 def _run_systematics(args, root, columns, models, years, stage):
     """``forecast --grid A --grid B ...``: the same universes on each grid, side by side."""
-    from ..commands import run_systematics
-
     systematics = run_systematics(args.grids, models, years, args.universes, args.seed, args.bf_noise,
                                   args.orderings, gaps=_gap_setting(args), catalog=root, columns=columns,
                                   strict=args.strict, progress=_progress(args))

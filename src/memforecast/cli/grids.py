@@ -10,6 +10,11 @@ from ..errors import InputError
 from ..physics.waveforms import DEFAULT_MODEL
 from .common import (CliError, _add_galactic_convention_argument, _add_noise_budget_arguments,
                      _add_progress_argument, _executor_from_args, _progress, _resolve_grid)
+from .. import commands
+from ..commands import build_grid_file, check_validation, grid_config, run_compile
+from ..grid import registry
+from ..grid.accuracy import DIRECT_POINTS_PER_SECOND
+from ..runtime.threads import get_threads
 
 
 def _add_build_grid_parser(subparsers):
@@ -53,8 +58,6 @@ VALIDATE_FLAGS = {"points": "--validate"}
 
 def _grid_config(args):
     """The build's :class:`~memforecast.grid.build.GridConfig` (:func:`memforecast.commands.grid_config`)."""
-    from ..commands import grid_config
-
     options = {"waveform": args.waveform, "modes": args.modes, "memory_terms": args.memory_terms,
                "galactic": args.galactic, "observation_years": args.years,
                "galactic_convention": args.galactic_convention, "mass_points": args.mass_points,
@@ -69,8 +72,6 @@ def _grid_config(args):
 
 
 def _run_build_grid(args):
-    from ..commands import build_grid_file, check_validation
-
     config = _grid_config(args)
     check_validation(points=args.validate)
     args.grid_parts = f"{args.out}.parts"
@@ -86,10 +87,6 @@ def _run_build_grid(args):
 
 def _validate_grid(args, spec, n_points, seed=0, store=True):
     """Measure a grid's accuracy (:func:`memforecast.commands.validate_grid`) with a bar; print it."""
-    from .. import commands
-    from ..grid.accuracy import DIRECT_POINTS_PER_SECOND
-    from ..runtime.threads import get_threads
-
     choice = _resolve_grid(spec, progress=_progress(args))
     executor = _executor_from_args(args, scheduler=False)  # the direct SNRs run here, on local processes
 
@@ -149,10 +146,6 @@ def _add_grids_parser(subparsers):
 
 
 def _run_grids(args):
-    from .. import commands
-    from ..errors import InputError
-    from ..grid import registry
-
     try:
         if args.grids_command == "validate":
             commands.check_validation(args.points, args.workers)
@@ -197,8 +190,6 @@ def _add_compile_parser(subparsers):
 def _run_compile(args):
     import dataclasses
     import time
-
-    from ..commands import run_compile
 
     start = time.perf_counter()
     result = run_compile(_resolve_grid(args.grid))

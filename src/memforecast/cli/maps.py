@@ -7,6 +7,8 @@ import numpy as np
 from ..physics.waveforms import DEFAULT_MODEL
 from .common import (BINARY_SKY_FLAGS, REFERENCE_POINT, CliError, _add_progress_argument, _dest, _progress,
                      _resolve_grid, _staged)
+from ..commands import run_waterfall
+from ..physics.params import check_parameters
 
 
 def _add_waterfall_parser(subparsers):
@@ -47,8 +49,6 @@ def _add_waterfall_parser(subparsers):
 
 def _waterfall_fixed(args):
     """The parameters given off the map's axes, checked as every binary is (:func:`memforecast.physics.params.check_parameters`)."""
-    from ..physics.params import check_parameters
-
     fixed = {"t_c": args.tc}
     for key, flag in BINARY_SKY_FLAGS.items():
         value = getattr(args, _dest(flag))
@@ -59,8 +59,6 @@ def _waterfall_fixed(args):
 
 
 def _run_waterfall(args):
-    from ..commands import run_waterfall
-
     fixed = _waterfall_fixed(args)
     n_x, n_y = args.points or ((21, 12) if args.direct else (61, 36))
     if min(n_x, n_y) < 2:

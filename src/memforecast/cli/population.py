@@ -4,6 +4,10 @@ inputs, their checks before any work and what they read."""
 from __future__ import annotations
 
 from .common import _check_seed, _print_warning, _progress, _resolve_grid
+from ..commands.forecast import check_run_bounds, check_run_size
+from ..physics.gaps import gap_setting
+from ..population.forecast import check_durations, shared_file_warnings
+from ..runtime.threads import set_threads
 
 
 def _add_input_arguments(p):
@@ -54,8 +58,6 @@ def _population_inputs(args):
     root, columns, models, grid
     """
     from ..population.catalogs import default_catalog_root, load_models, parse_column_map
-    from ..population.forecast import check_durations, shared_file_warnings
-    from ..runtime.threads import set_threads
 
     _check_population_values(args)
     if args.threads is not None:
@@ -92,8 +94,6 @@ def _resolve_grids(specs):
 def _check_population_values(args):
     """``--seed``, ``--universes`` and ``--years`` of the commands that draw universes, before any work
     (:func:`memforecast.commands.forecast.check_run_bounds`)."""
-    from ..commands.forecast import check_run_bounds
-
     _check_seed(args)
     check_run_bounds(args.universes, args.years)
 
@@ -101,8 +101,6 @@ def _check_population_values(args):
 def _check_run_size(args, models, years, n_grids=1):
     """Say up front what a run will cost (:func:`memforecast.commands.forecast.check_run_size`): refuse it when
     its memory estimate passes the available memory, warn when its time estimate passes a minute."""
-    from ..commands.forecast import check_run_size
-
     cost, size = check_run_size(models, years, args.universes, n_grids)
     if cost["seconds"] > LONG_RUN_SECONDS:
         _print_warning(args.command, f"{size}: expect about {cost['seconds']:.0f} s and "
@@ -115,8 +113,6 @@ LONG_RUN_SECONDS = 60.0
 
 def _gap_setting(args):
     """The :class:`memforecast.physics.gaps.GapSetting` of ``--gaps`` / ``--duty-cycle`` (None: no gaps)."""
-    from ..physics.gaps import gap_setting
-
     if not hasattr(args, "gap_setting"):
         args.gap_setting = gap_setting(getattr(args, "gaps", None), getattr(args, "duty_cycle", None))
     return args.gap_setting

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from .common import CliError, _add_progress_argument, _progress, _resolve_grid, _staged
 from .population import _add_population_arguments, _check_population_values, _check_run_size, _population_inputs
+from ..commands.report import run_report
 
 
 def _add_report_parser(subparsers):
@@ -29,8 +30,6 @@ def _add_report_parser(subparsers):
 
 def _run_report(args):
     import time
-
-    from ..commands.report import run_report
 
     start = time.perf_counter()
     _check_population_values(args)

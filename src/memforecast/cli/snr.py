@@ -8,6 +8,9 @@ import math
 
 from .common import (PHYSICS_FLAGS, CliError, _add_binary_arguments, _binary_from_args, _instrument_from_options,
                      _physics_options, _resolve_grid)
+from ..commands import grid_contradictions, snr_from_grid
+from ..physics.noise import TDI_GENERATIONS
+from ..physics.waveforms import model_modes
 
 
 def _add_snr_parser(subparsers):
@@ -58,8 +61,6 @@ def _run_snr(args):
 def _check_physics_values(args):
     """The physics options given, checked as the direct computation checks them (before a grid is read)."""
     from ..physics.memory import MEMORY_TERM_SETS
-    from ..physics.noise import TDI_GENERATIONS
-    from ..physics.waveforms import model_modes
 
     options = _physics_options(args)
     model_modes(options["waveform"], options["modes"])  # unknown model or mode selection: InputError
@@ -77,15 +78,11 @@ def _check_physics_values(args):
 def _grid_contradictions(args, meta):
     """The physics options given on the command line that a grid's metadata contradicts, named by their flags
     (:func:`memforecast.commands.grid_contradictions`)."""
-    from ..commands import grid_contradictions
-
     return grid_contradictions(meta, {name: getattr(args, name, None) for name in PHYSICS_FLAGS}, PHYSICS_FLAGS)
 
 
 def _snr_from_grid(args, values, sky):
     """``snr --grid``: :func:`memforecast.commands.snr_from_grid` after the options are checked against the grid."""
-    from ..commands import snr_from_grid
-
     _check_physics_values(args)
     grid = _resolve_grid(args.grid, args.build_missing)[1]
     refused = _grid_contradictions(args, grid.meta)

@@ -13,6 +13,8 @@ import numpy as np
 from .common import (CliError, _add_binary_arguments, _add_progress_argument, _binary_from_args, _check_seed,
                      _executor_from_args, _instrument_from_options, _physics_options, _progress, _staged)
 from .population import _add_input_arguments, _check_population_values, _population_inputs
+from ..commands import run_fisher, run_noise_study, run_precision, run_thresholds
+from ..physics.params import FISHER_PARAMETERS as PARAMETERS
 
 
 def _add_thresholds_parser(subparsers):
@@ -32,8 +34,6 @@ def _add_thresholds_parser(subparsers):
 
 
 def _run_thresholds(args):
-    from ..commands import run_thresholds
-
     stage = _staged(args)
     result = run_thresholds(args.bf_noise)
     print(json.dumps(result.to_dict(), sort_keys=True) if args.json else result.text())
@@ -68,7 +68,6 @@ def _add_bf_noise_parser(subparsers):
 
 def _run_bf_noise(args):
     from ..physics.bfnoise import MIN_REALISATIONS
-    from ..commands import run_noise_study
 
     values, sky = _binary_from_args(args)
     options = _physics_options(args)
@@ -103,8 +102,6 @@ def _run_bf_noise(args):
 
 
 def _add_fisher_parser(subparsers):
-    from ..physics.params import FISHER_PARAMETERS as PARAMETERS
-
     p = subparsers.add_parser(
         "fisher", help="Fisher matrix of one binary: memory-amplitude precision delta_gamma and correlations",
         description="Fisher matrix F_ij = <d_i h|d_j h> of the TDI A, E, T signal h = h_osc + gamma h_mem over "
@@ -122,8 +119,6 @@ def _add_fisher_parser(subparsers):
 
 
 def _run_fisher(args):
-    from ..commands import run_fisher
-
     values, sky = _binary_from_args(args)
     options = _physics_options(args)
     if options["f_start"] is not None:
@@ -159,8 +154,6 @@ def _add_precision_parser(subparsers):
 
 
 def _run_precision(args):
-    from ..commands import run_precision
-
     model_name = args.model
     # the population inputs as forecast reads them: one model, one duration
     inputs = argparse.Namespace(**{**vars(args), "model": [model_name], "years": [args.years]})

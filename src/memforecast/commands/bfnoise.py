@@ -10,6 +10,8 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from ..physics.waveforms import DEFAULT_MODEL, refuse_waveform_keyword
+from ..report.figures import noise_study_figure, plot_noise_study
+from ..runtime.progress import as_progress
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -48,14 +50,10 @@ class NoiseStudyResult:
 
     def plot(self) -> Figure:
         """The study's two panels: a matplotlib Figure."""
-        from ..report.figures import noise_study_figure
-
         return noise_study_figure(self.study, self.title)
 
     def write(self, out_dir: str | os.PathLike[str]) -> list[str]:
         """Write ``bf_noise.png``, ``.pdf``, ``.csv`` and ``.json`` into ``out_dir``; return the paths."""
-        from ..report.figures import plot_noise_study
-
         os.makedirs(out_dir, exist_ok=True)
         stem = os.path.join(out_dir, "bf_noise")
         paths = plot_noise_study(self.study, stem, self.title)
@@ -107,7 +105,6 @@ def run_noise_study(mass_msun: float, q: float, chi1z: float, chi2z: float, dist
     """
     from ..physics.bfnoise import run_noise_study as noise_study
     from ..physics.snr import binary_signal, channel_signals
-    from ..runtime.progress import as_progress
 
     binary, signal, _ = binary_signal(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi, ra=ra,
                                       dec=dec, ecliptic_longitude=ecliptic_longitude,

@@ -7,6 +7,8 @@ import os
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING
+from ..errors import InputError, whole_number
+from ..physics.params import check_seed
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -81,8 +83,6 @@ def run_synth_catalogs(names: Sequence[str] | None = None, years: int | None = N
         For an unknown preset, a number of years below 1 or a bad seed.
     """
     from ..population.catalogs.synthetic import DEFAULT_SEED, DEFAULT_YEARS, PRESETS
-    from ..errors import InputError, whole_number
-    from ..physics.params import check_seed
 
     names = list(PRESETS) if names is None else list(names)
     unknown = [n for n in names if n not in PRESETS]

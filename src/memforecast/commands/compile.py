@@ -5,6 +5,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
+from .grids import load_grid
+from ..population.forecast import compile_kernels
+from ..runtime.resources import numba_cache_location
 
 if TYPE_CHECKING:
     from .grids import GridSpec
@@ -60,10 +63,6 @@ def run_compile(grid: GridSpec = "default") -> Compilation:
     """
     import importlib
     import time
-
-    from ..population.forecast import compile_kernels
-    from ..runtime.resources import numba_cache_location
-    from .grids import load_grid
 
     start = time.perf_counter()
     compile_kernels(load_grid(grid))

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from ..physics.waveforms import DEFAULT_MODEL, PAPER_N_CYCLES, refuse_waveform_keyword
+from ..population.stats import amplitude_precision
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -117,7 +118,6 @@ def run_fisher(mass_msun: float, q: float, chi1z: float, chi2z: float, distance_
         ill-conditioned matrix (:func:`memforecast.physics.fisher.fisher_matrix`).
     """
     from ..physics.fisher import fisher_matrix
-    from ..population.stats import amplitude_precision
 
     result = fisher_matrix(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi, ra=ra, dec=dec,
                            ecliptic_longitude=ecliptic_longitude, ecliptic_latitude=ecliptic_latitude, t_c=t_c,

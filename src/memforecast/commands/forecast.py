@@ -16,6 +16,15 @@ from typing import TYPE_CHECKING, Any, TypeAlias
 
 from ..population.stats import N_ORDERINGS
 from ..population.universes import DEFAULT_UNIVERSES
+from .grids import resolve_grid
+from ..errors import InputError
+from ..physics.gaps import GapSetting, gap_setting
+from ..population.forecast import DRAW_COST, available_memory_bytes, check_durations, check_run_values, run_cost, run_forecasts as forecast_models
+from ..population.systematics import run_systematics as systematics_run
+from ..report import figures, tables
+from ..report.outputs import write_forecast
+from ..report.systematics_outputs import systematics_frame, write_systematics
+from ..runtime.progress import as_progress
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -33,7 +42,6 @@ if TYPE_CHECKING:
 def _population(models, catalog, names, columns, strict, years, gaps, duty_cycle):
     """What a run forecasts, checked before any work: ``(models, catalogue root, sorted durations, gap setting)``."""
     from ..population.catalogs import default_catalog_root, load_models
-    from ..population.forecast import check_durations
 
     setting = _gap_setting(gaps, duty_cycle)
     if models is not None:
@@ -56,8 +64,6 @@ YEARS_RANGE = (1, 100)
 def check_run_bounds(universes, years):
     """Refuse ``universes`` outside :data:`UNIVERSES_RANGE` or ``years`` (one or several durations) outside
     :data:`YEARS_RANGE` with :class:`~memforecast.errors.InputError` naming the parameter, before any work."""
-    from ..errors import InputError
-
     low, high = UNIVERSES_RANGE
     if not low <= universes <= high:
         raise InputError(f"`universes={universes}`: give {low} to {high:,} universes (1000 is the paper's)",
@@ -96,9 +102,6 @@ def check_run_size(models, years, universes, n_grids=1):
     memforecast.errors.InputError
         The memory estimate passes the available memory; the message says how many ``universes`` fit.
     """
-    from ..errors import InputError
-    from ..population.forecast import available_memory_bytes, run_cost
-
     cost = run_cost(models, years, universes, n_grids)
     available = available_memory_bytes()
     size = (f"{cost['draws']:.3g} event draws over {len(models)} model(s) x {len(years)} duration(s) x "
@@ -113,8 +116,6 @@ def check_run_size(models, years, universes, n_grids=1):
 
 def _universes_within(universes, memory_bytes, budget_bytes):
     """The universes whose memory estimate fits ``budget_bytes`` (the estimate is linear in them)."""
-    from ..population.forecast import DRAW_COST
-
     base = DRAW_COST["base_bytes"]
     return max(1, int(universes * (budget_bytes - base) / (memory_bytes - base)))
 
@@ -129,8 +130,6 @@ def forecast_options(models, root, columns, strict, years, universes, seed, bf_n
 
 
 def _gap_setting(gaps, duty_cycle):
-    from ..physics.gaps import GapSetting, gap_setting
-
     if isinstance(gaps, GapSetting):
         if duty_cycle is not None:
             from ..errors import InputError
@@ -167,8 +166,6 @@ class Forecast:
         return self.run.results
 
     def _frame(self, name):
-        from ..report import tables
-
         if name not in self._frames:
             make = {"summary": tables.summary_frame, "p_max": tables.p_max_frame, "universes": tables.universes_frame}
             self._frames[name] = make[name](self.results)
@@ -191,8 +188,6 @@ class Forecast:
 
     def text(self) -> str:
         """The table as the terminal shows it."""
-        from ..report import tables
-
         return tables.text_table(self.table)
 
     def plot(self, kind: str = "p_max", years: Sequence[float] | None = None) -> Figure:
@@ -210,9 +205,6 @@ class Forecast:
         -------
         matplotlib.figure.Figure
         """
-        from ..errors import InputError
-        from ..report import figures
-
         if kind == "p_max":
             return figures.p_max_figure(self.results)
         if kind == "counts":
@@ -231,8 +223,6 @@ class Forecast:
         list of str
             The paths written.
         """
-        from ..report.outputs import write_forecast
-
         paths, _ = write_forecast(self.run, out_dir, self.options)
         return paths
 
@@ -299,10 +289,6 @@ def run_forecasts(models: ModelsSpec = None, grid: GridSpec = "default", years: 
     -------
     Forecast
     """
-    from ..population.forecast import check_run_values, run_forecasts as forecast_models
-    from ..runtime.progress import as_progress
-    from .grids import resolve_grid
-
     check_run_values(years, universes, seed, bf_noise, orderings)  # before any reading
     models, root, years, setting = _population(models, catalog, names, columns, strict, years, gaps, duty_cycle)
     choice = resolve_grid(grid)
@@ -336,8 +322,6 @@ class Systematics:
     @property
     def table(self) -> pd.DataFrame:
         """One row per model, duration and quantity, one column per grid (``systematics.csv``)."""
-        from ..report.systematics_outputs import systematics_frame
-
         return systematics_frame(self.run)
 
     def write(self, out_dir: str | os.PathLike[str], figure_model: str | None = None) -> tuple[list[str], str]:
@@ -357,8 +341,6 @@ class Systematics:
         text : str
             The table as the terminal shows it.
         """
-        from ..report.systematics_outputs import write_systematics
-
         paths, text, _ = write_systematics(self.run, out_dir, self.options, figure_model)
         return paths, text
 
@@ -387,11 +369,6 @@ def run_systematics(grids: Sequence[GridSpec], models: ModelsSpec = None, years:
     -------
     Systematics
     """
-    from ..population.forecast import check_run_values
-    from ..population.systematics import run_systematics as systematics_run
-    from ..runtime.progress import as_progress
-    from .grids import resolve_grid
-
     check_run_values(years, universes, seed, bf_noise, orderings)  # before any reading
     models, root, years, setting = _population(models, catalog, names, columns, strict, years, gaps, duty_cycle)
     choices = [resolve_grid(g) for g in grids]

@@ -27,8 +27,15 @@ if TYPE_CHECKING:
 
 # the one resolver of a grid (a name, a path, a loaded grid) is the registry's: these are the same objects
 from ..grid.registry import GridChoice, load_grid, resolve_grid  # noqa: F401 (re-exported)
-from ..runtime.executors import OLD_EXECUTOR_KEYWORDS
+from ..runtime.executors import OLD_EXECUTOR_KEYWORDS, make_executor
 from ..runtime.moved import renamed
+from ..errors import InputError
+from ..grid import accuracy, registry
+from ..grid.accuracy import summary_line
+from ..grid.build import build_grid
+from ..physics.noise import DEFAULT_NOISE_BUDGET
+from ..runtime.progress import as_progress
+from ..runtime.resources import CACHE_ENV
 
 
 #: The axis options of :func:`grid_config`: the axes each resamples, and their spacing.
@@ -73,9 +80,7 @@ def grid_config(config: str | os.PathLike[str] | GridConfig | None = None, *, wa
         An unreadable or invalid file, a bad noise option (its ``parameter``: the noise options given)
         or an axis of fewer than 2 points.
     """
-    from ..errors import InputError
     from ..grid.build import GridConfig
-    from ..physics.noise import DEFAULT_NOISE_BUDGET
 
     if isinstance(config, GridConfig):
         config = dataclasses.replace(config)
@@ -184,10 +189,6 @@ def build_grid_file(out: str | os.PathLike[str], config: str | os.PathLike[str] 
     -------
     GridBuild
     """
-    from ..grid.build import build_grid
-
-    from ..runtime.progress import as_progress
-
     config = grid_config(config, **options)
     out = os.fspath(out)
     with as_progress(progress, desc="build-grid", unit="chunk", legacy="done, total",
@@ -219,10 +220,6 @@ def build_named_grid(name: str, *, force: bool = False, progress: Any = None,
     GridBuild
         ``skipped`` if a valid grid of the same configuration was kept.
     """
-    from ..grid import registry
-
-    from ..runtime.progress import as_progress
-
     with as_progress(progress, desc=f"grids build {name}", unit="chunk", legacy="done, total",
                      where="memforecast.build_named_grid") as bar:
         record = registry.build(name, force=force, progress=bar, executor=executor)
@@ -239,15 +236,11 @@ def register_grid(name: str, config: str | os.PathLike[str], description: str | 
     with :func:`build_named_grid`. Returns the registry's entry
     (:func:`memforecast.grid.registry.register`).
     """
-    from ..grid import registry
-
     return registry.register(name, os.fspath(config), description, replace)
 
 
 def check_validation(points=None, workers=None):
     """Refuse an accuracy measurement's ``points`` or ``workers`` below 1 (None passes), before any work."""
-    from ..errors import InputError
-
     if points is not None and points < 1:
         raise InputError(f"`points={points}`: the accuracy needs at least 1 point (500 gives a 95th percentile to "
                          "~0.1 %)", parameter="points")
@@ -340,8 +333,6 @@ class Accuracy:
 
 def _validation_executor(workers):
     """``workers=n`` of :func:`validate_grid` (until 0.3): checked as ``--workers``, then ``make_executor(workers=n)``."""
-    from ..runtime.executors import make_executor
-
     check_validation(workers=workers)
     return make_executor(workers=workers)
 
@@ -384,11 +375,6 @@ def validate_grid(grid: GridSpec = "default", points: int = 500, seed: int = 0, 
     -------
     Accuracy
     """
-    from ..errors import InputError
-    from ..grid import accuracy
-
-    from ..runtime.progress import as_progress
-
     check_validation(points)
     choice = resolve_grid(grid)
     path = cast(str, choice.grid.path)  # a grid file's (resolve_grid)
@@ -428,8 +414,6 @@ class GridList:
         measured accuracy in one line), fix."""
         import pandas as pd
 
-        from ..grid.accuracy import summary_line
-
         return pd.DataFrame([{"name": r["name"], "state": r["state"], "checksum": r["checksum"],
                               "size_mb": r["size_bytes"] / 1e6 if r["size_bytes"] is not None else float("nan"),
                               "path": r["path"], "description": r["description"],
@@ -442,9 +426,6 @@ class GridList:
 
     def text(self) -> str:
         """What ``memforecast grids list`` prints."""
-        from ..grid.accuracy import summary_line
-        from ..runtime.resources import CACHE_ENV
-
         width = max(14, *(len(r["name"]) for r in self.rows))  # the name column fits the longest name
         pad = f"{'':<{width}} {'':<8} {'':<14} {'':>8}  "
         lines = [f"{'name':<{width}} {'built':<8} {'checksum':<14} {'size':>8}  where / description"]
@@ -479,8 +460,6 @@ def list_grids(verify: bool = True) -> GridList:
     -------
     GridList
     """
-    from ..grid import registry
-
     rows = []
     for name in registry.names():
         entry = registry.get(name)

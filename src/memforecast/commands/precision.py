@@ -7,6 +7,11 @@ import json
 import os
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
+from .grids import load_grid
+from ..population.precision import DEFAULT_EVENTS, SNR_MEM_CUT, precision_study
+from ..population.universes import DEFAULT_UNIVERSES
+from ..report.figures import plot_precision, precision_figure
+from ..runtime.progress import as_progress
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -45,16 +50,10 @@ class Precision:
 
     def plot(self) -> Figure:
         """Fisher ``delta_gamma`` against SNR_mem with the law, and their ratio: a matplotlib Figure."""
-        from ..population.precision import SNR_MEM_CUT
-        from ..report.figures import precision_figure
-
         return precision_figure(self.study, SNR_MEM_CUT)
 
     def write(self, out_dir: str | os.PathLike[str]) -> list[str]:
         """Write ``precision_{model}.csv``, ``.json``, ``.png`` and ``.pdf`` into ``out_dir``; return the paths."""
-        from ..population.precision import SNR_MEM_CUT
-        from ..report.figures import plot_precision
-
         os.makedirs(out_dir, exist_ok=True)
         stem = os.path.join(out_dir, f"precision_{self.study.model}")
         with open(stem + ".csv", "w") as handle:
@@ -88,12 +87,6 @@ def run_precision(model: PopulationModel, grid: GridSpec = "default", events: in
     -------
     Precision
     """
-    from ..population.precision import DEFAULT_EVENTS, precision_study
-    from ..population.universes import DEFAULT_UNIVERSES
-    from .grids import load_grid
-
-    from ..runtime.progress import as_progress
-
     grid = load_grid(grid)
     with as_progress(progress, desc=f"precision {model.name}", unit="event", legacy="n",
                      where="memforecast.run_precision") as bar:

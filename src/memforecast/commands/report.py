@@ -26,6 +26,12 @@ from .forecast import _population, run_forecasts, run_systematics
 from .grids import resolve_grid
 from .thresholds import run_thresholds
 from .waterfall import check_points, run_waterfall
+from ..physics.params import REFERENCE_BINARY
+from ..physics.waveforms import DEFAULT_MODEL
+from ..population.maps import Y_AXES
+from ..report.systematics_outputs import check_figure_model, default_figure_model
+from ..runtime.executors import ProcessExecutor
+from ..runtime.progress import as_progress
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -167,8 +173,6 @@ def run_report(out_dir: str | os.PathLike[str], models: ModelsSpec = None, grid:
     """
     from ..population.catalogs import parse_column_map
     from ..report import bundle
-    from ..report.systematics_outputs import check_figure_model
-    from ..runtime.progress import as_progress
 
     column_map = parse_column_map(columns) if isinstance(columns, str) else columns
     models, root, years, _ = _population(models, catalog, names, column_map, strict, years, None, None)
@@ -233,7 +237,6 @@ class _ReportRun:
 
     def waterfalls(self):
         """``waterfalls/`` and ``detectability/``: one plane per y axis (:func:`run_waterfall`)."""
-        from ..population.maps import Y_AXES
         from ..report import bundle
 
         self.results["waterfalls"] = planes = [
@@ -248,9 +251,7 @@ class _ReportRun:
 
     def noise(self):
         """``bf-noise/``: the noise study at the reference binary; (section, result or None)."""
-        from ..physics.params import REFERENCE_BINARY
         from ..report import bundle
-        from ..physics.waveforms import DEFAULT_MODEL
 
         try:
             result = run_noise_study(**REFERENCE_BINARY, realisations=self.realisations, seed=self.seed)
@@ -261,7 +262,6 @@ class _ReportRun:
     def systematics_table(self, grids):
         """``systematics/``: the same universes on each of ``grids`` (:func:`run_systematics`)."""
         from ..report import bundle
-        from ..report.systematics_outputs import default_figure_model
 
         found = run_systematics(grids, self.models, self.years, self.universes, self.seed, self.bf_noise,
                                 N_ORDERINGS, catalog=self.root, columns=self.column_map, strict=self.strict)
@@ -279,8 +279,6 @@ def _run_stages(stages, run, progress):
     """Run the report's stages in order, the background ones in a second process beside the others, each
     reported to ``progress`` (a :class:`memforecast.runtime.progress.Progress`); returns (seconds per stage,
     the index sections in order)."""
-    from ..runtime.executors import ProcessExecutor
-
     # the noise study (single-threaded waveform code) runs in a second process beside the others
     beside = ProcessExecutor()
     background = {name: _start_stage(run.index, stages[name], beside) for name in BACKGROUND_STAGES

@@ -9,8 +9,13 @@ from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING, Any
 
 from ..errors import InputError, OutsideGridError  # noqa: F401 (OutsideGridError: re-exported)
-from ..physics.noise import DEFAULT_GALACTIC_CONVENTION
+from ..physics.noise import DEFAULT_GALACTIC_CONVENTION, instrument_noise
 from ..physics.waveforms import DEFAULT_MODEL, refuse_waveform_keyword
+from .grids import load_grid
+from ..grid.interp import galactic_convention, instrument_record
+from ..physics.dispersion import log10_bayes_factor
+from ..physics.params import binary_keywords, check_parameters, redshift_from_distance
+from ..physics.response import equatorial_to_ecliptic
 
 if TYPE_CHECKING:
     import numpy as np
@@ -64,8 +69,6 @@ class GridSNR:
 
 def instrument_from_options(options: Mapping[str, Any]) -> InstrumentNoise:
     """The :class:`memforecast.physics.noise.InstrumentNoise` of the noise options (:data:`NOISE_OPTIONS`) in ``options``."""
-    from ..physics.noise import instrument_noise
-
     return instrument_noise(**{keyword: options.get(name) for name, keyword in NOISE_OPTIONS.items()},
                             tdi=str(options.get("tdi") or "2.0"))
 
@@ -88,8 +91,6 @@ def grid_contradictions(meta: Mapping[str, Any], given: Mapping[str, Any],
     list of str
         One ``"<option> VALUE, but the grid has ..."`` line per contradicting option (empty when none).
     """
-    from ..grid.interp import galactic_convention
-
     labels = {name: (labels or {}).get(name, name) for name in PHYSICS_DEFAULTS}
     given = {name: given.get(name) for name in PHYSICS_DEFAULTS}
     waveform, noise = meta["waveform"], meta["noise"]
@@ -134,8 +135,6 @@ def grid_contradictions(meta: Mapping[str, Any], given: Mapping[str, Any],
 
 def _noise_contradiction(meta, given, labels):
     """``[line]`` if the instrument noise asked for differs from the grid's (empty if the same)."""
-    from ..grid.interp import instrument_record
-
     asked = instrument_from_options(given)
     record = instrument_record(meta)  # a file without the record: the SciRD budget it was built with
     if record.get("budget") == "table" or asked.tabulated:
@@ -200,11 +199,7 @@ def snr_from_grid(grid: SNRGrid | str, mass_msun: ArrayLike | Binary | Sequence[
     """
     import numpy as np
 
-    from ..physics.dispersion import log10_bayes_factor
     from ..grid.interp import GridRangeWarning, SNRGrid, broadcast_shape
-    from ..physics.params import binary_keywords, check_parameters, redshift_from_distance
-    from ..physics.response import equatorial_to_ecliptic
-    from .grids import load_grid
 
     if mass_frame not in ("detector", "source"):
         raise InputError(f"mass_frame={mass_frame!r} must be 'detector' or 'source'")

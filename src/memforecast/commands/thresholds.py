@@ -6,6 +6,9 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
+from ..errors import InputError
+from ..physics.dispersion import dispersion_model
+from ..report import tables
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -34,8 +37,6 @@ class Thresholds:
 
     def note(self) -> str:
         """One sentence on why the law's SNRs differ from the paper's Table IV."""
-        from ..report import tables
-
         return tables.rounding_note(self.precision)
 
     def to_dict(self) -> dict[str, Any]:
@@ -45,8 +46,6 @@ class Thresholds:
 
     def text(self) -> str:
         """Both tables in Markdown with their titles and the note (what ``memforecast thresholds`` prints)."""
-        from ..report import tables
-
         return "\n".join([
             f"SNR_mem thresholds for log10 B > 2, dispersion model '{self.bf_noise}' (paper's Table III beside)\n",
             tables.markdown_table(self.table, tables.THRESHOLD_FORMATS),
@@ -56,8 +55,6 @@ class Thresholds:
     def write(self, out_dir: str | os.PathLike[str]) -> list[str]:
         """Write ``thresholds_{bf_noise}`` and ``amplitude_precision`` as Markdown, LaTeX and CSV into ``out_dir``;
         return the paths (:func:`memforecast.report.tables.write_threshold_tables`)."""
-        from ..report import tables
-
         return tables.write_threshold_tables(self.bf_noise, out_dir)
 
 
@@ -83,10 +80,6 @@ def run_thresholds(bf_noise: str = "paper") -> Thresholds:
     memforecast.errors.InputError
         For a name that is not a dispersion model.
     """
-    from ..physics.dispersion import dispersion_model
-    from ..errors import InputError
-    from ..report import tables
-
     if not isinstance(bf_noise, str):
         raise InputError(f"bf_noise={bf_noise!r}: give the name of a dispersion model, e.g. 'paper' or 'gaussian'")
     dispersion_model(bf_noise)  # an unknown name: InputError listing the known ones

@@ -9,6 +9,11 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from ..physics.waveforms import DEFAULT_MODEL
+from .grids import load_grid
+from ..errors import InputError
+from ..population.maps import waterfall
+from ..report.figures import plot_waterfall, waterfall_figure
+from ..runtime.progress import as_progress
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -40,9 +45,6 @@ class Waterfall:
 
     def plot(self, quantity: str = "snr_mem", title: str | None = None) -> Figure:
         """Filled contours of ``quantity`` (``"snr_mem"``, ``"snr_tot"`` or ``"p_detect"``): a matplotlib Figure."""
-        from ..errors import InputError
-        from ..report.figures import waterfall_figure
-
         if quantity not in QUANTITIES:
             raise InputError(f"quantity={quantity!r}: use one of {', '.join(QUANTITIES)}")
         return waterfall_figure(self.map, quantity, title)
@@ -64,8 +66,6 @@ class Waterfall:
 
     def write(self, out_dir: str | os.PathLike[str], quantity: str = "snr_mem") -> list[str]:
         """Write the figure (PNG, PDF) and the map's CSV into ``out_dir``; return the paths."""
-        from ..report.figures import plot_waterfall
-
         os.makedirs(out_dir, exist_ok=True)
         path_stem = os.path.join(out_dir, self.file_stem(quantity))
         if quantity not in QUANTITIES:
@@ -77,8 +77,6 @@ class Waterfall:
 def check_points(points):
     """``points`` = (mass points, y points) of a map, refused with :class:`~memforecast.errors.InputError`
     below 2 x 2; return them as a tuple."""
-    from ..errors import InputError
-
     n_x, n_y = points
     if min(n_x, n_y) < 2:
         raise InputError(f"points=({n_x}, {n_y}): a map needs at least 2 x 2 points")
@@ -117,10 +115,6 @@ def run_waterfall(y_axis: str = "q", grid: GridSpec = "default", direct: bool = 
     -------
     Waterfall
     """
-    from ..population.maps import waterfall
-    from ..runtime.progress import as_progress
-    from .grids import load_grid
-
     n_x, n_y = check_points(points or ((21, 12) if direct else (61, 36)))
     loaded = None if direct else load_grid(grid)
     with as_progress(progress, desc=f"waterfall {y_axis}", unit="point", legacy="n",

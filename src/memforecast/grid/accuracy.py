@@ -24,8 +24,14 @@ import numpy as np
 
 from ..constants import YEAR_S
 from ..errors import InputError, whole_number
-from ..runtime.executors import OLD_EXECUTOR_KEYWORDS
+from ..runtime.executors import OLD_EXECUTOR_KEYWORDS, as_executor, make_executor
 from ..runtime.moved import renamed
+from .schema import rewrite_metadata
+from .. import __version__
+from ..physics.noise import as_instrument_noise
+from ..runtime.progress import as_progress
+from ..runtime.provenance import platform_fingerprint
+from ..runtime.threads import limited_blas_threads
 
 #: Distances of the sample [Mpc]: log-uniform between these.
 DISTANCE_RANGE_MPC = (3e3, 3e4)
@@ -92,7 +98,6 @@ def direct_options(meta):
                "dt": float(waveform["dt_M"]), "n_cycles": float(config["n_cycles"]), "mass_frame": "detector",
                "f_min_hz": float(meta["band_hz"][0]), "f_max_hz": float(meta["band_hz"][1])}
     noise.pop("model", None)  # a label of the instrument noise, which "instrument" records
-    from ..physics.noise import as_instrument_noise
 
     instrument = noise.pop("instrument", None)  # files without it: the SciRD budget (interp.instrument_record)
     if instrument is not None and not as_instrument_noise(instrument, tdi=str(noise.get("tdi", "2.0"))).is_default:
@@ -154,7 +159,6 @@ def direct_snrs(options, points, first, last):
     One BLAS thread, so that the numbers do not depend on the process (or worker count) that computes them.
     """
     from ..physics.snr import compute_snr, prepare_signal
-    from ..runtime.threads import limited_blas_threads
 
     out = np.empty((last - first, 2))
     with limited_blas_threads(1):
@@ -228,8 +232,6 @@ def _summary(points, direct, looked_up, j, name):
 def _direct_and_looked_up(grid, options, points, n, progress, executor):
     """Direct SNRs of the points in workers while the grid looks them up here (docs/grid.md §10), each (n, 2);
     ``progress`` is a :class:`memforecast.runtime.progress.Progress`."""
-    from ..runtime.executors import as_executor, make_executor
-
     direct = np.empty((n, 2))
     # the first point here: the waveform package, orbits and compiled functions are loaded once and
     # inherited by the forked workers (pyseobnr's first import alone takes ~40 s)
@@ -289,10 +291,6 @@ def measure_accuracy(grid, n_points=500, seed=0, *, progress=None, executor=None
     InputError
         For ``n_points`` < 1, or a grid whose settings cannot be reproduced directly.
     """
-    from .. import __version__
-    from ..runtime.progress import as_progress
-    from ..runtime.provenance import platform_fingerprint
-
     n = whole_number(n_points, "the number of points")
     options = direct_options(grid.meta)
     points = sample_points(grid, n, seed)
@@ -323,8 +321,6 @@ def store_accuracy(path, record):
     GridFileError
         If the file's data checksum is not the one the record was measured on.
     """
-    from .schema import rewrite_metadata
-
     return rewrite_metadata(path, {"accuracy": record}, expected_checksum=record["data_checksum"])
 
 

@@ -27,12 +27,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..runtime.provenance import file_checksum, platform_fingerprint
-from ..physics.waveforms import DEFAULT_MODEL
+from ..physics.waveforms import DEFAULT_MODEL, model_modes
 from . import schema
 from .layout import make_layout, normalising_modes, pack_hermitian
 from .merge import _part_path, merge_parts  # merge_parts: re-exported (the build's last step)
-from .sky import GROUPS
-from ..runtime.executors import OLD_EXECUTOR_KEYWORDS
+from .sky import GROUPS, build_factorization
+from ..runtime.executors import OLD_EXECUTOR_KEYWORDS, ProcessExecutor, as_executor, make_executor
 from ..runtime.moved import renamed
 from ..runtime.progress import as_progress
 from ..runtime.threads import limited_blas_threads
@@ -239,8 +239,6 @@ class GridConfig:
         return axes
 
     def layouts(self):
-        from ..physics.waveforms import model_modes
-
         modes = model_modes(self.waveform, self.modes)
         layouts = {}
         for group, r in self.ranks.items():
@@ -435,8 +433,6 @@ def _refuse_stale_parts(parts_dir, resume):
 
 def _sky_factorization(config, layouts):
     """The sky factorisation of the transfer functions at the groups' largest ranks (docs/grid.md §2)."""
-    from .sky import build_factorization
-
     ranks = {g: max(layouts[g].ranks) for g in GROUPS}
     logger.info("computing the sky factorisation (ranks %s)", ranks)
     with pinned_blas_threads():
@@ -449,8 +445,6 @@ def _sky_factorization(config, layouts):
 def _run_chunks(config, basis, chunks, todo, parts_dir, executor, progress):
     """Compute the chunks ``todo`` into parts (docs/grid.md §9, order of work), each reported to ``progress``
     (a :class:`memforecast.runtime.progress.Progress`)."""
-    from ..runtime.executors import ProcessExecutor, as_executor, make_executor
-
     config_dict = config.to_dict()
 
     def arrived(number, _):

@@ -37,6 +37,8 @@ from . import kernels, threads
 from .jit import TILE
 from .layout import GroupLayout
 from .schema import GridFileError, read_grid
+from ..constants import MSUN_S
+from ..physics.response import equatorial_to_ecliptic
 
 logger = logging.getLogger(__name__)
 
@@ -313,8 +315,6 @@ class SNRGrid:
         GridFileError
             For a grid file built before the segment bounds were stored.
         """
-        from ..constants import MSUN_S
-
         if self.segment_bounds_m is None:
             raise GridFileError(f"grid {self.path!r} was built before grids stored their segments' bounds "
                                 "(2026-12-17); rebuild it (memforecast build-grid, or grids build NAME)")
@@ -456,8 +456,6 @@ class SNRGrid:
             q or spin that is not a finite number, or a draw's input out of its range (as
             :meth:`evaluate`).
         """
-        from ..physics.response import equatorial_to_ecliptic
-
         arrays = [np.asarray(a, dtype=float) for a in
                   (mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi, ra, dec, t_c)]
         shape = broadcast_shape("SNRGrid.snr", _SNR_INPUTS, arrays)

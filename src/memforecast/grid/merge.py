@@ -20,6 +20,7 @@ from ..runtime.provenance import platform_fingerprint
 from . import schema
 from .layout import normalising_modes
 from .sky import GROUPS
+from ..physics.waveforms import model_version
 
 
 def _part_path(parts_dir, index):
@@ -100,8 +101,6 @@ def _aux_tables(factorization, layouts, segment_bounds, parts_dir):
 def _grid_metadata(config, layouts, instrument, axes, factorization, platforms, terms_used):
     """The file's metadata: provenance, waveform, noise, axes, layout and representation (docs/grid.md §8)."""
     import lisaorbits
-
-    from ..physics.waveforms import model_version
 
     log_mass, q_axis, c1_axis, c2_axis = axes
     return {

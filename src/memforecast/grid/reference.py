@@ -17,6 +17,7 @@ import numpy as np
 
 from .kernels import sky_cell
 from .layout import packed_index
+from ..physics.response import equatorial_to_ecliptic
 
 
 @numba.njit(cache=True)
@@ -282,8 +283,6 @@ def snr_blocks(grid, mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phas
     The same numbers as :meth:`~memforecast.grid.SNRGrid.snr`, bit for bit (tested);
     ``scripts/bench_lookup.py`` times the two side by side. Events outside the grid give NaN.
     """
-    from ..physics.response import equatorial_to_ecliptic
-
     arrays = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in
                                    (mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi, ra, dec, t_c)))
     shape = arrays[0].shape

@@ -27,11 +27,15 @@ from typing import TYPE_CHECKING, Any, NamedTuple, TypeAlias, cast
 
 from ..errors import GridFileError, GridNotBuiltError, InputError  # noqa: F401 (re-exported)
 from ..runtime.resources import CACHE_ENV, cache_dir  # noqa: F401  (re-exported: the registry's cache)
-from .schema import BUILD_REVISION, GridFileError, build_revision
+from .schema import BUILD_REVISION, META_KEY, build_revision, read_grid
 from .accuracy import stored_accuracy
-from .build import DEFAULT_Q, GridConfig
-from ..runtime.executors import OLD_EXECUTOR_KEYWORDS
+from .build import DEFAULT_Q, GridConfig, build_grid
+from ..runtime.executors import (DaskExecutor, OLD_EXECUTOR_KEYWORDS, ProcessExecutor, SerialExecutor, as_executor,
+                                 get_threads)
 from ..runtime.moved import renamed
+from .interp import load_grid_file
+from ..runtime.progress import as_progress
+from ..runtime.resources import default_grid_path
 
 if TYPE_CHECKING:
     from .interp import SNRGrid
@@ -131,8 +135,6 @@ class NamedGrid:
 
 def shipped_default_path():
     """The shipped default grid (:func:`memforecast.runtime.resources.default_grid_path`: packaged copy or source tree)."""
-    from ..runtime.resources import default_grid_path
-
     return default_grid_path()
 
 
@@ -206,8 +208,6 @@ def _stored_meta(path):
     """The grid metadata stored in a Parquet file (schema only: cheap), or None if unreadable."""
     import pyarrow.parquet as pq
 
-    from .schema import META_KEY
-
     try:
         metadata = pq.read_schema(path).metadata or {}
         return json.loads(metadata[META_KEY])
@@ -240,8 +240,6 @@ def verify_file(path):
     error : str or None
         Why the file is refused (its :class:`GridFileError` message).
     """
-    from .schema import read_grid
-
     key = os.path.abspath(path)
     before = os.stat(path)
     version = {"size": before.st_size, "mtime_ns": before.st_mtime_ns}
@@ -345,9 +343,6 @@ def build(name, *, force=False, progress=None, executor=None):
     (until 0.3 also ``workers=`` and ``scheduler=``, through :func:`memforecast.runtime.executors.make_executor`).
     Returns the build record (name, checksum, seconds, command, configuration digest).
     """
-    from ..runtime.progress import as_progress
-    from .build import build_grid
-
     entry = get(name)
     if name == "default" and not force:
         raise InputError("the default grid is shipped with memforecast; rebuild it with "
@@ -381,8 +376,6 @@ def build(name, *, force=False, progress=None, executor=None):
 
 def _executor_flags(executor):
     """The ``--workers N`` or ``--scheduler ADDRESS`` a build record's command repeats ("" for the default)."""
-    from ..runtime.executors import DaskExecutor, ProcessExecutor, SerialExecutor, as_executor, get_threads
-
     if executor is None:
         return ""
     executor = as_executor(executor)
@@ -394,8 +387,6 @@ def _executor_flags(executor):
 
 
 def _verified(entry):
-    from .interp import load_grid_file
-
     return load_grid_file(entry.path)
 
 
@@ -467,7 +458,6 @@ def resolve_grid(spec: GridSpec = "default", build_missing: bool = False, progre
     memforecast.errors.GridFileError
         A missing, damaged or stale file.
     """
-    from ..runtime.progress import as_progress
     from .interp import SNRGrid
 
     if isinstance(spec, GridChoice):
@@ -519,8 +509,6 @@ def resolve(spec, build_missing=False, workers=None, scheduler=None, progress=No
 
 def _resolve(spec, build_missing, progress, executor):
     """``(grid, provenance)`` of a name or a path (:func:`resolve_grid`)."""
-    from .interp import load_grid_file
-
     spec = "default" if spec is None else str(spec)
     if os.path.isfile(spec) or spec.endswith(".parquet") or os.sep in spec:
         grid = load_grid_file(spec) if os.path.isfile(spec) else _missing_file(spec)

@@ -30,6 +30,7 @@ from scipy.special import ndtr
 from ..constants import LN10
 from .snr import inner_product
 from ..errors import InputError
+from ..runtime.progress import as_progress
 
 #: SNR_mem values of the default distance series.
 DEFAULT_SNR_MEM_SERIES = (1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0)
@@ -209,7 +210,6 @@ def run_noise_study(channels, distance_mpc, n_realisations=5000, seed=0, snr_mem
     # BLAS is held to one thread per projection (its own threads would only spin beside ours;
     # each output is one dot product either way, so the numbers do not change)
     from ..runtime.executors import ThreadExecutor, as_executor
-    from ..runtime.progress import as_progress
     from ..runtime.threads import get_threads, limited_blas_threads
 
     executor = as_executor(executor, default=lambda: ThreadExecutor(max(1, min(get_threads(), len(distances))),

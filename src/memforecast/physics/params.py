@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..runtime.resources import cache_dir
 
 #: The paper's reference binary (arXiv:2601.23230, Table I and Sec. IV): detector-frame total mass
 #: [Msun], mass ratio, aligned spins, luminosity distance [Mpc], inclination, reference phase and
@@ -313,8 +314,6 @@ def _distance_table_nodes():
 def _cached_table(name, shape, compute, use_cache=True):
     """A float64 table kept in ``resources.cache_dir()/tables/NAME.npy``, computed (and stored) when the file is
     missing, unreadable or malformed; a cache that cannot be written is left out."""
-    from ..runtime.resources import cache_dir
-
     path = os.path.join(cache_dir(), "tables", f"{name}.npy")
     if use_cache:
         try:

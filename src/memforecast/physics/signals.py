@@ -25,7 +25,7 @@ from .fourier import FrequencyGrid, fourier_transform, frequency_grid, noise_psd
 from .memory import memory_rate, memory_terms_used
 from .params import Binary, check_parameters, redshift_from_distance
 from .waveforms import DEFAULT_DT, DEFAULT_MODEL, generate_modes, model_modes
-from .waveforms.segment import PAPER_N_CYCLES, planck_taper
+from .waveforms.segment import PAPER_N_CYCLES, gap_window, planck_taper
 from ..errors import InputError
 
 
@@ -150,8 +150,6 @@ def mask_gaps(signal, mass_msun, gaps_s, taper_s=None):
     -------
     GeometricSignal
     """
-    from .waveforms.segment import gap_window
-
     m_s = float(mass_msun) * MSUN_S
     if taper_s is None:
         taper_s = (signal.taper_m or 0.0) * m_s

@@ -15,6 +15,7 @@ import numpy as np
 from . import noise, response, strain
 from ..constants import F_MAX_HZ, F_MIN_HZ, MSUN_S, SPEED_OF_LIGHT
 from .snr import channel_spectra, direct_fourier_sum, spectrum_scale
+from ..runtime.progress import as_progress
 
 #: Half-width of the bands excluded around the zeros of the TDI 2.0 factor
 #: in the time-domain comparison, where the time-domain spectra are 0/0 [Hz].
@@ -247,8 +248,6 @@ def stochastic_background_tdi(strain_psd, constellation, duration_s, dt_s, nside
 
 def _background_links(background, n_pix, orbit, t, links, progress):
     """Link responses ``(N, 6)`` of the background: the sum over its HEALPix point sources, pixel by pixel."""
-    from ..runtime.progress import as_progress
-
     response_links = np.zeros((t.size, len(links)))
     with as_progress(progress, total=n_pix, desc="sky pixels", unit="pixel") as bar:
         for pixel in range(n_pix):

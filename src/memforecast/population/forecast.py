@@ -15,6 +15,11 @@ from . import stats
 from .universes import DEFAULT_UNIVERSES, prepare_population, simulate
 from ..errors import InputError, MemforecastWarning, whole_number
 from ..runtime.moved import renamed
+from ..physics.params import check_seed, distance_from_redshift_table
+from ..runtime import executors, threads
+from ..runtime.executors import ProcessExecutor
+from ..runtime.progress import as_progress
+from ..runtime.resources import numba_cache_location
 
 #: Durations of the paper's forecasts [yr].
 DEFAULT_YEARS = (4,)
@@ -84,8 +89,6 @@ def check_run_values(years, universes, seed, bf_noise, orderings):
         or ``orderings`` that is not a whole number >= 1, a seed outside numpy's range, an
         unknown ``bf_noise``.
     """
-    from ..physics.params import check_seed
-
     if isinstance(years, (int, float)) and not isinstance(years, bool):
         years = (years,)
     years = tuple(whole_number(y, "years", parameter=True) for y in years)
@@ -125,8 +128,6 @@ def forecast_model(population, grid, years, universes=DEFAULT_UNIVERSES, seed=0,
     -------
     ForecastResult
     """
-    from ..runtime.progress import as_progress
-
     (years,) = check_run_values([years], universes, seed, bf_noise, orderings)
     timings = {} if timings is None else timings
     summaries = []
@@ -146,8 +147,6 @@ def forecast_model(population, grid, years, universes=DEFAULT_UNIVERSES, seed=0,
 
 
 def _process_executor(processes):
-    from ..runtime.executors import ProcessExecutor
-
     return ProcessExecutor(processes)
 
 
@@ -187,9 +186,6 @@ def run_forecasts(models, grid, years=DEFAULT_YEARS, universes=DEFAULT_UNIVERSES
     ForecastRun
         Results ordered model by model, duration by duration.
     """
-    from ..runtime import executors
-    from ..runtime.progress import as_progress
-
     years = check_run_values(years, universes, seed, bf_noise, orderings)
     if not models:
         raise InputError("no models to forecast; give a list of models, e.g. memforecast.population.catalogs.load_models()")
@@ -216,8 +212,6 @@ def run_forecasts(models, grid, years=DEFAULT_YEARS, universes=DEFAULT_UNIVERSES
 
 def _run_models(models, grid, years, universes, seed, bf_noise, orderings, progress, executor, while_waiting, gaps):
     """Each model's ``(results, timings)`` (:func:`_model_forecasts`), in the models' order, on ``executor``."""
-    from ..runtime import executors, threads
-
     forked = isinstance(executor, executors.ProcessExecutor)
     processes = min(executor.workers, len(models)) if forked else None
     if isinstance(executor, executors.SerialExecutor) or forked and not executor.forks(len(models)):
@@ -249,8 +243,6 @@ def _load_compiled_code(grid):
     instead of each loading its own (about 0.5 s per process)."""
     import numpy as np
 
-    from ..physics.params import distance_from_redshift_table
-
     prepared = grid.prepare([1e6, 1e6], [2.0, 2.0], [0.0, 0.0], [0.0, 0.0], warn=False)
     grid.locate([1e6], [2.0], [0.0], [0.0])
     grid.evaluate(prepared, [0], 1e4, 1.0, 1.0, 1.0, 1.0, 0.3, 0.0)
@@ -271,8 +263,6 @@ def compile_notice():
     The CLI prints it through :func:`memforecast.grid.jit.on_first_compile`, so exactly when a
     compilation starts.
     """
-    from ..runtime.resources import numba_cache_location
-
     path, reason = numba_cache_location()
     where = "beside the package's modules" if path is None else f"in {path} ({reason})"
     return (f"compiling the grid kernels for this machine, once: about {COMPILE_SECONDS} s (later runs load them "
@@ -366,8 +356,6 @@ def run_cost(models, years, universes, n_grids=1):
     by the lookup threads; memory its fixed part plus its cost per universe of each model,
     duration and grid (the per-universe values every forecast keeps).
     """
-    from ..runtime import threads
-
     draws = n_grids * sum(universes * int(y) * m.n_read / max(m.n_files, 1) for m in models for y in years)
     c = DRAW_COST
     seconds = c["base_seconds"] + c["core_seconds_per_draw"] * draws / max(1, threads.get_threads())

@@ -24,9 +24,11 @@ import numpy as np
 
 from . import stats
 from ..errors import InputError
-from ..runtime.executors import OLD_EXECUTOR_KEYWORDS
+from ..runtime.executors import OLD_EXECUTOR_KEYWORDS, as_executor, make_executor
 from ..runtime.moved import renamed
-from .universes import DEFAULT_UNIVERSES, draw_extrinsic, model_seed_sequence, prepare_population, simulate
+from .universes import (DEFAULT_UNIVERSES, UNIVERSE_BATCH, draw_extrinsic, model_seed_sequence, prepare_population,
+                        simulate)
+from ..runtime.progress import as_progress
 
 #: SNR_mem above which a draw enters the study.
 SNR_MEM_CUT = 3.0
@@ -44,8 +46,6 @@ def batch_angles(seed, model_name, years, universes, batch_index, n_draws):
     ``simulate`` does not return its angles; they are drawn again from the same streams
     (``children[b + 1].spawn(2)[0]`` of :func:`memforecast.population.universes.model_seed_sequence`).
     """
-    from .universes import UNIVERSE_BATCH
-
     n_batches = -(-universes // UNIVERSE_BATCH)
     children = model_seed_sequence(seed, model_name, years).spawn(n_batches + 1)
     extrinsic_seed, _ = children[batch_index + 1].spawn(2)
@@ -143,9 +143,6 @@ def run_fisher_events(events, *, progress=None, options=None, executor=None):
         ``executor=make_executor(workers=n)`` and ``executor=make_executor(scheduler=address)``.
     """
     import functools
-
-    from ..runtime.executors import as_executor, make_executor
-    from ..runtime.progress import as_progress
 
     rows = _rows(events)
     with as_progress(progress, total=len(rows), desc="precision", unit="event", legacy="n",

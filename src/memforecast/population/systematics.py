@@ -20,6 +20,7 @@ from . import stats
 from ..errors import InputError
 from .forecast import check_run_values, run_forecasts
 from ..runtime.moved import renamed
+from ..runtime.progress import as_progress
 
 #: The level x of the P(max SNR_mem > x) column.
 P_MAX_LEVEL = 20
@@ -125,8 +126,6 @@ def run_systematics(models, grids, labels, provenance, years, universes, seed=0,
     Grids with other axes keep other events of a model (:func:`differing_events`): their
     universes share the 1-year files but not the extrinsic draws, and the caption says so.
     """
-    from ..runtime.progress import as_progress
-
     if len(set(labels)) != len(labels):
         raise InputError(f"each grid of a systematics table needs its own name; got {labels}")
     years = check_run_values(years, universes, seed, bf_noise, orderings)

@@ -34,8 +34,9 @@ import numpy as np
 from ..constants import YEAR_S
 from ..errors import InputError
 from ..grid.interp import AXES
-from ..physics.params import distance_from_redshift_table
+from ..physics.params import check_seed, distance_from_redshift_table
 from ..runtime.moved import renamed
+from ..physics.gaps import apply_rule, duty_cycle
 
 #: Universes simulated per batch (fixes how random streams are split; part of the result's definition).
 UNIVERSE_BATCH = 50
@@ -151,8 +152,6 @@ def prepare_population(model, grid, prepared_budget=PREPARED_BUDGET):
 
 def model_seed_sequence(seed, name, years):
     """Root random stream of one (model, duration) forecast: the model's name is an input (module docstring)."""
-    from ..physics.params import check_seed
-
     return np.random.SeedSequence(check_seed(seed), spawn_key=stream_key(name, years))
 
 
@@ -298,8 +297,6 @@ def gap_seed(batch_seed, u):
 def _apply_gaps(batch, gaps, population, segment, years, t_c, batch_seed):
     """The batch with the gap rule applied (:func:`memforecast.physics.gaps.apply_rule`), each universe's gaps
     drawn from its own stream (:func:`gap_seed`)."""
-    from ..physics.gaps import apply_rule, duty_cycle
-
     realised = [gaps.realise(np.random.default_rng(gap_seed(batch_seed, u)), years)
                 for u in range(batch.n_universes)]
     ev = batch.event

@@ -27,6 +27,7 @@ import pickle
 import signal
 import sys
 import traceback
+from ..errors import Interrupted
 
 #: Running children of this process: pid -> its :class:`Pending`.
 _children = {}
@@ -107,7 +108,6 @@ class Pending:
         if self.pid is None:
             function, *args = self.job
             return function(*args)
-        from ..errors import Interrupted
 
         if self.stopped:
             raise Interrupted()

@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import sys
 import warnings
+from ..errors import InputError
 
 #: The old callable shapes: how a function's old ``progress`` callable was called.
 LEGACY_SHAPES = ("n", "n, label", "done, total", "name")
@@ -204,7 +205,6 @@ def as_progress(progress, total=None, desc=None, unit="it", legacy=None, where=N
                           "tqdm-like object with .update(n) (docs/usage.md, \"Progress\"); the old "
                           f"progress({legacy}) goes in memforecast 0.3", DeprecationWarning, stacklevel=3)
         return Progress(_Callback(progress, legacy, total), prefix=prefix)
-    from ..errors import InputError
 
     raise InputError(f"`progress={progress!r}` is not a progress: give True (a bar on stderr), False, or a "
                      "tqdm-like object with .update(n)", parameter="progress")
