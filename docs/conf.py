@@ -43,7 +43,7 @@ templates_path = ["_templates"]
 
 # MyST: GitHub-style heading anchors, so that `[x](page.md#anchor)`
 # links work on GitHub and here alike
-myst_enable_extensions = []
+myst_enable_extensions = ["dollarmath", "amsmath"]
 myst_heading_anchors = 4
 # notebooks are executed by the tests (nbclient), never by the documentation build
 nb_execution_mode = "off"
