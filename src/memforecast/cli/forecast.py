@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..physics.gaps import GAP_MODELS
 from .common import CliError, _add_progress_argument, _progress, _staged
 from .population import (_add_population_arguments, _check_population_values, _check_run_size, _gap_setting,
                          _population_inputs)
@@ -25,7 +26,7 @@ def _add_forecast_parser(subparsers):
     _add_population_arguments(p, default_years=[4])
     p.add_argument("--gaps", metavar="MODEL|FILE", default=None,
                    help="data gaps: a named model (lisa-gap-realistic: the lisa-gap package's planned and unplanned "
-                        "gaps, ~83 %% duty cycle), none (default, the paper's convention), or a CSV file with a "
+                        f"gaps, ~{100 * GAP_MODELS['lisa-gap-realistic'].expected_duty_cycle:.0f} %% duty cycle), none (default, the paper's convention), or a CSV file with a "
                         "header start_s,end_s of gaps in mission time [s]; docs/gaps.md")
     p.add_argument("--duty-cycle", type=float, default=None, metavar="F",
                    help="random data gaps with lisa-gap-realistic's length mix, their rates scaled to a duty cycle F "

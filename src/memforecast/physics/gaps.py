@@ -52,6 +52,22 @@ class GapModel:
         """Sum of rate x length over the classes, as a fraction of time (overlaps counted twice)."""
         return sum(c.rate_per_year * c.duration_h * HOUR_S for c in self.classes) / YEAR_S
 
+    @property
+    def expected_duty_cycle(self):
+        r"""Expected fraction of time outside the gaps of a realisation (:func:`realise_model`), overlaps merged.
+
+        Each class covers a fraction :math:`p_c` = rate x length of the time, independently of the
+        others: a planned class (periodic, random phase) leaves :math:`1 - p_c` of it, an unplanned one
+        (Poisson times) :math:`e^{-p_c}`, so the expectation is
+        :math:`\prod_\mathrm{planned} (1 - p_c) \prod_\mathrm{unplanned} e^{-p_c}`
+        (mission edges neglected; docs/gaps.md §1).
+        """
+        out = 1.0
+        for c in self.classes:
+            p = c.rate_per_year * c.duration_h * HOUR_S / YEAR_S
+            out *= (1.0 - p) if c.planned else math.exp(-p)
+        return out
+
     def to_dict(self):
         return {"name": self.name, "source": self.source, "placement": self.placement,
                 "classes": [{"name": c.name, "planned": c.planned, "rate_per_year": c.rate_per_year,
