@@ -1,10 +1,10 @@
-"""Direct SNR of one binary: SNR_tot, SNR_mem, Bayes factor (:func:`compute_snr`).
+r"""Direct SNR of one binary: SNR_tot, SNR_mem, Bayes factor (:func:`compute_snr`).
 
 ``SNR_tot`` is the SNR of the oscillatory signal plus its memory, ``SNR_mem`` that of the
-memory alone, each ``sqrt(<h|h>)`` with the noise-weighted inner product over the TDI channels
+memory alone, each :math:`\sqrt{\langle h|h \rangle}` with the noise-weighted inner product over the TDI channels
 (the paper's, Sec. II; docs/physics.md §8) with ``f`` in [1e-4, 1e-1] Hz.  The mean
 log10 Bayes factor for memory in the peaked-likelihood approximation (paper
-Sec. III C) is ``SNR_mem^2 / (2 ln 10)`` (the paper's fitted 0.2172 SNR_mem^2).
+Sec. III C) is :math:`\mathrm{SNR}_\mathrm{mem}^2 / (2 \ln 10)` (the paper's fitted 0.2172 SNR_mem^2).
 
 The steps before are in two modules, whose names are all re-exported here (``__all__``), so
 that ``snr.channel_signals``, ``snr.inner_product`` and the rest keep their names:
@@ -67,14 +67,14 @@ __all__ = [
 
 @dataclass(frozen=True)
 class SNRResult:
-    """SNRs of one binary.
+    r"""SNRs of one binary.
 
     Attributes
     ----------
     snr_tot, snr_mem, snr_osc : float
         SNR of oscillatory + memory, memory only, oscillatory only.
     log10_bayes_factor : float
-        Mean ``log10 B = SNR_mem^2 / (2 ln 10)`` (paper Sec. III C).
+        Mean :math:`\log_{10} B = \mathrm{SNR}_\mathrm{mem}^2 / (2 \ln 10)` (paper Sec. III C).
     mass_msun : float
         Detector-frame total mass used [Msun].
     redshift : float

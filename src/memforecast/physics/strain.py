@@ -92,7 +92,7 @@ def mode_coefficients(modes, inclination, phase):
 
 
 def memory_coefficient(inclination):
-    """``-2Y_20(iota) = (1/4) sqrt(15/(2 pi)) sin^2 iota``: how h20 enters h+."""
+    r""":math:`{}_{-2}Y_{20}(\iota) = \frac{1}{4} \sqrt{15/(2\pi)} \sin^2 \iota`: how h20 enters h+."""
     return 0.25 * math.sqrt(15.0 / (2.0 * math.pi)) * math.sin(inclination) ** 2
 
 
