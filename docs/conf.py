@@ -34,6 +34,8 @@ extensions = [
     "sphinx.ext.mathjax",
     "numpydoc",
     "cli_reference",
+    "api_names",  # one entry per object; mf.X and re-exported names link to it (_ext/api_names.py)
+    "section_links",  # "docs/<page>.md §N" citations become links (_ext/section_links.py)
 ]
 
 source_suffix = {".rst": "restructuredtext", ".md": "myst-nb", ".ipynb": "myst-nb"}
@@ -68,8 +70,16 @@ html_theme = "furo"
 html_title = f"memforecast {release}"
 
 
-def setup(app):
-    # design.md's diagram is a ```mermaid block (GitHub draws it); here it is shown as its text
-    from pygments.lexers.special import TextLexer
+html_static_path = ["_static"]
+html_css_files = ["memforecast.css"]  # code blocks wrap; sidebar names break at dots, not mid-word
 
-    app.add_lexer("mermaid", TextLexer)
+# Every cross-reference must resolve (-n): the names of the code are all in the reference. No
+# intersphinx (the build has no network), so the third-party names below, which have no inventory
+# here, are the only ones exempt.
+nitpicky = True
+nitpick_ignore = [
+    ("py:mod", "lisaconstants"),  # the LISA Consortium's constants (constants.py)
+    ("py:class", "StochasticBackground"),  # lisagwresponse's classes (physics/validation.py)
+    ("py:class", "StochasticPointSource"),
+    ("py:class", "importlib.abc.MetaPathFinder"),  # the base of runtime/moved.py's finder (Python's own)
+]

@@ -1,11 +1,14 @@
 """The documentation site builds with warnings as errors, and its references come from the code.
 
-One Sphinx build of ``docs/`` (as CI runs it: ``python -m sphinx -W --keep-going -b html docs OUT``)
-into a temporary directory, then checks of what it wrote:
+One Sphinx build of ``docs/`` (as CI runs it: ``python -m sphinx -n -W --keep-going -b html docs OUT``;
+``-n``: every cross-reference resolves) into a temporary directory, then checks of what it wrote:
 
 * every page of ``docs/`` is on the site and no link still points to a ``.md`` file;
 * the API reference has a page for each module ``docs/api.md`` lists, with an entry for every public
   function and class defined in it (a member without a docstring is missing from autodoc's output);
+* the top-level API page links each name of ``import memforecast as mf`` to its entry, and each
+  function and class has exactly one entry (re-exports link to it, they are not documented again);
+* "docs/<page>.md §N" citations are links to the section (docs/_ext/section_links.py);
 * the CLI reference has a section for every command and subcommand of ``cli.create_parser()``, with
   every option of that command.
 """
@@ -33,7 +36,7 @@ def site(tmp_path_factory):
     """The built site's directory (the build's output is in the assertion message if it fails)."""
     out = tmp_path_factory.mktemp("site")
     build = subprocess.run(
-        [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b", "html",
+        [sys.executable, "-m", "sphinx", "-n", "-W", "--keep-going", "-q", "-b", "html",
          "-d", str(out / "doctrees"), DOCS, str(out / "html")],
         capture_output=True, text=True, timeout=900, cwd=ROOT,
         env=dict(os.environ, PYTHONPATH=os.pathsep.join([os.path.join(ROOT, "src"), os.environ.get("PYTHONPATH", "")])))
@@ -50,6 +53,10 @@ def _text(path):
 def _api_modules():
     """The modules ``docs/api.md`` lists in its autosummary table."""
     return re.findall(r"^   (memforecast[\w.]*)$", _text(os.path.join(DOCS, "api.md")), re.M)
+
+
+#: An entry of the API reference: ``<dt class="sig sig-object py" id="memforecast.x.name">``.
+ENTRY = re.compile(r'<dt class="sig sig-object py" id="(memforecast\.[\w.]+)"')
 
 
 def _section(page, ident):
@@ -112,3 +119,50 @@ def test_the_cli_reference_shows_every_command_and_option_of_the_parser(site):
     forecast = html.unescape(re.sub(r"<[^>]+>", "", _section(page, "memforecast-forecast")))
     assert "forecast [-h]" in forecast and "--universes" in forecast
     assert "universes per model and duration (default 1000)" in forecast  # the option's help, default expanded
+
+
+def test_the_top_level_api_page_links_every_name_of_mf_to_its_one_entry(site):
+    import memforecast
+
+    page = _text(site / "api.html")
+    for name in memforecast._API:
+        obj = getattr(memforecast, name)
+        target = f"{obj.__module__}.{obj.__qualname__}"
+        assert f'href="api/{obj.__module__}.html#{target}"' in page, f"mf.{name}: no link to {target}"
+        assert f'id="{target}"' in _text(site / "api" / f"{obj.__module__}.html"), target
+
+
+def test_each_function_and_class_has_exactly_one_entry(site):
+    """No object is documented twice (``memforecast.commands.run_forecasts`` and
+    ``memforecast.commands.forecast.run_forecasts``): a re-exporting module links to the entry."""
+    seen = {}
+    for path in glob.glob(str(site / "api" / "*.html")):
+        for ident in ENTRY.findall(_text(path)):
+            module, _, name = ident.rpartition(".")
+            try:
+                obj = getattr(importlib.import_module(module), name)
+            except (ImportError, AttributeError):
+                continue  # a method or attribute (module.Class.name): its class is checked
+            if inspect.isfunction(obj) or inspect.isclass(obj):
+                key = f"{obj.__module__}.{obj.__qualname__}"
+                assert key not in seen or seen[key] == ident, f"{key}: entries {seen[key]} and {ident}"
+                assert ident == key, f"{key} documented as {ident}, not where it is defined"
+                seen[key] = ident
+    assert "memforecast.commands.forecast.run_forecasts" in seen and "memforecast.physics.snr.compute_snr" in seen
+    snr = _text(site / "api" / "memforecast.physics.snr.html")
+    # physics.snr re-exports physics/fourier.py's names: a link to their entry, no entry of its own
+    assert 'href="memforecast.physics.fourier.html#memforecast.physics.fourier.inner_product"' in snr
+    assert 'id="memforecast.physics.snr.inner_product"' not in snr
+
+
+def test_section_citations_are_links_to_the_section(site):
+    design = _text(site / "design.html")
+    # design.md §1: "following arXiv:2601.23230 (physics.md §1)"; "conventions.md §4, §7": both numbers
+    assert '<a class="section-citation reference internal" href="physics.html#1-sources">physics.md §1</a>' in design
+    assert 'href="conventions.html#7-the-segment">§7</a>' in design
+    # a docstring's citation, in the API reference
+    commands = _text(site / "api" / "memforecast.commands.html")
+    assert re.search(r'href="\.\./design\.html#4-[\w-]+">docs/design\.md §4</a>', commands)
+    # the shipped grids' and catalogues' READMEs are pages, their citations links too
+    assert 'href="grid.html#8-' in _text(site / "grids.html")
+    assert "Synthetic population presets" in _text(site / "catalogs.html")

@@ -38,7 +38,7 @@ class SyntheticCatalogs:
         return pd.DataFrame([asdict(p) for p in self.presets])
 
     def write(self, out_dir: str | os.PathLike[str], recorded_out: str | None = None) -> list[str]:
-        """Draw and write ``out_dir/<preset>/`` with :attr:`years` one-year Parquet files each; return the paths.
+        """Draw and write ``out_dir/<preset>/`` with ``years`` one-year Parquet files each; return the paths.
 
         ``recorded_out`` is the directory each file's command records (default ``out_dir``;
         :func:`memforecast.population.catalogs.synthetic.write_preset`).

@@ -67,7 +67,7 @@ class Fisher:
         return "\n".join(lines)
 
     def write(self, out_dir: str | os.PathLike[str]) -> list[str]:
-        """Write ``fisher.json`` (:meth:`to_dict`) and ``fisher.csv`` (:attr:`table`) into ``out_dir``; return the
+        """Write ``fisher.json`` (``to_dict``) and ``fisher.csv`` (:attr:`table`) into ``out_dir``; return the
         paths."""
         os.makedirs(out_dir, exist_ok=True)
         stem = os.path.join(out_dir, "fisher")

@@ -51,6 +51,7 @@ def _population(models, catalog, names, columns, strict, years, gaps, duty_cycle
 #: universes of 1000 events each).
 UNIVERSES_RANGE = (1, 10_000_000)
 YEARS_RANGE = (1, 100)
+"""Bounds of ``years``, each duration in years (the comment above)."""
 
 
 def check_run_bounds(universes, years):

@@ -204,7 +204,7 @@ def build_named_grid(name: str, *, force: bool = False, progress: Any = None,
     Parameters
     ----------
     name : str
-        A name of :func:`list_grids` (not ``"default"``: it is shipped).
+        A name of :func:`~memforecast.commands.grids.list_grids` (not ``"default"``: it is shipped).
     force : bool
         Rebuild even if a valid grid is cached (or it is damaged).
     progress : bool or tqdm-like, optional
@@ -262,7 +262,7 @@ def grid_heading(label, path, description):
 
 @dataclass
 class Accuracy:
-    """A grid's measured accuracy against the direct SNRs (:func:`validate_grid`).
+    """A grid's measured accuracy against the direct SNRs (:func:`~memforecast.commands.grids.validate_grid`).
 
     Attributes
     ----------
@@ -284,7 +284,7 @@ class Accuracy:
 
     @property
     def record(self) -> dict[str, Any]:
-        """The summary stored in the grid's metadata (:attr:`~memforecast.grid.accuracy.GridAccuracy.record`)."""
+        """The summary stored in the grid's metadata (``GridAccuracy.record``)."""
         return self.measurement.record
 
     @property
@@ -339,7 +339,7 @@ class Accuracy:
 
 
 def _validation_executor(workers):
-    """``workers=n`` of :func:`validate_grid` (until 0.3): checked as ``--workers``, then ``make_executor(workers=n)``."""
+    """``workers=n`` of :func:`~memforecast.commands.grids.validate_grid` (until 0.3): checked as ``--workers``, then ``make_executor(workers=n)``."""
     from ..runtime.executors import make_executor
 
     check_validation(workers=workers)
@@ -362,14 +362,14 @@ def validate_grid(grid: GridSpec = "default", points: int = 500, seed: int = 0, 
     Parameters
     ----------
     grid : str, os.PathLike, SNRGrid or GridChoice
-        See :func:`resolve_grid` (a registered grid must be built).
+        See :func:`~memforecast.grid.registry.resolve_grid` (a registered grid must be built).
     points : int
         Binaries drawn (>= 1; 500 gives the 95th percentile to ~0.1 %).
     seed : int
         The same seed gives the same binaries and the same numbers.
     store : bool
         Write the record into the file's metadata (key ``accuracy``; the data and their checksum
-        unchanged), where :func:`list_grids` shows it. A file that cannot take it is refused before
+        unchanged), where :func:`~memforecast.commands.grids.list_grids` shows it. A file that cannot take it is refused before
         the work.
     progress : bool or tqdm-like, optional
         (docs/usage.md, "Progress") in points. The old ``progress(done, total)`` warns.
@@ -407,7 +407,7 @@ def validate_grid(grid: GridSpec = "default", points: int = 500, seed: int = 0, 
 
 @dataclass
 class GridList:
-    """The named grids and their state (:func:`list_grids`).
+    """The named grids and their state (:func:`~memforecast.commands.grids.list_grids`).
 
     Attributes
     ----------

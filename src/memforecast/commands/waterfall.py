@@ -17,7 +17,7 @@ if TYPE_CHECKING:
     from ..population.maps import WaterfallMap
     from .grids import GridSpec
 
-#: The quantities a map holds (:meth:`memforecast.population.maps.WaterfallMap.quantity`).
+#: The quantities a map holds (``memforecast.population.maps.WaterfallMap.quantity``).
 QUANTITIES = ("snr_mem", "snr_tot", "p_detect")
 
 

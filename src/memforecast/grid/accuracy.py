@@ -80,7 +80,7 @@ def direct_options(meta):
     Raises
     ------
     InputError
-        If the metadata hold a noise setting that :func:`compute_snr` has no option for (the direct
+        If the metadata hold a noise setting that :func:`~memforecast.physics.snr.compute_snr` has no option for (the direct
         SNRs would then not be those the grid stands for), or a noise table that is missing or changed.
     """
     waveform, noise = meta["waveform"], dict(meta["noise"])
@@ -313,7 +313,7 @@ def measure_accuracy(grid, n_points=500, seed=0, *, progress=None, executor=None
 
 
 def store_accuracy(path, record):
-    """Write ``record`` (:attr:`GridAccuracy.record`) into the grid file's metadata under ``accuracy``.
+    """Write ``record`` (``GridAccuracy.record``) into the grid file's metadata under ``accuracy``.
 
     The file is rewritten atomically with its data, auxiliary tables and other metadata as they
     were, so its data checksum does not change (:func:`memforecast.grid.schema.rewrite_metadata`).

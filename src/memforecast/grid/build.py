@@ -80,7 +80,7 @@ class GridConfig:
         Include the Galactic confusion noise (for ``observation_years``).
     galactic_convention : {"tn-6link", "one-channel"}
         What the Galactic fit is a term of (:data:`memforecast.physics.noise.GALACTIC_CONVENTIONS`;
-        docs/galactic.md).  Part of the content only with ``galactic``: :meth:`to_dict` leaves it
+        docs/galactic.md).  Part of the content only with ``galactic``: ``to_dict`` leaves it
         out otherwise, so grids without the foreground keep their configuration and digest.
     observation_years : float
     noise_budget : str
@@ -95,14 +95,14 @@ class GridConfig:
         ``tdi``) instead of an analytic budget; a relative path in a TOML file is relative to it.
     noise_psd_sha256 : str or None
         The table's SHA-256, filled in from the file: part of the content, so that an edited file
-        is a new configuration.  Each of these seven fields is left out of :meth:`to_dict` at its
+        is a new configuration.  Each of these seven fields is left out of ``to_dict`` at its
         default, so a SciRD grid keeps the configuration (and digest) it had before budgets existed.
     tdi : str
         "2.0" or "1.5" (label only: identical SNRs for a static equal-arm constellation).
     f_min_hz, f_max_hz : float
         Band.
     log10_mass, q, chi1z, chi2z : list or dict
-        Axes: explicit increasing values, or ``{"start", "stop", "num", "spacing"}`` (see :func:`_axis`).
+        Axes: explicit increasing values, or ``{"start", "stop", "num", "spacing"}`` (see ``_axis()``).
     ranks : dict
         Sky-basis ranks ``{"AE": {"22", "memory", "higher", optional per mode "21", "43", ...}, "T": {...}}``.
     sky : dict
@@ -112,7 +112,7 @@ class GridConfig:
         Mantissa bits the normalised Gram tables are stored with (:func:`memforecast.grid.schema.round_mantissa`).
         11, the default, changed no SNR by more than 1.6e-4 of itself on 200,000 whole-range draws and stores
         the tables in 56 % of the bytes (docs/grid.md §8); 23 keeps every float32 as computed, and is left out
-        of :meth:`to_dict`, so a configuration stored before the option existed (which held whole float32
+        of ``to_dict``, so a configuration stored before the option existed (which held whole float32
         tables) reads back as the same configuration, with the same digest.
     """
 
@@ -207,7 +207,7 @@ class GridConfig:
         return instrument_noise(self.noise_budget, self.acc_amplitude, self.oms_amplitude, self.acc_scale,
                                 self.oms_scale)
 
-    #: The instrument-noise fields and their defaults (left out of :meth:`to_dict` there).
+    #: The instrument-noise fields and their defaults (left out of ``to_dict`` there).
     NOISE_DEFAULTS = {"noise_budget": DEFAULT_NOISE_BUDGET, "acc_amplitude": None, "oms_amplitude": None,
                       "acc_scale": 1.0, "oms_scale": 1.0, "noise_psd": None, "noise_psd_sha256": None}
 
@@ -287,7 +287,7 @@ def compute_node(config, basis, iq, i1, i2, instrument=None):
 
     Besides the data columns, ``rows["segment_m"]`` holds the analysed segment's first and
     last sample times [M] relative to the (2,2) peak, ``(t_start, t_end)``: the node's entry of
-    the grid's ``segment_bounds_m`` table (what a gap must miss, :meth:`SNRGrid.segment_bounds_s`).
+    the grid's ``segment_bounds_m`` table (what a gap must miss, :meth:`~memforecast.grid.interp.SNRGrid.segment_bounds_s`).
     """
     from ..physics.snr import prepare_signal
     from .tables import gram_tables

@@ -41,6 +41,7 @@ from .schema import GridFileError, read_grid
 logger = logging.getLogger(__name__)
 
 AXES = ("mass", "q", "chi1z", "chi2z")
+"""The grid's intrinsic axes, in the order of its tables: detector-frame total mass, q, chi1z, chi2z."""
 
 
 @dataclass

@@ -18,7 +18,7 @@ freshly allocated scratch and output arrays.
 LLVM's x86 tuning for AVX-512 server cores prefers 256-bit vectors (``prefer-256-bit``: on
 the first AVX-512 chips the wide units lowered the clock). On this machine's cores the
 kernels' preamble (float64 geometry and mode factors, the float32 sky rows) runs ~10 %
-faster with 512-bit vectors; the coefficient step does not, and does not ask for them. :func:`prefer_wide_vectors`, called first in a
+faster with 512-bit vectors; the coefficient step does not, and does not ask for them. ``prefer_wide_vectors()``, called first in a
 kernel, gives that one function LLVM's attributes ``"prefer-vector-width"="512"`` and
 ``"min-legal-vector-width"="512"`` (what ``clang -mprefer-vector-width=512`` sets), and
 nothing else in the process changes. Vector width does not change arithmetic here: every
@@ -31,7 +31,7 @@ Each hook that cannot take effect says why at debug level (logger ``memforecast.
 ``tests/test_jit.py`` checks in the compiled LLVM IR and assembly that each one does take
 effect with the numba and llvmlite versions that ``pyproject.toml`` allows.
 
-:func:`transpose_tile` moves an 8 x 8 float32 tile from rows to columns with vector
+``transpose_tile()`` moves an 8 x 8 float32 tile from rows to columns with vector
 shuffles. numba (and LLVM's vectoriser) turn the plain loop ``dst[c, r] = src[r, c]`` into
 one scalar load and one scalar store per element; the shuffles do the same move in 8
 loads, 24 shuffles and 8 stores. It only moves values, so results are bit for bit those
@@ -49,7 +49,7 @@ from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-#: Side of the tile that :func:`transpose_tile` moves (one 256-bit vector of float32).
+#: Side of the tile that ``transpose_tile()`` moves (one 256-bit vector of float32).
 TILE = 8
 
 
@@ -171,7 +171,7 @@ def _wide_vector_attributes():
     return ('"prefer-vector-width"="512"', '"min-legal-vector-width"="512"')
 
 
-#: The function attributes :func:`prefer_wide_vectors` sets (empty where numba's target has no AVX-512).
+#: The function attributes ``prefer_wide_vectors()`` sets (empty where numba's target has no AVX-512).
 WIDE_VECTOR_ATTRIBUTES = _wide_vector_attributes()
 _logged = set()
 

@@ -1,7 +1,7 @@
 """The last step of a grid build: finished parts merged into the grid file, with its tables and metadata.
 
 Each chunk of a build (:mod:`memforecast.grid.build`) is a Parquet part in ``<out>.parts/``
-(:func:`_part_path`); :func:`merge_parts` reads them, sorts the rows by node then mass, and
+(``_part_path()``); :func:`merge_parts` reads them, sorts the rows by node then mass, and
 writes them through :func:`memforecast.grid.schema.write_grid` with the auxiliary tables (sky
 grid, rotations, segment bounds, sky factorisation) and the metadata (provenance, waveform,
 noise, axes, layout; docs/grid.md §8, §9).  Re-exported by :mod:`memforecast.grid.build`.

@@ -3,7 +3,7 @@
 One draw at a time: the prepared Gram matrix is unpacked to full, zero-padded
 columns and ``y = Q gamma`` is formed column by column before ``gamma^H y``
 (twice the flops of the packed Hermitian form of
-:func:`memforecast.grid.kernels.hermitian_forms`, single-threaded).  The tests use it
+``memforecast.grid.kernels.hermitian_forms()``, single-threaded).  The tests use it
 as an oracle for :meth:`memforecast.grid.SNRGrid.evaluate`, and
 ``scripts/bench_lookup.py`` times it beside the production kernel in the same run.
 """

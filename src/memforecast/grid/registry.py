@@ -9,7 +9,7 @@ the first time they are asked for (``memforecast grids build NAME``, or ``--buil
 A user's own TOML configuration can be registered under a name (:func:`register`); it is
 copied into the cache so that later edits of the original do not silently change the grid.
 
-A cached file is used only if it is a valid grid (format, checksum: :func:`read_grid`)
+A cached file is used only if it is a valid grid (format, checksum: :func:`~memforecast.grid.schema.read_grid`)
 *and* was built from the configuration its name stands for; anything else is refused
 with the command that rebuilds it, and rebuilt only on request.
 """
@@ -84,7 +84,7 @@ _DEFAULT_BUILD_MINUTES = (4, 5)
 
 def build_minutes(n_waveforms=None):
     """The build time a configuration with ``n_waveforms`` waveform nodes takes on 2 cores, as text:
-    the default's measured time (:data:`_DEFAULT_BUILD_MINUTES`), scaled with the number of waveforms
+    the default's measured time (``_DEFAULT_BUILD_MINUTES``), scaled with the number of waveforms
     against the default configuration's (None: the default's)."""
     scale = 1.0 if n_waveforms is None else n_waveforms / _waveform_nodes(GridConfig())
     low, high = (max(1, round(m * scale)) for m in _DEFAULT_BUILD_MINUTES)
@@ -484,7 +484,7 @@ def resolve_grid(spec: GridSpec = "default", build_missing: bool = False, progre
 
 def load_grid(spec: GridSpec = "default", build_missing: bool = False,
               progress: Callable[..., Any] | None = None) -> SNRGrid:
-    """Load an SNR grid: ``"default"``, a registered name, or a path (:func:`resolve_grid`'s grid).
+    """Load an SNR grid: ``"default"``, a registered name, or a path (:func:`~memforecast.grid.registry.resolve_grid`'s grid).
 
     >>> import memforecast as mf
     >>> grid = mf.load_grid()              # the shipped default grid
@@ -493,7 +493,7 @@ def load_grid(spec: GridSpec = "default", build_missing: bool = False,
     Parameters
     ----------
     spec, build_missing, progress
-        As :func:`resolve_grid`.
+        As :func:`~memforecast.grid.registry.resolve_grid`.
 
     Returns
     -------
@@ -503,7 +503,7 @@ def load_grid(spec: GridSpec = "default", build_missing: bool = False,
 
 
 def resolve(spec, build_missing=False, workers=None, scheduler=None, progress=None):
-    """Deprecated: ``(grid, provenance)`` of :func:`resolve_grid` (the old name goes in memforecast 0.3)."""
+    """Deprecated: ``(grid, provenance)`` of :func:`~memforecast.grid.registry.resolve_grid` (the old name goes in memforecast 0.3)."""
     import warnings
 
     warnings.warn("memforecast.grid.registry.resolve(spec) is resolve_grid(spec), which returns a GridChoice "
@@ -518,7 +518,7 @@ def resolve(spec, build_missing=False, workers=None, scheduler=None, progress=No
 
 
 def _resolve(spec, build_missing, progress, executor):
-    """``(grid, provenance)`` of a name or a path (:func:`resolve_grid`)."""
+    """``(grid, provenance)`` of a name or a path (:func:`~memforecast.grid.registry.resolve_grid`)."""
     from .interp import load_grid_file
 
     spec = "default" if spec is None else str(spec)

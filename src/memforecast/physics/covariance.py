@@ -1,6 +1,6 @@
 """The Fisher matrix from its derivatives, its inverse and its free parameters.
 
-``F_ij = <d_i h | d_j h>`` (:func:`_gram`, with the inner product of
+``F_ij = <d_i h | d_j h>`` (``_gram()``, with the inner product of
 :func:`memforecast.physics.snr.inner_product`), normalised to ``F_ij / sqrt(F_ii F_jj)`` and
 inverted into the covariance and correlation matrices, a degenerate matrix refused with the
 combination it leaves unconstrained (:func:`invert_fisher`; Vallisneri 2008,

@@ -16,7 +16,7 @@ Parameters (:data:`PARAMETERS`) and how each derivative is taken:
 ``q``, ``chi1z``, ``chi2z``
     Central differences of regenerated waveforms (second-order one-sided at the edges
     ``q = 1``, ``|chi| = 1``), evaluated on the same frequencies; the step is checked by
-    halving it (:attr:`memforecast.physics.fisher.FisherResult.step_check`).  The modes keep ``t = 0`` and the
+    halving it (``memforecast.physics.fisher.FisherResult.step_check``).  The modes keep ``t = 0`` and the
     orbital phase zero at the peak of ``|h22|``, so these derivatives are taken at fixed
     peak time and ``phi_ref``.
 ``ln_distance``, ``gamma``, ``time_shift``

@@ -146,7 +146,7 @@ def fisher_matrix(mass_msun: float, q: float, chi1z: float, chi2z: float, distan
     steps : dict, optional
         Finite-difference steps of ``q``, ``chi1z``, ``chi2z``.
     check_steps : bool
-        Halve the intrinsic steps and record the change in :attr:`FisherResult.step_check`.
+        Halve the intrinsic steps and record the change in ``FisherResult.step_check``.
     max_condition : float
         Refuse a normalised matrix with a larger condition number.
     galactic, observation_years, orbits, constellation, galactic_convention, noise_budget

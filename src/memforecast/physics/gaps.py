@@ -106,6 +106,7 @@ PROFILE = (
     (0.0000, 0.0000, 0.0000, 0.0001, 0.0003, 0.0008, 0.0841, 0.3922, 0.4985, 0.5097, 0.6060, 0.9948, 1.0000),  # log10 M = 7.5
     (0.0000, 0.0000, 0.0000, 0.0000, 0.0000, 0.0000, 0.0588, 0.3749, 0.4953, 0.5020, 0.5845, 0.9942, 1.0000),  # log10 M = 8
 )
+"""The profile's values, one row per :data:`PROFILE_LOG10_MASS` and one column per :data:`PROFILE_TIMES` (the comment above)."""
 
 
 def _profile_table():

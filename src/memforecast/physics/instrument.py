@@ -63,6 +63,7 @@ NOISE_BUDGETS = {
     "sangria": NoiseBudget("sangria", 2.4e-15, 7.9e-12,
                            f"the LDC Sangria challenge's levels: {_LAT} l.699 sangria; {_LDC} 'sangria'"),
 }
+"""The named noise budgets (the comment above), by name."""
 #: The budget of new computations and grids, and of grid files that record none (the SciRD requirement).
 DEFAULT_NOISE_BUDGET = "scirdv1"
 #: The columns of a tabulated PSD file (:func:`load_psd_table`).

@@ -303,6 +303,7 @@ FISHER_PARAMETERS = ("ln_mass", "q", "chi1z", "chi2z", "ln_distance", "cos_incli
 #: Redshift range and nodes of :func:`distance_from_redshift_table` (uniform in ln(1 + z)).
 DISTANCE_TABLE_Z_MAX = 100.0
 DISTANCE_TABLE_NODES = 4097
+"""Number of nodes of the table, uniform in ln(1 + z) up to :data:`DISTANCE_TABLE_Z_MAX`."""
 
 
 def _distance_table_nodes():

@@ -155,7 +155,7 @@ def equatorial_to_ecliptic(ra, dec):
     """ICRS (ra, dec) to barycentric mean ecliptic (lambda, beta) [rad].
 
     Applies astropy's ICRS -> ``BarycentricMeanEcliptic`` transformation as the
-    fixed rotation it is for directions (:func:`_icrs_to_ecliptic_matrix`);
+    fixed rotation it is for directions (``_icrs_to_ecliptic_matrix()``);
     a test checks it against astropy's full transform point by point.
     """
     ra = np.asarray(ra, dtype=float)

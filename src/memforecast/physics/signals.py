@@ -250,7 +250,7 @@ def binary_signal(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, 
     Parameters
     ----------
     mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi, ra, dec, ecliptic_longitude, ecliptic_latitude, t_c
-        The binary, as in :func:`compute_snr`.
+        The binary, as in :func:`~memforecast.physics.snr.compute_snr`.
     model : str
         Waveform model (:func:`memforecast.physics.waveforms.available_models`).
     modes : {"all", "22"}

@@ -1,4 +1,4 @@
-"""Direct SNR of one binary: SNR_tot, SNR_mem, Bayes factor (:func:`compute_snr`).
+"""Direct SNR of one binary: SNR_tot, SNR_mem, Bayes factor (:func:`~memforecast.physics.snr.compute_snr`).
 
 ``SNR_tot`` is the SNR of the oscillatory signal plus its memory, ``SNR_mem`` that of the
 memory alone, each ``sqrt(<h|h>)`` with the noise-weighted inner product over the TDI channels
@@ -87,7 +87,7 @@ class SNRResult:
         None without the foreground.
     noise : dict or None
         The instrument noise (:meth:`memforecast.physics.noise.InstrumentNoise.to_dict`); None for the
-        default SciRD budget (and then left out of :meth:`to_dict`).
+        default SciRD budget (and then left out of ``to_dict``).
     """
 
     snr_tot: float

@@ -29,6 +29,7 @@ from ..physics.params import REFERENCE_BINARY, distance_from_redshift
 from ..physics.waveforms import DEFAULT_MODEL
 
 Y_AXES = ("q", "redshift")
+"""The quantities a waterfall map may have on its y axis (the x axis is the total mass)."""
 QUANTITIES = ("snr_mem", "snr_tot", "p_detect")
 MASS_RANGE_MSUN = (1e4, 1e8)
 Q_RANGE = (1.0, 8.0)

@@ -4,8 +4,8 @@ A universe of T years is T distinct 1-year files of a model, drawn at random, wi
 extrinsic parameters for every event: sky isotropic in ecliptic coordinates
 (``lambda`` uniform, ``sin beta`` uniform), ``cos iota`` uniform in [-1, 1], ``psi``
 uniform in [0, pi), ``phi_ref`` uniform in [0, 2 pi), ``t_c`` uniform over the T years.
-Each event's intrinsic part is interpolated once (:meth:`SNRGrid.prepare`); the draws of
-a batch of universes are laid out grouped by event for :meth:`SNRGrid.evaluate`.
+Each event's intrinsic part is interpolated once (:meth:`~memforecast.grid.interp.SNRGrid.prepare`); the draws of
+a batch of universes are laid out grouped by event for :meth:`~memforecast.grid.interp.SNRGrid.evaluate`.
 
 Memory stays bounded whatever the catalogue size.  A model whose prepared Gram data fit in
 :data:`PREPARED_BUDGET` bytes is prepared once, whole.  A larger one is evaluated file by

@@ -36,6 +36,7 @@ from . import figures, tables
 from .systematics_outputs import markdown as systematics_markdown
 
 DETECTABILITY_MODELS = ("gaussian", "paper")
+"""The detectability models whose thresholds and maps the report shows (``memforecast.physics.dispersion``)."""
 #: The bundle's directory of the forecasts.
 FORECAST_DIR = "forecast"
 #: Files of the forecast directory linked from the index.

@@ -27,6 +27,7 @@ COUNT_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
 #: Metadata that keeps the PDF and PNG bytes free of creation dates.
 PDF_METADATA = {"CreationDate": None, "ModDate": None, "Creator": None, "Producer": None}
 PNG_METADATA = {"Software": None}
+"""Metadata that keeps the PNG bytes free of the software's version (as :data:`PDF_METADATA`)."""
 
 
 def new_figure(nrows=None, ncols=1, figsize=None, **subplots):

@@ -22,6 +22,7 @@ from ..population import stats
 #: Row order of the paper's population table: (sn_feedback, delays, seeds).
 PAPER_ROW_ORDER = [(sn, d, s) for sn in (True, False) for d in ("short", "delays") for s in ("light", "heavy")]
 FLOAT_FORMAT = "%.6g"
+"""The format of every float in a CSV table the package writes."""
 
 
 def _row_key(result):

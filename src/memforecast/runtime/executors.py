@@ -83,7 +83,7 @@ class Executor:
         return self.run([(fn, item) for item in iterable], on_result=on_result, while_waiting=while_waiting)
 
     def run(self, jobs, on_result=None, while_waiting=None):
-        """Results of ``jobs``, each ``(function, *args)``, in order (as :meth:`map`)."""
+        """Results of ``jobs``, each ``(function, *args)``, in order (as :meth:`~memforecast.runtime.executors.Executor.map`)."""
         results = []
         for number, (function, *args) in enumerate(jobs):
             results.append(function(*args))
@@ -308,7 +308,7 @@ class FuturesExecutor(Executor):
 
 class MapExecutor(Executor):
     """Any other object with a ``.map(function, iterable)`` (``multiprocessing.Pool``, schwimmbad's pools):
-    the jobs go through its ``map`` (of :func:`_call`), and results that are futures (an object with a
+    the jobs go through its ``map`` (of ``_call()``), and results that are futures (an object with a
     ``.result()``) are waited for, in order; ``on_result`` is called as the results are read.
 
     Parameters
@@ -341,7 +341,7 @@ class DaskExecutor(Executor):
     Parameters
     ----------
     scheduler : str or dask.distributed.Client
-        A scheduler address (a client is opened for each :meth:`map` and closed after it) or
+        A scheduler address (a client is opened for each :meth:`~memforecast.runtime.executors.Executor.map` and closed after it) or
         a client of your own (left open).
     """
 

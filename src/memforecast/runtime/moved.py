@@ -1,5 +1,5 @@
 """Old names kept for one release: the flat module names of memforecast 0.1 (``memforecast.snr``,
-``memforecast.forecast``, ...) and the old spellings of parameters (:func:`renamed`).
+``memforecast.forecast``, ...) and the old spellings of parameters (:func:`~memforecast.runtime.moved.renamed`).
 
 The package's modules sit in layer sub-packages since the layout of docs/design.md §2
 (``memforecast.physics.snr``, ``memforecast.population.forecast``, ``memforecast.runtime.executors``).
@@ -9,10 +9,10 @@ either name patches both) and one :class:`DeprecationWarning` naming the new one
 >>> import memforecast.snr          # doctest: +SKIP
 DeprecationWarning: memforecast.snr moved to memforecast.physics.snr; import that (the old name goes in 0.3)
 
-:func:`install` puts the finder on :data:`sys.meta_path`; ``memforecast/__init__.py`` calls it.
+:func:`install` puts the finder on ``sys.meta_path``; ``memforecast/__init__.py`` calls it.
 
 A parameter has one spelling in every layer (docs/design.md §4); a function whose parameter was
-renamed takes the old keyword for one release through :func:`renamed`, which passes it on under
+renamed takes the old keyword for one release through :func:`~memforecast.runtime.moved.renamed`, which passes it on under
 the new name with one :class:`DeprecationWarning` per function and old name:
 
 >>> run_forecasts(models, grid, n_universes=50)     # doctest: +SKIP
@@ -50,6 +50,7 @@ def new_name(old):
 
 
 def warn(old, new, stacklevel=3):
+    """The ``DeprecationWarning`` that module ``old`` is now ``new`` (and when the old name goes)."""
     warnings.warn(f"{old} moved to {new}; import that (the old name goes in memforecast {REMOVED_IN})",
                   DeprecationWarning, stacklevel=stacklevel)
 
@@ -83,7 +84,7 @@ class MovedModuleFinder(importlib.abc.MetaPathFinder):
 
 
 def install():
-    """Put :class:`MovedModuleFinder` on :data:`sys.meta_path` (once)."""
+    """Put :class:`MovedModuleFinder` on ``sys.meta_path`` (once)."""
     if not any(isinstance(finder, MovedModuleFinder) for finder in sys.meta_path):
         sys.meta_path.insert(0, MovedModuleFinder())  # before the path finder, which would load a second copy
 

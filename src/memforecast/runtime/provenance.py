@@ -50,7 +50,7 @@ CPU_ENVIRONMENT = ("NPY_DISABLE_CPU_FEATURES", "NPY_ENABLE_CPU_FEATURES", "NUMBA
 
 def cpu_model_name():
     """The CPU's marketing name (``/proc/cpuinfo`` on Linux, ``sysctl`` on macOS), else
-    :func:`platform.processor`; ``""`` when the system does not say."""
+    ``platform.processor()``; ``""`` when the system does not say."""
     try:
         with open("/proc/cpuinfo") as handle:
             for line in handle:

@@ -3,7 +3,7 @@
 The repository keeps them at its top level (``grids/``, ``catalogs/``); a wheel carries a
 copy inside the package (``memforecast/shipped/grids``, ``memforecast/shipped/catalogs``,
 copied there by the build step in ``setup.py``).  :func:`shipped_path` looks in the package
-first (through :mod:`importlib.resources`, as LEGWORK finds its data), then in the source
+first (through ``importlib.resources``, as LEGWORK finds its data), then in the source
 tree, so the same code serves a wheel, an editable install and a plain checkout.  An
 environment variable, when set, overrides the lookup: ``$MEMFORECAST_GRID`` (a grid file)
 and ``$MEMFORECAST_CATALOGS`` (a catalogue directory).

@@ -1,6 +1,6 @@
 """The package's thread policy, the one place it is set: how many threads and processes its parallel steps use.
 
-The grid lookups' threads (:func:`run_split`, re-exported by :mod:`memforecast.grid.threads`), the
+The grid lookups' threads (:func:`run_split`, re-exported by ``memforecast.grid.threads``), the
 default number of processes or threads of an executor (:mod:`memforecast.runtime.executors`: the
 forecast's models, the report's figures, the noise study, the grid build) all read
 :func:`get_threads`. The default is every core this process may use; ``MEMFORECAST_THREADS`` or
@@ -95,7 +95,7 @@ def limited_blas_threads(n, required=True):
 
     The limit is the process's: blocks entered on several threads at once with the same ``n``
     share one limit, which is lifted when the last of them leaves (so that jobs on a
-    :class:`ThreadExecutor` stay pinned until all of them are done). ``required=False`` runs
+    :class:`~memforecast.runtime.executors.ThreadExecutor` stay pinned until all of them are done). ``required=False`` runs
     the block unlimited where threadpoolctl is not installed (for callers whose numbers do not
     depend on BLAS's thread count, only their speed).
     """

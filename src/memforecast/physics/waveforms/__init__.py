@@ -1,4 +1,4 @@
-"""Waveform backends behind one interface, :func:`generate_modes`.
+"""Waveform backends behind one interface, :func:`~memforecast.physics.waveforms.generate_modes`.
 
 All backends return uniformly sampled modes as ``r h / M`` against time in
 units of the total mass ``M``, with ``t = 0`` at the peak of ``|h22|``, for

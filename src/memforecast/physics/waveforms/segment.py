@@ -230,7 +230,7 @@ def align_and_cut(times, modes, binary, n_cycles=PAPER_N_CYCLES):
     The source frame is rotated about the orbital axis, ``h_lm -> h_lm
     exp(i m alpha)`` with ``alpha`` the orbital phase at the peak
     (:func:`orbital_phase`, with the odd-m modes deciding its branch mod pi,
-    :func:`_orbital_branch_flip`), so that ``phi_ref`` is the same angle for
+    ``_orbital_branch_flip()``), so that ``phi_ref`` is the same angle for
     every backend and every parameter: the observer's azimuth ``pi/2 - phi_ref``
     is measured from the binary's orbital phase at the peak.
 

@@ -28,6 +28,7 @@ MASS_FRAMES = ("source", "detector")
 #: ``angles``: of thS1 thS2 (and phS1 phS2); ``masses``: of m1 m2 (``log10`` for log10(m / Msun));
 #: ``redshift``: what the z column holds (``Mpc``, ``Gpc``: luminosity distances, converted with Planck15).
 UNIT_OPTIONS = {"angles": ("rad", "deg"), "masses": ("msun", "log10"), "redshift": ("z", "Mpc", "Gpc")}
+"""Each unit option of a catalogue and the values it takes (the comment above)."""
 #: Column-map entries that are options, not columns.
 OPTION_KEYS = ("frame", "table") + tuple(UNIT_OPTIONS)
 

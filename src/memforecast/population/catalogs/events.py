@@ -1,4 +1,4 @@
-"""Validation of one file's events (:func:`validate_events`), per event, never silently.
+"""Validation of one file's events (:func:`~memforecast.population.catalogs.events.validate_events`), per event, never silently.
 
 =============================  =========================================================
 fault                          action
@@ -28,7 +28,7 @@ from memforecast.physics.params import in_range
 from .columns import EVENT_COLUMNS, MASS_FRAMES
 from .units import check_units
 
-#: Reasons an event is dropped by :func:`validate_events`, in the order they are checked.
+#: Reasons an event is dropped by :func:`~memforecast.population.catalogs.events.validate_events`, in the order they are checked.
 DROP_REASONS = ("non_finite", "non_positive_mass", "non_positive_redshift", "spin_above_1")
 
 

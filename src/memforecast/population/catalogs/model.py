@@ -8,11 +8,11 @@ directory on a few threads, in file order.
 Directories (:func:`catalogue_files`, :func:`catalog_layout`): every entry is read, is a model, or
 is named with the reason it was not read.  In a model directory, documentation (``README*``,
 ``LICENSE*``, ``*.md``, ``*.rst``) and hidden entries (``.DS_Store``, ``.ipynb_checkpoints/``) are
-passed over and listed in :attr:`PopulationModel.skipped`; any other file and any sub-directory is
+passed over and listed in ``PopulationModel.skipped``; any other file and any sub-directory is
 refused by name.  Under a root of models (a directory without files of its own to read), each
 sub-directory holding files is a model; the root's documentation, hidden entries, empty
 directories, directories holding only documentation and directories holding only directories
-(a model nested one level too deep) are listed in :attr:`ModelList.skipped`.
+(a model nested one level too deep) are listed in ``ModelList.skipped``.
 """
 
 from __future__ import annotations
@@ -158,7 +158,7 @@ def read_catalogue(path, columns=None, strict=False, format=None):
                      checksum=file_checksum(path), **kept)
 
 
-#: Why an entry under a catalogue directory is not read (values of :attr:`PopulationModel.skipped`).
+#: Why an entry under a catalogue directory is not read (values of ``PopulationModel.skipped``).
 SKIPPED_HIDDEN = "hidden: its name starts with '.' or '__'"
 SKIPPED_DOCUMENTATION = "documentation"
 
@@ -206,7 +206,7 @@ def catalogue_files(directory):
     """The catalogue files of a model directory, sorted by name.
 
     A model directory holds its 1-year files and nothing else to read: documentation and hidden entries
-    are passed over (and named in :attr:`PopulationModel.skipped`); any other file, and any
+    are passed over (and named in ``PopulationModel.skipped``); any other file, and any
     sub-directory, is refused by name.  A sub-directory is not a part of the model: its files are
     either years of this model (move them up) or another model (move the directory beside this one,
     and give their parent as the catalogue root).

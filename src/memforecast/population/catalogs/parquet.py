@@ -1,4 +1,4 @@
-"""Parquet catalogues in our schema (:data:`PARQUET_COLUMNS`), as the synthetic presets are written.
+"""Parquet catalogues in our schema (:data:`~memforecast.population.catalogs.parquet.PARQUET_COLUMNS`), as the synthetic presets are written.
 
 ``z``, source-frame ``m1``, ``m2`` [Msun], aligned spins ``chi1z``, ``chi2z``; generator metadata
 under :data:`CATALOGUE_META_KEY`.  Each column used is checked by type (integer or floating point)

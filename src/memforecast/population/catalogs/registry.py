@@ -1,7 +1,7 @@
-"""The catalogue formats, by file-name ending: one reader per format, and :func:`register_format` for one's own.
+"""The catalogue formats, by file-name ending: one reader per format, and :func:`~memforecast.population.catalogs.registry.register_format` for one's own.
 
 A format is a name, the file-name endings it claims and a reader (the contract of
-:func:`register_format`).  Built in, in this order: ``parquet`` (:mod:`.parquet`), ``hdf5``
+:func:`~memforecast.population.catalogs.registry.register_format`).  Built in, in this order: ``parquet`` (:mod:`.parquet`), ``hdf5``
 (:mod:`.hdf5`) and ``text`` (:mod:`.text`, the one format that also reads its endings compressed,
 ``year_3.dat.gz``).  A file's format is that of the longest registered ending its name ends with
 (case-insensitively); failing that, for a name ending in a compression
@@ -26,7 +26,7 @@ from .text import COMPRESSIONS, TEXT_SUFFIXES, read_text
 
 @dataclasses.dataclass(frozen=True)
 class CatalogueFormat:
-    """A registered catalogue format (:func:`register_format`).
+    """A registered catalogue format (:func:`~memforecast.population.catalogs.registry.register_format`).
 
     Attributes
     ----------
@@ -34,7 +34,7 @@ class CatalogueFormat:
     endings : tuple of str
         The file-name endings it claims, lower-case, with the dot.
     reader : callable
-        ``reader(path, columns) -> (raw, meta, lines)`` (see :func:`register_format`).
+        ``reader(path, columns) -> (raw, meta, lines)`` (see :func:`~memforecast.population.catalogs.registry.register_format`).
     compressed : bool
         Whether it also reads its endings followed by a compression (``.gz``, ``.bz2``, ``.xz``).
     """

@@ -81,6 +81,7 @@ PAPER_MAX_SNR_TABLE = {
         "light-delays-nosn": (58.7, 32.4, 16.5, 8.80, 6.30, 4.90, 3.60, 2.30, 1.30),
         "heavy-delays-nosn": (94.10, 73.6, 51.0, 35.4, 23.7, 17.4, 11.3, 8.0, 5.30),
     }.items()}
+"""The paper's max-SNR table, ``{model: {x: P}}`` for x in :data:`PAPER_MAX_SNR_LEVELS` (the comment above)."""
 #: Acceptance windows of the calibration: a Table I median within ``max(15 %, 1 event)``, a Table V
 #: probability within 0.1 (absolute).
 COUNT_TOLERANCE = (0.15, 1.0)
@@ -177,6 +178,7 @@ PRESET_TABLE = (
     ('heavy', 'delays', False, False, 2.13899, 2.01403, 0.789328, 5.59804, 0.422681, 0.227078, 2.05949),
 )
 # END FITTED PRESET TABLE
+"""The fitted presets, one row per model, in the columns above (written by ``scripts/calibrate_catalogs.py --write``)."""
 
 #: What the presets can be fitted to: ``{key: words}`` (the keys of ``CALIBRATION["targets"]``).
 CALIBRATION_TARGETS = {
@@ -305,6 +307,7 @@ CALIBRATION = {'targets': ['population_table', 'max_snr_table'],
                                     'p_max_snr_mem_gt_50': 0.06574,
                                     'p_max_snr_mem_gt_60': 0.04411}}}
 # END CALIBRATION RECORD
+"""The record of the fit that made :data:`PRESET_TABLE` (the comment above)."""
 
 
 def calibration_summary(record=None):

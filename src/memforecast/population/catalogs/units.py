@@ -1,4 +1,4 @@
-"""Unit checks of a file's columns: :func:`check_units` refuses values that look like another unit.
+"""Unit checks of a file's columns: :func:`~memforecast.population.catalogs.units.check_units` refuses values that look like another unit.
 
 Spin angles in degrees, log10 masses and luminosity distances given as redshifts are refused, with
 the file, the column, the first offending value and the fix, unless the column map declares the unit
@@ -14,7 +14,7 @@ from memforecast.errors import CatalogueError, InputError
 
 from .columns import AZIMUTH_COLUMNS, RawColumns
 
-#: Plausibility limits of the unit checks (:func:`check_units`): polar angles in [0, pi], azimuths in
+#: Plausibility limits of the unit checks (:func:`~memforecast.population.catalogs.units.check_units`): polar angles in [0, pi], azimuths in
 #: [-pi, 2 pi] (both conventions), each with this slack for values printed rounded (3.1416).
 ANGLE_SLACK = 1e-3
 #: A file whose every positive mass is below this [Msun] holds log10 masses, not solar masses: an MBH binary
@@ -31,7 +31,7 @@ def _first_bad(values, bad, lines):
     return f"{int(np.count_nonzero(bad))} of {values.size} values (the first at {at}: {values[row]:g})"
 
 
-#: The angle columns :func:`check_units` checks: (columns, lowest, highest [rad], what they are).
+#: The angle columns :func:`~memforecast.population.catalogs.units.check_units` checks: (columns, lowest, highest [rad], what they are).
 _ANGLE_RANGES = ((("thS1", "thS2"), 0.0, np.pi, "a spin polar angle (from the orbital angular momentum)"),
                  (AZIMUTH_COLUMNS, -np.pi, 2 * np.pi, "a spin azimuth"))
 
