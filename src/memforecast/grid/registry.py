@@ -492,12 +492,20 @@ def load_grid(spec: GridSpec = "default", build_missing: bool = False,
 
     Parameters
     ----------
-    spec, build_missing, progress
-        As :func:`~memforecast.grid.registry.resolve_grid`.
+    spec : str, os.PathLike, SNRGrid or GridChoice
+        The grid: ``"default"`` (or None, the shipped grid), a registered name (``memforecast grids
+        list``), a grid file's path, a loaded :class:`~memforecast.grid.interp.SNRGrid` (returned as it is)
+        or a :class:`GridChoice` (its grid).
+    build_missing : bool
+        Build a registered grid that is not built yet (minutes) instead of raising
+        :class:`~memforecast.errors.GridNotBuiltError`.
+    progress : bool or tqdm-like, optional
+        A progress bar in chunks while a grid is built (docs/usage.md, "Progress"); nothing is drawn
+        when no grid is built.
 
     Returns
     -------
-    memforecast.grid.SNRGrid
+    memforecast.grid.interp.SNRGrid
     """
     return resolve_grid(spec, build_missing=build_missing, progress=progress).grid
 

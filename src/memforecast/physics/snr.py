@@ -172,6 +172,8 @@ def compute_snr(mass_msun: float | Binary, q: float | None = None, chi1z: float 
     t_c : float, optional
         Merger time [s]: the constellation is frozen there (lisaorbits); default 0.
     tdi : {"2.0", "1.5"}
+        TDI generation of the A, E, T channels (docs/physics.md §5); it sets the common factor of
+        signal and noise, and the default ``"2.0"`` is that of the shipped grid.
     galactic : bool
         Add the Galactic confusion noise for ``observation_years``.
     galactic_convention : {"tn-6link", "one-channel"}, optional
