@@ -43,6 +43,7 @@ from ..physics.response import equatorial_to_ecliptic
 logger = logging.getLogger(__name__)
 
 AXES = ("mass", "q", "chi1z", "chi2z")
+"""The grid's intrinsic axes, in the order of its tables: detector-frame total mass, q, chi1z, chi2z."""
 
 
 @dataclass

@@ -1,4 +1,4 @@
-r"""Direct SNR of one binary: SNR_tot, SNR_mem, Bayes factor (:func:`compute_snr`).
+r"""Direct SNR of one binary: SNR_tot, SNR_mem, Bayes factor (:func:`~memforecast.physics.snr.compute_snr`).
 
 ``SNR_tot`` is the SNR of the oscillatory signal plus its memory, ``SNR_mem`` that of the
 memory alone, each :math:`\sqrt{\langle h|h \rangle}` with the noise-weighted inner product over the TDI channels
@@ -87,7 +87,7 @@ class SNRResult:
         None without the foreground.
     noise : dict or None
         The instrument noise (:meth:`memforecast.physics.noise.InstrumentNoise.to_dict`); None for the
-        default SciRD budget (and then left out of :meth:`to_dict`).
+        default SciRD budget (and then left out of ``to_dict``).
     """
 
     snr_tot: float
@@ -172,6 +172,8 @@ def compute_snr(mass_msun: float | Binary, q: float | None = None, chi1z: float 
     t_c : float, optional
         Merger time [s]: the constellation is frozen there (lisaorbits); default 0.
     tdi : {"2.0", "1.5"}
+        TDI generation of the A, E, T channels (docs/physics.md §5); it sets the common factor of
+        signal and noise, and the default ``"2.0"`` is that of the shipped grid.
     galactic : bool
         Add the Galactic confusion noise for ``observation_years``.
     galactic_convention : {"tn-6link", "one-channel"}, optional
