@@ -7,8 +7,9 @@ Build (warnings are errors, as in CI)::
 Sources: this directory's Markdown pages (MyST), the README as the overview, the API reference
 generated from the numpydoc docstrings (``api.md``, autosummary stubs written to
 ``docs/api/`` at build time) and the CLI reference rendered from the live argparse tree
-(``_ext/cli_reference.py``). Notebooks under ``tutorials/`` are rendered, never executed here;
-the tests execute them.
+(``_ext/cli_reference.py``). The notebooks under ``tutorials/`` are stored without outputs and
+executed by this build (myst-nb's ``cache`` mode: jupyter-cache keeps them in ``.jupyter_cache``
+next to the output directory, and re-executes a notebook only when its code changes).
 """
 
 import os
@@ -45,8 +46,13 @@ templates_path = ["_templates"]
 # links work on GitHub and here alike
 myst_enable_extensions = []
 myst_heading_anchors = 4
-# notebooks are executed by the tests (nbclient), never by the documentation build
-nb_execution_mode = "off"
+# the notebooks are executed by the build, each in a fresh temporary directory (the files they write go
+# there); a cell that raises fails the build. tests/test_tutorial.py reads what they showed.
+nb_execution_mode = "cache"
+nb_execution_in_temp = True
+nb_execution_timeout = 600
+nb_execution_raise_on_error = True
+nb_execution_show_tb = True  # a failing cell's traceback in the build's log
 
 # API reference: one page per module, documented members in source order. The stubs in api/ are
 # generated (git-ignored); stale ones of renamed or removed modules would be built too and fail to
@@ -66,6 +72,8 @@ smartquotes_action = "qe"
 
 html_theme = "furo"
 html_title = f"memforecast {release}"
+html_static_path = ["_static/css"]  # (the screenshots beside it are for the README)
+html_css_files = ["notebooks.css"]  # the tutorials' tables
 
 
 def setup(app):

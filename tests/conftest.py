@@ -3,6 +3,10 @@
 import functools
 import importlib.util
 import math
+import os
+import re
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -85,3 +89,27 @@ def require(*modules):
     """Inside a fixture: skip the tests that use it when one of ``modules`` is missing."""
     for module in modules:
         pytest.importorskip(module)
+
+
+#: Lines an IPython kernel writes to the build's stderr while the tutorials execute (its own log, not
+#: a Sphinx warning: those fail the build under -W)
+_KERNEL_LOG = re.compile(r"^\[IPKernelApp\] WARNING \| Kernel is running over TCP without encryption\..*$", re.M)
+
+
+@pytest.fixture(scope="session")
+def site(tmp_path_factory):
+    """The documentation site built once per session as CI builds it (``-W --keep-going``; the tutorials
+    executed), shared by tests/test_sphinx_docs.py, tests/test_site.py and tests/test_tutorial.py: the
+    directory of its HTML (``jupyter_execute/`` beside it holds the executed notebooks). The build's
+    output is in the assertion message if it fails."""
+    out = tmp_path_factory.mktemp("site")
+    root = os.path.normpath(os.path.join(os.path.dirname(__file__), ".."))
+    build = subprocess.run(
+        [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b", "html",
+         "-d", str(out / "doctrees"), os.path.join(root, "docs"), str(out / "html")],
+        capture_output=True, text=True, timeout=900, cwd=root,
+        env=dict(os.environ, PYTHONPATH=os.pathsep.join([os.path.join(root, "src"), os.environ.get("PYTHONPATH", "")])))
+    assert build.returncode == 0, (build.stdout + build.stderr)[-5000:]
+    stderr = _KERNEL_LOG.sub("", build.stderr)
+    assert "WARNING" not in stderr and "ERROR" not in stderr, stderr[-5000:]
+    return out / "html"

@@ -1,7 +1,8 @@
 """The documentation site builds with warnings as errors, and its references come from the code.
 
-One Sphinx build of ``docs/`` (as CI runs it: ``python -m sphinx -W --keep-going -b html docs OUT``)
-into a temporary directory, then checks of what it wrote:
+One Sphinx build of ``docs/`` (as CI runs it: ``python -m sphinx -W --keep-going -b html docs OUT``;
+the ``site`` fixture of ``tests/conftest.py``, shared with ``tests/test_site.py`` and
+``tests/test_tutorial.py``) into a temporary directory, then checks of what it wrote:
 
 * every page of ``docs/`` is on the site and no link still points to a ``.md`` file;
 * the API reference has a page for each module ``docs/api.md`` lists, with an entry for every public
@@ -17,29 +18,11 @@ import importlib
 import inspect
 import os
 import re
-import subprocess
-import sys
-
-import pytest
 
 from memforecast.cli import create_parser
 
 ROOT = os.path.normpath(os.path.join(os.path.dirname(__file__), ".."))
 DOCS = os.path.join(ROOT, "docs")
-
-
-@pytest.fixture(scope="module")
-def site(tmp_path_factory):
-    """The built site's directory (the build's output is in the assertion message if it fails)."""
-    out = tmp_path_factory.mktemp("site")
-    build = subprocess.run(
-        [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b", "html",
-         "-d", str(out / "doctrees"), DOCS, str(out / "html")],
-        capture_output=True, text=True, timeout=900, cwd=ROOT,
-        env=dict(os.environ, PYTHONPATH=os.pathsep.join([os.path.join(ROOT, "src"), os.environ.get("PYTHONPATH", "")])))
-    assert build.returncode == 0, (build.stdout + build.stderr)[-5000:]
-    assert "WARNING" not in build.stderr and "ERROR" not in build.stderr, build.stderr[-5000:]
-    return out / "html"
 
 
 def _text(path):
