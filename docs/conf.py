@@ -1,14 +1,15 @@
 """Sphinx configuration of memforecast's documentation site.
 
-Build (warnings are errors, as in CI)::
+Build (warnings are errors and every cross-reference must resolve, as in CI)::
 
-    python -m sphinx -W --keep-going -b html docs docs/_build/html
+    python -m sphinx -n -W --keep-going -b html docs docs/_build/html
 
 Sources: this directory's Markdown pages (MyST), the README as the overview, the API reference
 generated from the numpydoc docstrings (``api.md``, autosummary stubs written to
 ``docs/api/`` at build time) and the CLI reference rendered from the live argparse tree
-(``_ext/cli_reference.py``). Notebooks under ``tutorials/`` are rendered, never executed here;
-the tests execute them.
+(``_ext/cli_reference.py``). The notebooks under ``tutorials/`` are stored without outputs and
+executed by this build (myst-nb's ``cache`` mode: jupyter-cache keeps them in ``.jupyter_cache``
+next to the output directory, and re-executes a notebook only when its code changes).
 """
 
 import os
@@ -47,8 +48,13 @@ templates_path = ["_templates"]
 # links work on GitHub and here alike
 myst_enable_extensions = ["dollarmath", "amsmath"]
 myst_heading_anchors = 4
-# notebooks are executed by the tests (nbclient), never by the documentation build
-nb_execution_mode = "off"
+# the notebooks are executed by the build, each in a fresh temporary directory (the files they write go
+# there); a cell that raises fails the build. tests/test_tutorial.py reads what they showed.
+nb_execution_mode = "cache"
+nb_execution_in_temp = True
+nb_execution_timeout = 600
+nb_execution_raise_on_error = True
+nb_execution_show_tb = True  # a failing cell's traceback in the build's log
 
 # API reference: one page per module, documented members in source order. The stubs in api/ are
 # generated (git-ignored); stale ones of renamed or removed modules would be built too and fail to
@@ -70,8 +76,9 @@ html_theme = "furo"
 html_title = f"memforecast {release}"
 
 
-html_static_path = ["_static"]
-html_css_files = ["memforecast.css"]  # code blocks wrap; sidebar names break at dots, not mid-word
+html_static_path = ["_static"]  # (the screenshots in it are for the README)
+# code blocks wrap and sidebar names break at dots, not mid-word; the tutorials' tables compact
+html_css_files = ["memforecast.css", "css/notebooks.css"]
 
 # Every cross-reference must resolve (-n): the names of the code are all in the reference. No
 # intersphinx (the build has no network), so the third-party names below, which have no inventory
