@@ -173,7 +173,8 @@ def build_grid_file(out: str | os.PathLike[str], config: str | os.PathLike[str] 
     out : str or os.PathLike
         The Parquet file to write.
     config : str, os.PathLike or GridConfig, optional
-        See :func:`grid_config` (None: the shipped grid's defaults).
+        A TOML file of the build options, or a configuration made by :func:`grid_config` (None: the
+        shipped grid's, ``grids/default.toml``); ``**options`` override it.
     resume : bool
         Continue an interrupted build of ``out``, keeping its finished chunks.
     progress : bool or tqdm-like, optional
@@ -354,7 +355,8 @@ def validate_grid(grid: GridSpec = "default", points: int = 500, seed: int = 0, 
     Parameters
     ----------
     grid : str, os.PathLike, SNRGrid or GridChoice
-        See :func:`~memforecast.grid.registry.resolve_grid` (a registered grid must be built).
+        The grid to measure: ``"default"``, a registered name (built already), a grid file's path or a
+        loaded grid.
     points : int
         Binaries drawn (>= 1; 500 gives the 95th percentile to ~0.1 %).
     seed : int

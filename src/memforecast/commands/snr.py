@@ -171,8 +171,13 @@ def snr_from_grid(grid: SNRGrid | str, mass_msun: ArrayLike | Binary | Sequence[
     mass_msun : float, array_like, Binary or sequence of Binary
         Total mass [Msun] (detector-frame unless ``mass_frame="source"``), or the binary (binaries) as
         :class:`~memforecast.physics.params.Binary` (detector frame), and then no other parameter of the binary.
-    q, chi1z, chi2z, distance_mpc, inclination, phase, psi : float or array_like
-        As :func:`memforecast.physics.snr.compute_snr` (needed without a Binary).
+    q, chi1z, chi2z : float or array_like
+        Mass ratio ``m1 / m2 >= 1`` and the aligned spins (needed without a Binary).
+    distance_mpc : float or array_like
+        Luminosity distance [Mpc] (needed without a Binary).
+    inclination, phase, psi : float or array_like
+        Inclination, reference phase and polarization angle [rad] (docs/conventions.md §5-§6; needed without
+        a Binary).
     ra, dec : float or array_like, optional
         ICRS sky position [rad] (converted to ecliptic coordinates with astropy).
     ecliptic_longitude, ecliptic_latitude : float or array_like, optional

@@ -34,8 +34,14 @@ def load_models(root: str | os.PathLike[str] | None = None, names: Sequence[str]
         A model directory, or a directory of model directories (default: the shipped presets).
     names : list of str, optional
         Models to keep (default: all found under ``root``).
-    columns, strict, executor
-        See :func:`memforecast.population.catalogs.model.read_model`.
+    columns : str or dict, optional
+        Column map of the files (``"z=0,m1=1,m2=2,a1=3,a2=4,thS1=5,thS2=6"`` for headerless text, or renames
+        and units: ``frame=detector``, ``angles=deg``; :func:`~memforecast.population.catalogs.columns.parse_column_map`).
+    strict : bool
+        Raise :class:`~memforecast.errors.CatalogueError` at the first faulty event of a file (its line and
+        every check it fails) instead of dropping and counting the faulty events.
+    executor : object with a ``.map``, optional
+        Where each model's files are read (default: a few threads of this process); the models do not depend on it.
 
     Returns
     -------

@@ -140,7 +140,8 @@ def read_catalogue(path, columns=None, strict=False, format=None):
         Column map (see :func:`~memforecast.population.catalogs.columns.parse_column_map`; its ``frame``
         entry applies to every format).
     strict : bool
-        See :func:`~memforecast.population.catalogs.events.validate_events`.
+        Raise :class:`~memforecast.errors.CatalogueError` at the first faulty event of a file (its line and
+        every check it fails) instead of dropping and counting the faulty events.
     format : str or CatalogueFormat, optional
         A registered format (:func:`~memforecast.population.catalogs.registry.catalogue_formats`) to read
         the file with, whatever its name; default: the format of its name's ending.
@@ -272,7 +273,8 @@ def read_model(directory, columns=None, strict=False, name=None, executor=None):
     columns : dict, optional
         Column map (see :func:`~memforecast.population.catalogs.columns.parse_column_map`).
     strict : bool
-        See :func:`~memforecast.population.catalogs.events.validate_events`.
+        Raise :class:`~memforecast.errors.CatalogueError` at the first faulty event of a file (its line and
+        every check it fails) instead of dropping and counting the faulty events.
     name : str, optional
         Model name (default: the directory's name).
     executor : object with a ``.map``, optional
