@@ -11,6 +11,7 @@ Catch the whole family of bad input with ``except memforecast.errors.InputError`
 :class:`PartsExistError`           a grid build into an output that holds an earlier build's parts
 :class:`MissingDependencyError`    an optional package that is not installed (also an ``ImportError``)
 :class:`SurrogateDataMissing`      the NRHybSur3dq8_CCE data file is not on this machine
+:class:`ResourceError`             a full disk, a quota, a read-only or unwritable path, a process killed
 =================================  ===================================================================
 
 :class:`MemforecastWarning` (and :class:`GridRangeWarning`) flag input that runs but maybe not as
@@ -28,6 +29,8 @@ which parameters it names; a front end that spells them otherwise rewrites the m
 :func:`name_parameters` (the command line turns them into its flags: ``--threads must be >= 1, got 0``).
 """
 
+import errno as _errno
+import os
 import re
 
 
@@ -150,6 +153,119 @@ class PartsExistError(InputError, FileExistsError):
 
 class SurrogateDataMissing(InputError, FileNotFoundError):
     """The NRHybSur3dq8_CCE data file is not on this machine."""
+
+
+#: errno values of an OSError that is the machine's resources, not a bug: :class:`ResourceError` says which and the fix.
+RESOURCE_ERRNOS = {_errno.ENOSPC: "no space left on the device", _errno.EDQUOT: "the disk quota is exceeded",
+                   _errno.EACCES: "permission denied", _errno.EPERM: "operation not permitted",
+                   _errno.EROFS: "the filesystem is read-only", _errno.EFBIG: "the file is too large for the filesystem"}
+
+
+def is_resource_error(error):
+    """Whether ``error`` is an ``OSError`` of :data:`RESOURCE_ERRNOS` (a full disk, a quota, permissions)."""
+    return isinstance(error, OSError) and error.errno in RESOURCE_ERRNOS
+
+
+def _mount_point(path):
+    """The mount point of the filesystem that holds ``path`` (or would: its nearest existing ancestor)."""
+    path = os.path.abspath(path)
+    while not os.path.exists(path):
+        path = os.path.dirname(path)
+    while not os.path.ismount(path):
+        path = os.path.dirname(path)
+    return path
+
+
+def _megabytes(n_bytes):
+    return f"{max(n_bytes, 0) / 1e6:.1f} MB" if n_bytes < 1e9 else f"{n_bytes / 1e9:.1f} GB"
+
+
+class ResourceError(InputError):
+    """The machine's resources stopped a run: a full disk (``ENOSPC``), a quota (``EDQUOT``), a path that
+    cannot be written (``EACCES``, ``EPERM``, ``EROFS``), or a process killed (the out-of-memory killer).
+
+    Built from the ``OSError`` with :meth:`from_os_error` (in any process: a forked job's ``OSError``
+    comes back to the parent as an ``OSError``); the message is one line naming the path and the fix.
+    An :class:`InputError`, so the command line shows it as one line with exit status 2, and a notebook
+    catches it with ``except mf.errors.InputError`` (or this class).
+
+    Attributes
+    ----------
+    errno : int or None
+        The ``OSError``'s errno (``None`` for a killed process).
+    filename : str or None
+        The file or directory it names, as the user would see it (inside ``out``, not the staging directory).
+    needed_bytes : int or None
+        About how much space the run needs where the disk was full (``None`` where not estimated).
+    """
+
+    errno = filename = needed_bytes = None
+
+    @classmethod
+    def from_os_error(cls, error, out=None, filename=None, needed_bytes=None, kept=None):
+        """The one-line error of ``error`` (an ``OSError`` of :data:`RESOURCE_ERRNOS`).
+
+        Parameters
+        ----------
+        error : OSError
+        out : str, optional
+            The output directory the run was writing (``out`` as the caller gave it): the message names it
+            as ``"`out=..."`` and the fix is another ``out``.
+        filename : str, optional
+            The file to name instead of ``error.filename`` (its final place, for a file in a staging directory).
+        needed_bytes : int, optional
+            About how much space the run needs (the earlier output's size, or what it had written).
+        kept : str, optional
+            What ``out`` holds now (``"the earlier run kept"``), added at the end.
+        """
+        code = error.errno
+        path = filename or error.filename or out or ""
+        path = os.fsdecode(path) if isinstance(path, bytes) else str(path)
+        what = RESOURCE_ERRNOS.get(code, error.strerror or str(error))
+        where = f"`out={out}`: " if out is not None else ""
+        target = f" ({path})" if out is not None and path and os.path.normpath(path) != os.path.normpath(out) else ""
+        if out is None and path:
+            where = f"{path}: "
+        fs = _mount_point(path or os.getcwd())
+        if code in (_errno.ENOSPC, _errno.EDQUOT, _errno.EFBIG):
+            try:
+                stats = os.statvfs(fs)
+                free = f"{_megabytes(stats.f_bavail * stats.f_frsize)} free"
+            except OSError:
+                free = "free space unknown"
+            need = f"about {_megabytes(needed_bytes)}" if needed_bytes else "some space"
+            room = "within your quota " if code == _errno.EDQUOT else ""
+            fix = (f"free {need} {room}on the filesystem at {fs} ({free})"
+                   + (", or choose an `out` on another filesystem" if out is not None else ", or use another"))
+        elif code == _errno.EROFS:
+            fix = (f"the filesystem at {fs} is mounted read-only; "
+                   + ("choose an `out` on a writable filesystem" if out is not None else "give a path on a writable one"))
+        else:
+            fix = "choose a writable `out`" if out is not None else "give a path you can write (and read), or change its permissions"
+        message = f"{where}{what}{target}; {fix}" + (f"; {kept}" if kept else "")
+        made = cls(message, parameter="out" if "`out=" in message else None)
+        made.errno, made.filename, made.needed_bytes = code, path or None, needed_bytes
+        return made
+
+    @classmethod
+    def process_killed(cls, name, signum):
+        """A forked job's process killed by ``signum`` (SIGKILL: most often the out-of-memory killer)."""
+        import signal
+
+        try:
+            signame = signal.Signals(signum).name
+        except ValueError:
+            signame = f"signal {signum}"
+        return cls(f"the process of {name} was killed ({signame}), most often by the out-of-memory killer; run again "
+                   "with fewer `workers` or `threads` (`threads=1` runs everything in one process) or on a machine "
+                   "with more memory", parameter=("workers", "threads"))
+
+    def in_output(self, out, kept=None):
+        """This error (a killed process) with the output it stopped: ``"`out=..."``, and what ``out`` holds now."""
+        made = type(self)(f"`out={out}`: {self}" + (f"; {kept}" if kept else ""),
+                          parameter=tuple(dict.fromkeys(("out",) + self.parameters)))
+        made.errno, made.filename, made.needed_bytes = self.errno, self.filename, self.needed_bytes
+        return made
 
 
 class MemforecastWarning(UserWarning):

@@ -21,7 +21,8 @@ import traceback
 import warnings
 
 from .. import __version__
-from ..errors import InputError, MemforecastWarning, name_parameters, named_parameters
+from ..errors import (InputError, MemforecastWarning, ResourceError, is_resource_error, name_parameters,
+                      named_parameters)
 from ..runtime.staging import INTERRUPTED_STATUS
 from .catalogs import _add_synth_catalogs_parser
 from .common import (BINARY_FLAGS, BINARY_SKY_FLAGS, PARAMETER_FLAGS, PHYSICS_FLAGS, PHYSICS_OPTIONS,  # noqa: F401
@@ -103,12 +104,22 @@ def main(argv=None):
         report_interrupt()
         return INTERRUPTED_STATUS
     except InputError as error:  # bad input: one line; anything else is a bug and keeps its traceback
-        if args.verbose:
-            traceback.print_exc()
-        named = named_parameters(error)
-        flags = {key: flag for key, flag in parameter_flags(args).items() if key.partition("=")[0] in named}
-        print(f"memforecast {args.command}: error: {name_parameters(str(error), flags)}", file=sys.stderr)
-        return 2
+        return _report_error(args, error)
+    except OSError as error:  # a full disk, a quota, a permission: one line, the path and the fix
+        if not is_resource_error(error):
+            raise
+        return _report_error(args, ResourceError.from_os_error(error))
     finally:
         warnings.showwarning = show_warning
 
+
+
+def _report_error(args, error):
+    """Print ``error`` (an :class:`~memforecast.errors.InputError`, or a :class:`~memforecast.errors.ResourceError`
+    made from an ``OSError``) as one line, its parameters spelt as the command's flags; return exit status 2."""
+    if args.verbose:
+        traceback.print_exc()
+    named = named_parameters(error)
+    flags = {key: flag for key, flag in parameter_flags(args).items() if key.partition("=")[0] in named}
+    print(f"memforecast {args.command}: error: {name_parameters(str(error), flags)}", file=sys.stderr)
+    return 2

@@ -18,6 +18,13 @@ SIGTERM (it stops at once, writing nothing more), and the parent keeps every run
 registry that :func:`stop_children` kills and reaps (after an error or an interruption). A child
 stopped by SIGINT or SIGTERM makes :meth:`Pending.result` raise
 :class:`memforecast.errors.Interrupted` in the parent.
+
+A child's resource failure comes back as what it was: an ``OSError`` of
+:data:`memforecast.errors.RESOURCE_ERRNOS` (a full disk, a quota, a read-only or unwritable
+path) is raised in the parent as an ``OSError`` with its errno and file name (the child's
+traceback in its notes), so that the caller can say it in one line
+(:class:`memforecast.errors.ResourceError`); a child killed by SIGKILL (the out-of-memory
+killer, most often) raises :class:`memforecast.errors.ResourceError`.
 """
 
 from __future__ import annotations
@@ -27,7 +34,7 @@ import pickle
 import signal
 import sys
 import traceback
-from ..errors import Interrupted
+from ..errors import Interrupted, ResourceError, is_resource_error
 
 #: Running children of this process: pid -> its :class:`Pending`.
 _children = {}
@@ -102,8 +109,11 @@ class Pending:
         """The job's return value.
 
         Bad input found in the child (:class:`memforecast.errors.InputError`) is raised here as it
-        was raised there, so that its one-line message reaches the user; any other failure raises
-        :class:`RuntimeError` with the child's traceback.
+        was raised there, so that its one-line message reaches the user, and so is an ``OSError``
+        of a full disk, a quota or a permission (:func:`memforecast.errors.is_resource_error`: its
+        errno and file name kept); a child killed by SIGKILL raises
+        :class:`memforecast.errors.ResourceError`; any other failure raises :class:`RuntimeError`
+        with the child's traceback.
         """
         if self.pid is None:
             function, *args = self.job
@@ -121,12 +131,19 @@ class Pending:
         self.job = (_already_collected,)
         if os.WIFSIGNALED(status) and os.WTERMSIG(status) in (signal.SIGINT, signal.SIGTERM):
             raise Interrupted(os.WTERMSIG(status))
+        if os.WIFSIGNALED(status) and os.WTERMSIG(status) == signal.SIGKILL:
+            raise ResourceError.process_killed(name, signal.SIGKILL)
         try:
             status, value = pickle.loads(data) if data else ("error", "the process died without a result")
         except Exception as error:  # e.g. an exception class that does not unpickle
             status, value = "error", f"its result could not be read back ({error!r})"
         if status == "input-error":
             raise value
+        if status == "os-error":
+            code, strerror, filename, filename2, text = value
+            error = OSError(code, strerror, filename, None, filename2)  # PermissionError, ... as raised there
+            error.add_note(f"raised in the process of {name}:\n{text}")
+            raise error
         if status != "ok":
             raise RuntimeError(f"{name} failed in its process:\n{value}")
         return value
@@ -159,6 +176,11 @@ def start(job, fork=True):
             result = ("ok", function(*args))
         except InputError as error:
             result = ("input-error", error)
+            code = 1
+        except OSError as error:
+            result = (("os-error", (error.errno, error.strerror, error.filename, error.filename2,
+                                    traceback.format_exc()))
+                      if is_resource_error(error) else ("error", traceback.format_exc()))
             code = 1
         except BaseException:
             result = ("error", traceback.format_exc())

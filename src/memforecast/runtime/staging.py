@@ -20,6 +20,13 @@ was; the commit itself defers SIGINT and SIGTERM until it is done (:func:`deferr
 so ``--out`` is never half-moved. A concurrent commit into the same parent waits for the
 other (``flock`` on the parent directory). Staging and old directories left by a killed
 (SIGKILL) run are removed by the next run into the same ``--out`` once their process is gone.
+
+A full disk, a quota or a path that cannot be written (an ``OSError`` of
+:data:`memforecast.errors.RESOURCE_ERRNOS`, raised here or in a forked job) inside the block
+becomes :class:`memforecast.errors.ResourceError` as the block is left: one line naming ``--out``
+(and the file), the fix, about how much space the run needs (the larger of the earlier output's
+size and what this run had written when it stopped), and that the earlier output is kept; the
+staging directory is removed first, as after any error.
 """
 
 from __future__ import annotations
@@ -34,7 +41,7 @@ import signal
 import sys
 import threading
 
-from ..errors import InputError, Interrupted
+from ..errors import InputError, Interrupted, ResourceError, is_resource_error
 
 #: Names each replacing command writes into its ``--out`` (shell patterns): an existing ``--out``
 #: holding anything else is refused.
@@ -188,6 +195,20 @@ def deferred_interrupts():
         _interrupt(signum)
 
 
+def _size(path):
+    """Bytes of the files under ``path`` (0 where it is missing or unreadable)."""
+    total = 0
+    if not path:
+        return 0
+    for root, _, names in os.walk(path):
+        for n in names:
+            try:
+                total += os.lstat(os.path.join(root, n)).st_size
+            except OSError:
+                pass
+    return total
+
+
 def _pid_alive(pid):
     try:
         os.kill(pid, 0)
@@ -282,6 +303,8 @@ class StagedOutput:
             shutil.rmtree(path, ignore_errors=True)
             os.mkdir(path)
         except OSError as error:
+            if is_resource_error(error):
+                raise self.resource_error(error) from error
             raise InputError(f"`out={self.out}`: cannot create {path} ({error.strerror}); give a directory you can "
                              "write to", parameter="out") from error
         self.path = path
@@ -289,11 +312,38 @@ class StagedOutput:
         return self
 
     def __exit__(self, kind, value, tb):
+        written = 0
+        if not self.committed and is_resource_error(value):
+            written = _size(self.path)
         if not self.committed:
             self.discard()
         if self in _active:
             _active.remove(self)
+        if is_resource_error(value):
+            raise self.resource_error(value, written) from value
+        if isinstance(value, ResourceError) and value.errno is None and not self.committed:  # a killed process
+            raise value.in_output(self.out, self.state()) from value
         return False
+
+    def resource_error(self, error, written=0):
+        """The :class:`~memforecast.errors.ResourceError` of ``error`` (an ``OSError`` of the run), naming ``--out``.
+
+        The space the run needs is estimated as the larger of the earlier output's size (replace
+        mode: the same command wrote it) and ``written``, the bytes this run had staged.
+        """
+        filename = error.filename
+        if isinstance(filename, bytes):
+            filename = os.fsdecode(filename)
+        if isinstance(filename, str) and self.path and os.path.abspath(filename).startswith(self.path + os.sep):
+            filename = self.final(os.path.abspath(filename))
+        elif isinstance(filename, str) and os.path.abspath(filename) in (self.path, self.target, self.parent):
+            filename = self.out
+        elif isinstance(filename, str) and not os.path.abspath(filename).startswith(self.target + os.sep):
+            # not the output (a catalogue, a cache): named as it is, with --out's state
+            return ResourceError.from_os_error(error, kept=f"`out={self.out}`: {self.state()}")
+        needed = max(_size(self.target) if self.existed else 0, written) or None
+        return ResourceError.from_os_error(error, out=self.out, filename=filename, needed_bytes=needed,
+                                           kept=self.state())
 
     def discard(self):
         """Stop the forked children (they may still write into the staging directory), then remove it."""
