@@ -178,3 +178,71 @@ def test_resource_error_is_an_input_error_with_errno_and_filename():
     error = ResourceError.from_os_error(OSError(errno.ENOSPC, "x", "/tmp/a/b"), out="/tmp/a", needed_bytes=2_500_000)
     assert isinstance(error, InputError) and error.errno == errno.ENOSPC and error.filename == "/tmp/a/b"
     assert "free about 2.5 MB on the filesystem at " in str(error) and error.parameters == ("out",)
+
+
+# -- a read-only install --------------------------------------------------------------------------------------------
+# As root, chmod does not stop writes (and this machine's interpreter is under /root, which `nobody` cannot enter), so
+# unwritability is made the way it holds for every user: each place numba or platformdirs would write is a regular
+# file, under which nothing can be created (every package directory's `__pycache__`, `$HOME/.cache`).
+KERNEL = ("import numpy as np, memforecast, memforecast.runtime.resources as r; from memforecast.population import stats; "
+          "print(stats._splitmix64(np.uint64(1))[1]); print(r.numba_cache_location())")
+
+
+def read_only_install(tmp_path):
+    """A copy of the package whose directories, like `$HOME/.cache`, cannot be written; and its environment."""
+    import shutil
+
+    src = tmp_path / "site-packages"
+    shutil.copytree(os.path.join(os.path.dirname(__file__), "..", "src", "memforecast"), src / "memforecast",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    for root, dirs, _ in os.walk(src / "memforecast"):
+        (open(os.path.join(root, "__pycache__"), "w")).close()
+    home = tmp_path / "home"
+    home.mkdir()
+    (home / ".cache").write_text("")
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("NUMBA_", "MEMFORECAST_", "XDG_"))}
+    env.update(PYTHONPATH=str(src), HOME=str(home), PYTHONDONTWRITEBYTECODE="1", TMPDIR=str(tmp_path / "tmp"))
+    (tmp_path / "tmp").mkdir()
+    return env
+
+
+def run_kernel(env, cwd):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-W", "always::memforecast.errors.MemforecastWarning", "-c", KERNEL],
+                          env=env, capture_output=True, text=True, timeout=300, cwd=cwd)
+
+
+@pytest.mark.parametrize("temporary", [True, False], ids=["temporary-cache", "uncached"])
+def test_a_read_only_install_runs_and_says_where_the_cache_went(tmp_path, temporary):
+    env = read_only_install(tmp_path)
+    cache = tmp_path / "tmp" / f"memforecast-numba-{os.getuid()}"
+    if not temporary:
+        cache.write_text("")  # the temporary directory is blocked too
+    run = run_kernel(env, tmp_path)
+    assert run.returncode == 0, run.stderr
+    assert "no locator available" not in run.stderr
+    warnings = [line for line in run.stderr.splitlines() if "MemforecastWarning" in line]
+    assert len(warnings) == 1, run.stderr
+    if temporary:
+        assert f"are not writable; numba's compiled kernels are cached in {cache} instead (about 25 s" in warnings[0]
+        assert any(n.endswith(".nbi") for n in os.listdir(os.path.join(cache, os.listdir(cache)[0]))), "nothing cached"
+        assert str(cache) in run.stdout.splitlines()[-1]
+        again = run_kernel(env, tmp_path)  # the second run loads them: nothing compiled, nothing new saved
+        assert again.returncode == 0 and again.stdout.splitlines()[0] == run.stdout.splitlines()[0], again.stderr
+    else:
+        assert "numba's kernels are compiled in every run, not cached (about 25 s each time" in warnings[0]
+        assert "not cached" in run.stdout.splitlines()[-1]
+
+
+def test_compile_tells_the_administrator_where_to_put_a_shared_cache():
+    from memforecast.commands.compile import ADMIN_ADVICE, Compilation
+
+    assert Compilation(1.0, None, "beside the modules").text() == "kernels compiled and cached in 1.0 s: beside the " \
+        "package's modules"
+    user = Compilation(1.0, "/home/u/.cache/memforecast/numba", "/site/memforecast is not writable").text()
+    assert user.splitlines()[1] == ADMIN_ADVICE and "$NUMBA_CACHE_DIR (or $MEMFORECAST_CACHE)" in ADMIN_ADVICE
+    assert "as the owner of " in ADMIN_ADVICE
+    assert Compilation(1.0, None, "not cached: no writable directory").text().startswith(
+        "kernels compiled in 1.0 s but not cached")

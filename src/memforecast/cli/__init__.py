@@ -21,6 +21,9 @@ import traceback
 import warnings
 
 from .. import __version__
+from ..runtime import resources as _resources
+
+_resources.defer_numba_notice()  # the kernels are defined as the commands import; _watch_compilation says it once
 from ..errors import (InputError, MemforecastWarning, ResourceError, is_resource_error, name_parameters,
                       named_parameters)
 from ..runtime.staging import INTERRUPTED_STATUS

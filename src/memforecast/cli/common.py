@@ -15,6 +15,7 @@ from ..commands import resolve_grid
 from ..grid.jit import on_first_compile
 from ..population.forecast import compile_notice
 from ..runtime.executors import make_executor
+from ..runtime.resources import numba_cache_notice
 from ..runtime.staging import StagedOutput
 
 
@@ -191,13 +192,17 @@ _command_exits = []
 
 def _watch_compilation():
     """From now until the command ends, say once on stderr when numba starts compiling a memforecast
-    kernel (after a plain install: the grid lookups and the statistics, about 25 s).
+    kernel (after a plain install: the grid lookups and the statistics, about 25 s); and, first, where
+    numba's cache fell back to a temporary directory or to none, that (:func:`memforecast.runtime.resources.numba_cache_notice`).
 
     Called when a grid is loaded, the step before any kernel runs, so that commands that never look
     up a grid import no numba for it; a no-op after the first call and outside :func:`main`.
     """
     if not _command_exits or getattr(_command_exits[-1], "watching", False):
         return
+    notice = numba_cache_notice()
+    if notice is not None:  # a read-only install: where numba's cache went and what it costs, once
+        print(f"memforecast: {notice}", file=sys.stderr, flush=True)
 
     def say():
         print(f"memforecast: {compile_notice()}", file=sys.stderr, flush=True)

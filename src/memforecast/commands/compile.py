@@ -7,7 +7,12 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 from .grids import load_grid
 from ..population.forecast import compile_kernels
-from ..runtime.resources import numba_cache_location
+from ..runtime.resources import CACHE_ENV, NUMBA_CACHE_ENV, PACKAGE_DIR, numba_cache_location
+
+#: What ``memforecast compile`` tells a site's administrator where the kernels' cache is not shared by every user.
+ADMIN_ADVICE = (f"for every user of this installation: run `memforecast compile` as the owner of {PACKAGE_DIR} (the "
+                f"kernels are then cached beside its modules), or set ${NUMBA_CACHE_ENV} (or ${CACHE_ENV}) in the "
+                "users' environment to a shared directory they can write, and run `memforecast compile` once with it")
 
 if TYPE_CHECKING:
     from .grids import GridSpec
@@ -41,10 +46,21 @@ class Compilation:
         return {"seconds": self.seconds, "cache_path": self.cache_path, "cache_reason": self.cache_reason}
 
     def text(self) -> str:
-        """One line: the time and the cache (what ``memforecast compile`` prints)."""
-        where = ("beside the package's modules" if self.cache_path is None
-                 else f"{self.cache_path} ({self.cache_reason})")
-        return f"kernels compiled and cached in {self.seconds:.1f} s: {where}"
+        """The time and the cache (what ``memforecast compile`` prints); where the cache is not beside the package's
+        modules, a second line: where a site's administrator should put it, for every user of the installation."""
+        if self.cache_path is None and self.cache_reason.startswith("not cached"):
+            line = f"kernels compiled in {self.seconds:.1f} s but not cached: no directory for numba's cache is writable"
+        else:
+            where = ("beside the package's modules" if self.cache_path is None
+                     else f"{self.cache_path} ({self.cache_reason})")
+            line = f"kernels compiled and cached in {self.seconds:.1f} s: {where}"
+        return line if self.shared else line + "\n" + ADMIN_ADVICE
+
+    @property
+    def shared(self) -> bool:
+        """Whether every user of the installation finds the kernels (beside the modules, or ``$NUMBA_CACHE_DIR``)."""
+        return (self.cache_path is None and not self.cache_reason.startswith("not cached")) or \
+            self.cache_reason == f"${NUMBA_CACHE_ENV}"
 
 
 def run_compile(grid: GridSpec = "default") -> Compilation:

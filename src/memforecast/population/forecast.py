@@ -19,7 +19,7 @@ from ..physics.params import check_seed, distance_from_redshift_table
 from ..runtime import executors, threads
 from ..runtime.executors import ProcessExecutor
 from ..runtime.progress import as_progress
-from ..runtime.resources import numba_cache_location
+from ..runtime.resources import COMPILE_SECONDS, numba_cache_location  # noqa: F401  (COMPILE_SECONDS: its old place)
 
 #: Durations of the paper's forecasts [yr].
 DEFAULT_YEARS = (4,)
@@ -252,9 +252,8 @@ def _load_compiled_code(grid):
     distance_from_redshift_table(np.array([1.0]))
 
 
-#: Seconds the kernels of a forecast and a report take to compile on a 2-core 2.6 GHz machine
-#: (measured there: docs/performance.md §"The first run"); the first run's notice quotes it.
-COMPILE_SECONDS = 25
+# COMPILE_SECONDS (memforecast.runtime.resources): seconds the kernels of a forecast and a report take to compile on
+# a 2-core 2.6 GHz machine (measured there: docs/performance.md §"The first run"); the first run's notice quotes it.
 
 
 def compile_notice():
@@ -264,6 +263,9 @@ def compile_notice():
     compilation starts.
     """
     path, reason = numba_cache_location()
+    if path is None and reason.startswith("not cached"):
+        return (f"compiling the grid kernels for this machine: about {COMPILE_SECONDS} s (numba's cache has no writable "
+                "directory, so every run compiles them; `memforecast compile` says where to put one)")
     where = "beside the package's modules" if path is None else f"in {path} ({reason})"
     return (f"compiling the grid kernels for this machine, once: about {COMPILE_SECONDS} s (later runs load them "
             f"from numba's cache {where}; `memforecast compile` does this ahead)")

@@ -117,40 +117,154 @@ def _writable(directory):
         return False
 
 
+#: About how long numba takes to compile the kernels of a forecast on first use (2 cores).
+COMPILE_SECONDS = 25
+#: The decision of :func:`configure_numba_cache`: ``(path, reason, notice)``, or ``None`` before it ran.
+_configured = []
+
+
+def _private_temporary():
+    """``tempfile.gettempdir()/memforecast-numba-<uid>``, made ``0o700``, if it is this user's own and writable.
+
+    numba's cache holds pickles that it loads: a directory that another user made or can write is refused.
+    """
+    uid = os.getuid() if hasattr(os, "getuid") else None
+    path = os.path.join(tempfile.gettempdir(), f"memforecast-numba-{uid if uid is not None else 'user'}")
+    try:
+        os.makedirs(path, mode=0o700, exist_ok=True)
+        info = os.lstat(path)
+    except OSError:
+        return None
+    import stat
+
+    if not stat.S_ISDIR(info.st_mode) or (uid is not None and info.st_uid != uid) or info.st_mode & 0o022:
+        return None
+    return path if _writable(path) else None
+
+
+def _decide(package_dir=None):
+    """``(path, reason, notice)``: numba's cache directory for memforecast's kernels (``None``: beside the modules, or
+    none at all), why, and the one line to say when it is a fallback (``None`` otherwise). See
+    :func:`numba_cache_location`."""
+    package_dir = package_dir or PACKAGE_DIR
+    tried = []
+    given = os.environ.get(NUMBA_CACHE_ENV)
+    if given:
+        if _writable(given):
+            return given, f"${NUMBA_CACHE_ENV}", None
+        tried.append(f"${NUMBA_CACHE_ENV}={given}")
+    if _writable(os.path.join(package_dir, "grid", "__pycache__")):
+        return None, "beside the modules", None
+    tried.append(package_dir)
+    try:
+        user = os.path.join(cache_dir(), "numba")
+    except ValueError:  # a $MEMFORECAST_CACHE that is a file (the error is raised where the cache is used)
+        user = None
+    if user is not None and _writable(user):
+        return user, f"{package_dir} is not writable", None
+    if user is not None:
+        tried.append(os.path.dirname(user))
+    unwritable = ", ".join(tried)
+    keep = (f"point ${CACHE_ENV} or ${NUMBA_CACHE_ENV} at a writable directory to keep them, or ask the site's "
+            "administrator to run `memforecast compile`")
+    temporary = _private_temporary()
+    if temporary is not None:
+        return temporary, "a temporary directory: nothing else is writable", (
+            f"{unwritable} are not writable; numba's compiled kernels are cached in {temporary} instead (about "
+            f"{COMPILE_SECONDS} s to compile on first use, and again once the temporary directory is cleared; {keep})")
+    return None, "not cached: no writable directory", (
+        f"{unwritable} and the temporary directory are not writable; numba's kernels are compiled in every run, not "
+        f"cached (about {COMPILE_SECONDS} s each time; {keep})")
+
+
 def numba_cache_location(package_dir=None):
     """Where numba caches memforecast's compiled kernels, and why.
 
-    ``$NUMBA_CACHE_DIR`` if set; else numba's default, the ``__pycache__`` directories beside the
-    modules, when they are writable (returns ``None`` then); else ``cache_dir()/numba``.
+    The first of: ``$NUMBA_CACHE_DIR`` if set and writable; numba's default, the ``__pycache__``
+    directories beside the modules, when they are writable (returns ``None`` then); ``cache_dir()/numba``
+    (``$MEMFORECAST_CACHE`` or the user's cache) if writable; a private temporary directory
+    (``tempfile.gettempdir()/memforecast-numba-<uid>``, mode 0700, this user's own); else nowhere: the
+    kernels are compiled in every process (``None``, with a reason that starts ``"not cached"``).
+    After :func:`configure_numba_cache`, its decision.
 
     Returns
     -------
     path : str or None
     reason : str
     """
-    if os.environ.get(NUMBA_CACHE_ENV):
-        return os.environ[NUMBA_CACHE_ENV], f"${NUMBA_CACHE_ENV}"
-    package_dir = package_dir or PACKAGE_DIR
-    if _writable(os.path.join(package_dir, "grid", "__pycache__")):
-        return None, "beside the modules"
-    try:
-        return os.path.join(cache_dir(), "numba"), f"{package_dir} is not writable"
-    except ValueError:  # a $MEMFORECAST_CACHE that is a file: numba's default here, the error where the cache is used
-        return None, f"{package_dir} is not writable, and ${CACHE_ENV} is not a directory"
+    if _configured and package_dir is None:
+        return _configured[0][:2]
+    return _decide(package_dir)[:2]
+
+
+def numba_cache_notice():
+    """The one line that says where numba's cache went and what it costs, where it is a fallback (a temporary
+    directory, or none); ``None`` where the cache is where it belongs."""
+    return _configured[0][2] if _configured else None
+
+
+_warned = []
+
+
+def defer_numba_notice():
+    """Do not warn about numba's cache (:func:`numba_cache_notice`) as the kernels are defined: the caller (the
+    command line, which defines them as it imports, before it can print one line) says it itself."""
+    _warned.append(False)
+
+
+def _warn_once():
+    if _warned or numba_cache_notice() is None:
+        return
+    _warned.append(True)
+    import warnings
+
+    from ..errors import MemforecastWarning
+
+    warnings.warn(numba_cache_notice(), MemforecastWarning, stacklevel=4)
+
+
+def _hook_numba(uncached):
+    """Wrap numba's ``Dispatcher.enable_caching`` (what ``cache=True`` calls, as a kernel is defined) for
+    memforecast's kernels: warn once (:func:`numba_cache_notice`), and with ``uncached`` keep them out of
+    numba's cache (``NullCache``: numba would otherwise raise "no locator available")."""
+    from numba.core import dispatcher
+    from numba.core.caching import NullCache
+
+    original = getattr(dispatcher.Dispatcher.enable_caching, "__wrapped__", dispatcher.Dispatcher.enable_caching)
+
+    def enable_caching(self):
+        module = getattr(self.py_func, "__module__", "") or ""
+        if module == "memforecast" or module.startswith("memforecast."):
+            _warn_once()
+            if uncached:
+                self._cache = NullCache()
+                return
+        original(self)
+
+    enable_caching.__wrapped__ = original
+    dispatcher.Dispatcher.enable_caching = enable_caching
 
 
 def configure_numba_cache(package_dir=None):
-    """Point numba's cache at ``cache_dir()/numba`` where the package directory is not writable.
+    """Choose numba's cache for memforecast's kernels (:func:`numba_cache_location`), before they are defined.
 
-    Sets ``$NUMBA_CACHE_DIR`` (and numba's configuration, if numba is imported already) unless
-    it is set; numba's own fallback would otherwise pick a directory of its own, which
-    ``memforecast compile`` and ``$MEMFORECAST_CACHE`` would not know. Returns the directory,
-    or ``None`` where numba keeps its default (beside the modules).
+    Sets ``$NUMBA_CACHE_DIR`` (and numba's configuration, if numba is imported already) to a fallback
+    directory where the package's own is not writable; numba's own fallback would otherwise pick a
+    directory of its own, which ``memforecast compile`` and ``$MEMFORECAST_CACHE`` would not know, or
+    fail ("cannot cache function ...: no locator available") where none is writable. Where the cache
+    falls back to a temporary directory or to none, the first kernel defined warns once
+    (:class:`~memforecast.errors.MemforecastWarning`, :func:`numba_cache_notice`: the command line
+    prints it as one line); with none, the kernels run uncached. Returns the directory, or ``None``
+    where numba keeps its default (beside the modules) or caches nothing.
     """
-    path, _ = numba_cache_location(package_dir)
-    if path is not None and not os.environ.get(NUMBA_CACHE_ENV):
+    decision = _decide(package_dir)
+    _configured[:] = [decision]
+    path, reason, notice = decision
+    if path is not None and os.environ.get(NUMBA_CACHE_ENV) != path:
         os.environ[NUMBA_CACHE_ENV] = path
         config = sys.modules.get("numba.core.config")
         if config is not None:
             config.CACHE_DIR = path
+    if notice is not None:
+        _hook_numba(uncached=path is None)
     return path
