@@ -98,16 +98,20 @@ def _group_alive(pgid):
     return any(True for _ in group_processes(pgid))
 
 
-def interrupt_once(out, delay, seed=2, universes=300, sig=signal.SIGINT, extra=()):
+def interrupt_once(out, delay, seed=2, universes=300, sig=signal.SIGINT, extra=(), command=None, before=None):
     """Start a forecast into ``out``, send ``sig`` after ``delay`` s; return its outcome as a dict
     (``status``, ``stderr``, ``survived`` seconds of its last process after it exited, ``sent``: whether
-    it was still running to receive the signal)."""
-    process = subprocess.Popen(forecast_command(out, seed, universes, extra), env=environment(),
+    it was still running to receive the signal, ``seen``: what ``before()`` returned).
+
+    ``command`` replaces the forecast's command line (a grid build, ``tests/test_faults.py``);
+    ``before()``, if given, is called just before the signal is sent (what the run had done by then)."""
+    process = subprocess.Popen(command or forecast_command(out, seed, universes, extra), env=environment(),
                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True, text=True)
-    sent = False
+    sent, seen = False, None
     try:
         process.wait(timeout=delay)
     except subprocess.TimeoutExpired:
+        seen = before() if before is not None else None
         os.kill(process.pid, sig)
         sent = True
     stderr = process.communicate(timeout=120)[1]
@@ -119,7 +123,7 @@ def interrupt_once(out, delay, seed=2, universes=300, sig=signal.SIGINT, extra=(
             os.killpg(process.pid, signal.SIGKILL)
             break
         time.sleep(0.02)
-    return {"status": process.returncode, "stderr": stderr, "survived": survived, "sent": sent}
+    return {"status": process.returncode, "stderr": stderr, "survived": survived, "sent": sent, "seen": seen}
 
 
 def judge(out, outcome, seeds):

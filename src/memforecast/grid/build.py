@@ -351,6 +351,32 @@ def _valid_part(path, index, digest):
     return meta.get("index") == index and meta.get("config") == digest
 
 
+def _dead_pid_suffix(name):
+    """Whether ``name`` ends in ``.tmp-<pid>`` of a process that is gone (a build killed by SIGKILL)."""
+    pid = name.rsplit(".tmp-", 1)[-1]
+    if ".tmp-" not in name or not pid.isdigit() or int(pid) == os.getpid():
+        return False
+    try:
+        os.kill(int(pid), 0)
+    except ProcessLookupError:
+        return True
+    except PermissionError:
+        return False
+    return False
+
+
+def remove_stale_temporaries(out, parts_dir):
+    """Before a build: the half-written grid file (``<out>.tmp-PID``, beside ``out``) and parts
+    (``part-*.parquet.tmp-PID``) that a build killed by SIGKILL left; those of a live process stay."""
+    parent, name = os.path.split(os.path.abspath(out))
+    for directory, prefix in ((parent, f"{name}.tmp-"), (parts_dir, "part-")):
+        with contextlib.suppress(OSError):
+            for entry in os.listdir(directory):
+                if entry.startswith(prefix) and _dead_pid_suffix(entry):
+                    with contextlib.suppress(OSError):
+                        os.remove(os.path.join(directory, entry))
+
+
 def tidy_parts(parts_dir):
     """After a failed or interrupted build: drop half-written parts (``*.tmp-PID``) and an empty parts directory."""
     if not os.path.isdir(parts_dir):
@@ -394,6 +420,7 @@ def build_grid(config, out, *, resume=False, progress=None, executor=None):
     config.instrument()  # a bad or changed noise table is refused before any work
     layouts = config.layouts()
     parts_dir = f"{out}.parts"
+    remove_stale_temporaries(out, parts_dir)
     _refuse_stale_parts(parts_dir, resume)
     os.makedirs(parts_dir, exist_ok=True)
     bar = as_progress(progress, desc=f"building {os.path.basename(out)}", unit="chunk", legacy="done, total",

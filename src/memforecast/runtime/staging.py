@@ -18,8 +18,11 @@ moves it into place in one step at the end (:meth:`StagedOutput.commit`):
 An interruption before the commit removes the staging directory and leaves ``--out`` as it
 was; the commit itself defers SIGINT and SIGTERM until it is done (:func:`deferred_interrupts`),
 so ``--out`` is never half-moved. A concurrent commit into the same parent waits for the
-other (``flock`` on the parent directory). Staging and old directories left by a killed
-(SIGKILL) run are removed by the next run into the same ``--out`` once their process is gone.
+other (``flock`` on the parent directory). Where ``--out`` exists, the commit exchanges it with
+the staging directory in one step (:func:`exchange`), so even SIGKILL leaves ``--out`` whole, the
+earlier run or the new one. Staging and old directories left by a killed (SIGKILL) run are
+removed by the next run into the same ``--out`` once their process is gone
+(``tests/test_faults.py`` kills runs at random moments and checks all of this).
 """
 
 from __future__ import annotations
@@ -188,6 +191,30 @@ def deferred_interrupts():
         _interrupt(signum)
 
 
+#: ``renameat2`` flag: swap the two paths in one step (Linux >= 3.15; ext4, xfs, btrfs, tmpfs, ...).
+RENAME_EXCHANGE = 2
+_AT_FDCWD = -100
+
+
+def exchange(a, b):
+    """Swap the entries ``a`` and ``b`` (both exist) in one step, ``renameat2(RENAME_EXCHANGE)``;
+    return False, having changed nothing, where the kernel, C library or filesystem cannot."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        import ctypes
+
+        renameat2 = ctypes.CDLL(None, use_errno=True).renameat2
+    except (OSError, AttributeError):  # a C library without it (glibc < 2.28)
+        return False
+    if renameat2(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), RENAME_EXCHANGE) == 0:
+        return True
+    code = ctypes.get_errno()
+    if code in (errno.EINVAL, errno.ENOSYS, errno.EOPNOTSUPP, errno.ENOTSUP):
+        return False
+    raise OSError(code, os.strerror(code), a, None, b)
+
+
 def _pid_alive(pid):
     try:
         os.kill(pid, 0)
@@ -267,12 +294,21 @@ class StagedOutput:
         return [n for n in names if n.startswith(prefix)]
 
     def _remove_stale(self):
-        """Staging and old directories of runs into this ``--out`` whose process is gone (SIGKILL)."""
-        for kind in ("staging", "old"):
+        """Staging and old directories of runs into this ``--out`` whose process is gone (SIGKILL).
+
+        A replacing run killed between the two renames of a commit without :func:`exchange` left no
+        ``--out`` and its earlier run as ``.<name>.old-<pid>``: that is put back, not deleted."""
+        for kind in ("old", "staging"):
             for n in self._siblings(kind):
                 pid = n.rsplit("-", 1)[-1]
                 if pid.isdigit() and int(pid) != os.getpid() and not _pid_alive(int(pid)):
-                    shutil.rmtree(os.path.join(self.parent, n), ignore_errors=True)
+                    path = os.path.join(self.parent, n)
+                    if kind == "old" and self.mode == "replace" and not os.path.lexists(self.target):
+                        with contextlib.suppress(OSError):  # else left as it is: an earlier run is never deleted
+                            os.rename(path, self.target)
+                            self.existed = True
+                        continue
+                    shutil.rmtree(path, ignore_errors=True)
 
     def __enter__(self):
         path = os.path.join(self.parent, f".{self.name}.staging-{os.getpid()}")
@@ -333,10 +369,19 @@ class StagedOutput:
 
     @staticmethod
     def _swap(new, target, old):
-        """``target`` becomes ``new``; what was there goes to ``old`` (one rename each)."""
-        if os.path.lexists(target):
-            os.rename(target, old)
+        """``target`` becomes ``new``; what was there goes to ``old``.
+
+        Where ``target`` exists, the two are exchanged in one step (:func:`exchange`), so that a
+        SIGKILL at any moment leaves ``target`` whole, the earlier entry or the new one; without
+        an atomic exchange (another kernel or filesystem) ``target`` is renamed to ``old`` first,
+        and a run killed between the two renames has its ``old`` put back by the next run
+        (:meth:`_remove_stale`)."""
         try:
+            if os.path.lexists(target) and exchange(new, target):
+                os.rename(new, old)  # ``new`` now names the earlier entry
+                return
+            if os.path.lexists(target):
+                os.rename(target, old)
             os.rename(new, target)
         except OSError as error:
             if error.errno in (errno.EXDEV, errno.EBUSY):
