@@ -78,9 +78,9 @@ def test_commands_refuse_bad_input_naming_the_value_and_no_flag():
         mf.run_thresholds(3)
     with pytest.raises(mf.InputError, match=r"no preset \['nope'\]; presets: ") as preset_error:
         mf.run_synth_catalogs(["nope"])
-    with pytest.raises(mf.InputError, match="years must be a whole number >= 1, got 0") as years_error:
+    with pytest.raises(mf.InputError, match="`years` must be a whole number >= 1, got 0") as years_error:
         mf.run_synth_catalogs(years=0)
-    with pytest.raises(mf.InputError, match="years must be a whole number >= 1, got 1.5"):
+    with pytest.raises(mf.InputError, match="`years` must be a whole number >= 1, got 1.5"):
         mf.run_synth_catalogs(years=1.5)  # refused, not truncated to one year
     with pytest.raises(mf.InputError, match="seed -1: a seed is a whole number"):
         mf.run_synth_catalogs(seed=-1)

@@ -185,7 +185,7 @@ def whole_number(value, name, parameter=False):
     said, which = (f"`{name}`", name) if parameter else (name, None)
     try:
         whole = int(value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):  # OverflowError: int(inf)
         raise InputError(f"{said} must be a whole number >= 1, got {value!r}", parameter=which) from None
     if isinstance(value, bool) or whole != value or whole < 1:
         raise InputError(f"{said} must be a whole number >= 1, got {value!r}", parameter=which)

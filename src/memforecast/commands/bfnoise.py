@@ -9,6 +9,9 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
+from ..errors import InputError
 from ..physics.waveforms import DEFAULT_MODEL, refuse_waveform_keyword
 from ..report.figures import noise_study_figure, plot_noise_study
 from ..runtime.progress import as_progress
@@ -104,8 +107,21 @@ def run_noise_study(mass_msun: float, q: float, chi1z: float, chi2z: float, dist
     NoiseStudyResult
     """
     from ..physics.bfnoise import run_noise_study as noise_study
-    from ..physics.snr import binary_signal, channel_signals
+    from ..physics.params import binary_keywords, check_count, check_seed, numbers
+    from ..physics.snr import binary_signal, channel_signals, check_options
 
+    # every argument checked before the waveform is made
+    check_options(model=model, modes=modes, memory_terms=memory_terms, mass_frame=mass_frame, n_cycles=n_cycles,
+                  f_start_hz=f_start_hz, observation_years=observation_years, galactic_convention=galactic_convention)
+    binary_keywords(mass_msun, dict(q=q, chi1z=chi1z, chi2z=chi2z, distance_mpc=distance_mpc, inclination=inclination,
+                                    phase=phase, psi=psi, ra=ra, dec=dec, ecliptic_longitude=ecliptic_longitude,
+                                    ecliptic_latitude=ecliptic_latitude, t_c=t_c), mass_frame)
+    realisations, seed = check_count(realisations, "realisations"), check_seed(seed)
+    if distances_mpc is not None:
+        distances = numbers(distances_mpc, "distances_mpc")
+        if distances.ndim != 1 or not np.all(np.isfinite(distances) & (distances > 0)):
+            raise InputError(f"`distances_mpc` must be a list of finite distances > 0 Mpc, got {distances_mpc!r}",
+                             parameter="distances_mpc")
     binary, signal, _ = binary_signal(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi, ra=ra,
                                       dec=dec, ecliptic_longitude=ecliptic_longitude,
                                       ecliptic_latitude=ecliptic_latitude, t_c=t_c, model=model, modes=modes,

@@ -8,7 +8,7 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING
 from ..errors import InputError, whole_number
-from ..physics.params import check_seed
+from ..physics.params import check_names, check_seed
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -84,10 +84,10 @@ def run_synth_catalogs(names: Sequence[str] | None = None, years: int | None = N
     """
     from ..population.catalogs.synthetic import DEFAULT_SEED, DEFAULT_YEARS, PRESETS
 
-    names = list(PRESETS) if names is None else list(names)
+    names = list(PRESETS) if names is None else check_names(names, "names")
     unknown = [n for n in names if n not in PRESETS]
     if unknown:
-        raise InputError(f"no preset {unknown}; presets: {sorted(PRESETS)}")
-    years = whole_number(DEFAULT_YEARS if years is None else years, "years")
+        raise InputError(f"`names`: no preset {unknown}; presets: {sorted(PRESETS)}", parameter="names")
+    years = whole_number(DEFAULT_YEARS if years is None else years, "years", parameter=True)
     seed = check_seed(DEFAULT_SEED if seed is None else seed)
     return SyntheticCatalogs(tuple(PRESETS[n] for n in names), years, seed)

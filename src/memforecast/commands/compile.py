@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
-from .grids import load_grid
+from .grids import check_grid_spec, load_grid
 from ..population.forecast import compile_kernels
 from ..runtime.resources import numba_cache_location
 
@@ -65,6 +65,7 @@ def run_compile(grid: GridSpec = "default") -> Compilation:
     import time
 
     start = time.perf_counter()
+    check_grid_spec(grid, "grid")
     compile_kernels(load_grid(grid))
     for name in FORECAST_IMPORTS:
         importlib.import_module(name)

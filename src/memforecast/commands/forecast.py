@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any, TypeAlias
 
 from ..population.stats import N_ORDERINGS
 from ..population.universes import DEFAULT_UNIVERSES
-from .grids import resolve_grid
+from .grids import check_grid_spec, resolve_grid
 from ..errors import InputError
 from ..physics.gaps import GapSetting, gap_setting
 from ..population.forecast import DRAW_COST, available_memory_bytes, check_durations, check_run_values, run_cost, run_forecasts as forecast_models
@@ -291,6 +291,7 @@ def run_forecasts(models: ModelsSpec = None, grid: GridSpec = "default", years: 
     Forecast
     """
     check_run_values(years, universes, seed, bf_noise, orderings)  # before any reading
+    check_grid_spec(grid, "grid")
     models, root, years, setting = _population(models, catalog, names, columns, strict, years, gaps, duty_cycle)
     choice = resolve_grid(grid)
     with as_progress(progress, desc="forecast", unit="universe", legacy="n, label",
@@ -371,6 +372,11 @@ def run_systematics(grids: Sequence[GridSpec], models: ModelsSpec = None, years:
     Systematics
     """
     check_run_values(years, universes, seed, bf_noise, orderings)  # before any reading
+    if not isinstance(grids, (list, tuple)):
+        raise InputError(f"`grids` must be a list of grids (names, paths or loaded grids), got "
+                         f"{type(grids).__name__} {grids!r}", parameter="grids")
+    for g in grids:
+        check_grid_spec(g, "grids")
     models, root, years, setting = _population(models, catalog, names, columns, strict, years, gaps, duty_cycle)
     choices = [resolve_grid(g) for g in grids]
     with as_progress(progress, desc="systematics", unit="universe", legacy="n, label",

@@ -26,7 +26,7 @@ if TYPE_CHECKING:
     from ..runtime.executors import Executor
 
 # the one resolver of a grid (a name, a path, a loaded grid) is the registry's: these are the same objects
-from ..grid.registry import GridChoice, load_grid, resolve_grid  # noqa: F401 (re-exported)
+from ..grid.registry import GridChoice, check_grid_spec, load_grid, resolve_grid  # noqa: F401 (re-exported)
 from ..runtime.executors import OLD_EXECUTOR_KEYWORDS, make_executor
 from ..runtime.moved import renamed
 from ..errors import InputError
@@ -34,6 +34,7 @@ from ..grid import accuracy, registry
 from ..grid.accuracy import summary_line
 from ..grid.build import build_grid
 from ..physics.noise import DEFAULT_NOISE_BUDGET
+from ..physics.params import check_count, check_name, check_number, check_seed
 from ..runtime.progress import as_progress
 from ..runtime.resources import CACHE_ENV
 
@@ -82,6 +83,18 @@ def grid_config(config: str | os.PathLike[str] | GridConfig | None = None, *, wa
     """
     from ..grid.build import GridConfig
 
+    if not isinstance(config, GridConfig):
+        check_name(config, "config", path=True, optional=True)
+    for name, value in (("waveform", waveform), ("modes", modes), ("memory_terms", memory_terms),
+                        ("galactic_convention", galactic_convention), ("noise_budget", noise_budget)):
+        check_name(value, name, optional=True)
+    check_name(noise_psd, "noise_psd", path=True, optional=True)
+    for name, value in (("observation_years", observation_years), ("acc_amplitude", acc_amplitude),
+                        ("oms_amplitude", oms_amplitude), ("acc_scale", acc_scale), ("oms_scale", oms_scale)):
+        check_number(value, name, above=0, optional=True)
+    for name, value in (("mass_points", mass_points), ("q_points", q_points), ("chi_points", chi_points)):
+        if value is not None and not isinstance(value, int):  # "10", nan, [[3]]; 0 or 1 gets the line below
+            check_count(value, name)
     if isinstance(config, GridConfig):
         config = dataclasses.replace(config)
     else:
@@ -190,6 +203,7 @@ def build_grid_file(out: str | os.PathLike[str], config: str | os.PathLike[str] 
     -------
     GridBuild
     """
+    check_name(out, "out", path=True)
     config = grid_config(config, **options)
     out = os.fspath(out)
     with as_progress(progress, desc="build-grid", unit="chunk", legacy="done, total",
@@ -221,6 +235,7 @@ def build_named_grid(name: str, *, force: bool = False, progress: Any = None,
     GridBuild
         ``skipped`` if a valid grid of the same configuration was kept.
     """
+    check_name(name, "name")
     with as_progress(progress, desc=f"grids build {name}", unit="chunk", legacy="done, total",
                      where="memforecast.build_named_grid") as bar:
         record = registry.build(name, force=force, progress=bar, executor=executor)
@@ -237,11 +252,17 @@ def register_grid(name: str, config: str | os.PathLike[str], description: str | 
     with :func:`build_named_grid`. Returns the registry's entry
     (:func:`memforecast.grid.registry.register`).
     """
+    check_name(name, "name")
+    check_name(config, "config", path=True)
     return registry.register(name, os.fspath(config), description, replace)
 
 
 def check_validation(points=None, workers=None):
     """Refuse an accuracy measurement's ``points`` or ``workers`` below 1 (None passes), before any work."""
+    if points is not None and not isinstance(points, int):  # "500", nan, [[500]]: refused; 0 gets the line below
+        check_count(points, "points")
+    if workers is not None and not isinstance(workers, int):
+        check_count(workers, "workers")
     if points is not None and points < 1:
         raise InputError(f"`points={points}`: the accuracy needs at least 1 point (500 gives a 95th percentile to "
                          "~0.1 %)", parameter="points")
@@ -379,6 +400,8 @@ def validate_grid(grid: GridSpec = "default", points: int = 500, seed: int = 0, 
     Accuracy
     """
     check_validation(points)
+    check_seed(seed)
+    check_grid_spec(grid, "grid")
     choice = resolve_grid(grid)
     path = cast(str, choice.grid.path)  # a grid file's (resolve_grid)
     if store:  # before the work: a file that cannot take the result is refused now, not after it
@@ -463,6 +486,8 @@ def list_grids(verify: bool = True) -> GridList:
     -------
     GridList
     """
+    if not isinstance(verify, bool):
+        raise InputError(f"`verify` must be True or False, got {verify!r}", parameter="verify")
     rows = []
     for name in registry.names():
         entry = registry.get(name)

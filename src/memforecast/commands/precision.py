@@ -7,7 +7,9 @@ import json
 import os
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
-from .grids import load_grid
+from ..errors import InputError
+from ..physics.params import check_count, check_number, check_seed
+from .grids import check_grid_spec, load_grid
 from ..population.precision import DEFAULT_EVENTS, SNR_MEM_CUT, precision_study
 from ..population.universes import DEFAULT_UNIVERSES
 from ..report.figures import plot_precision, precision_figure
@@ -87,6 +89,17 @@ def run_precision(model: PopulationModel, grid: GridSpec = "default", events: in
     -------
     Precision
     """
+    from ..population.catalogs import PopulationModel
+
+    for name, value in (("events", events), ("universes", universes)):
+        if value is not None:
+            check_count(value, name)
+    check_number(years, "years", above=0)
+    check_seed(seed)
+    if not isinstance(model, PopulationModel):
+        raise InputError(f"`model` must be a PopulationModel (one of mf.load_models()), got "
+                         f"{type(model).__name__} {model!r}", parameter="model")
+    check_grid_spec(grid, "grid")
     grid = load_grid(grid)
     with as_progress(progress, desc=f"precision {model.name}", unit="event", legacy="n",
                      where="memforecast.run_precision") as bar:

@@ -23,10 +23,11 @@ from ..population.stats import N_ORDERINGS
 from ..population.universes import DEFAULT_UNIVERSES
 from .bfnoise import run_noise_study
 from .forecast import _population, run_forecasts, run_systematics
-from .grids import resolve_grid
+from .grids import check_grid_spec, resolve_grid
 from .thresholds import run_thresholds
 from .waterfall import check_points, run_waterfall
-from ..physics.params import REFERENCE_BINARY
+from ..physics.params import REFERENCE_BINARY, check_count, check_name
+from ..population.forecast import check_run_values
 from ..physics.waveforms import DEFAULT_MODEL
 from ..population.maps import Y_AXES
 from ..report.systematics_outputs import check_figure_model, default_figure_model
@@ -174,10 +175,15 @@ def run_report(out_dir: str | os.PathLike[str], models: ModelsSpec = None, grid:
     from ..population.catalogs import parse_column_map
     from ..report import bundle
 
+    check_name(out_dir, "out_dir", path=True)
+    check_run_values(years, universes, seed, bf_noise, N_ORDERINGS)
+    check_points(points)
+    check_count(realisations, "realisations")
     column_map = parse_column_map(columns) if isinstance(columns, str) else columns
     models, root, years, _ = _population(models, catalog, names, column_map, strict, years, None, None)
     check_figure_model([m.name for m in models], systematics_model, "systematics_model")
     points = check_points(points)
+    check_grid_spec(grid, "grid")
     choice = resolve_grid(grid)
     systematics = None if systematics is None else [resolve_grid(g) for g in systematics]
     os.makedirs(out_dir, exist_ok=True)

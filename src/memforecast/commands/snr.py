@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 from ..errors import InputError, OutsideGridError  # noqa: F401 (OutsideGridError: re-exported)
 from ..physics.noise import DEFAULT_GALACTIC_CONVENTION, instrument_noise
 from ..physics.waveforms import DEFAULT_MODEL, refuse_waveform_keyword
-from .grids import load_grid
+from .grids import check_grid_spec, load_grid
 from ..grid.interp import galactic_convention, instrument_record
 from ..physics.dispersion import log10_bayes_factor
 from ..physics.params import binary_keywords, check_parameters, redshift_from_distance
@@ -206,8 +206,9 @@ def snr_from_grid(grid: SNRGrid | str, mass_msun: ArrayLike | Binary | Sequence[
 
     from ..grid.interp import GridRangeWarning, SNRGrid, broadcast_shape
 
-    if mass_frame not in ("detector", "source"):
-        raise InputError(f"mass_frame={mass_frame!r} must be 'detector' or 'source'")
+    if not isinstance(mass_frame, str) or mass_frame not in ("detector", "source"):
+        raise InputError(f"`mass_frame={mass_frame!r}` must be 'detector' or 'source'", parameter="mass_frame")
+    check_grid_spec(grid, "grid")
     given = dict(q=q, chi1z=chi1z, chi2z=chi2z, distance_mpc=distance_mpc, inclination=inclination, phase=phase,
                  psi=psi, ra=ra, dec=dec, ecliptic_longitude=ecliptic_longitude,
                  ecliptic_latitude=ecliptic_latitude, t_c=t_c)

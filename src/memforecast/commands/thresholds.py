@@ -81,6 +81,7 @@ def run_thresholds(bf_noise: str = "paper") -> Thresholds:
         For a name that is not a dispersion model.
     """
     if not isinstance(bf_noise, str):
-        raise InputError(f"bf_noise={bf_noise!r}: give the name of a dispersion model, e.g. 'paper' or 'gaussian'")
+        raise InputError(f"bf_noise={bf_noise!r}: give the name of a dispersion model, e.g. 'paper' or 'gaussian'",
+                         parameter="bf_noise")
     dispersion_model(bf_noise)  # an unknown name: InputError listing the known ones
     return Thresholds(bf_noise, tables.threshold_frame(bf_noise), tables.precision_frame())

@@ -8,8 +8,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
+from ..physics.params import check_count, check_name, check_number
 from ..physics.waveforms import DEFAULT_MODEL
-from .grids import load_grid
+from .grids import check_grid_spec, load_grid
 from ..errors import InputError
 from ..population.maps import waterfall
 from ..report.figures import plot_waterfall, waterfall_figure
@@ -76,8 +77,11 @@ class Waterfall:
 
 def check_points(points):
     """``points`` = (mass points, y points) of a map, refused with :class:`~memforecast.errors.InputError`
-    below 2 x 2; return them as a tuple."""
-    n_x, n_y = points
+    below 2 x 2 or not two whole numbers; return them as a tuple."""
+    if isinstance(points, (str, bytes)) or not isinstance(points, (list, tuple)) or len(points) != 2:
+        raise InputError(f"`points` must be two whole numbers (mass points, y points), got {points!r}",
+                         parameter="points")
+    n_x, n_y = (check_count(n, "points") for n in points)
     if min(n_x, n_y) < 2:
         raise InputError(f"points=({n_x}, {n_y}): a map needs at least 2 x 2 points")
     return n_x, n_y
@@ -116,6 +120,19 @@ def run_waterfall(y_axis: str = "q", grid: GridSpec = "default", direct: bool = 
     Waterfall
     """
     n_x, n_y = check_points(points or ((21, 12) if direct else (61, 36)))
+    check_name(y_axis, "y_axis")
+    check_name(bf_noise, "bf_noise")
+    if fixed is not None:
+        if not isinstance(fixed, Mapping):
+            raise InputError(f"`fixed` must be a dict of parameter: value, got {fixed!r}", parameter="fixed")
+        for name, value in fixed.items():
+            try:
+                check_number(value, "fixed")
+            except InputError:
+                raise InputError(f"`fixed` {name}={value!r}: give a finite number (angles in rad)",
+                                 parameter="fixed") from None
+    if not direct:
+        check_grid_spec(grid, "grid")
     loaded = None if direct else load_grid(grid)
     with as_progress(progress, desc=f"waterfall {y_axis}", unit="point", legacy="n",
                      where="memforecast.run_waterfall") as bar:

@@ -499,7 +499,7 @@ def broadcast_shape(method: str, names: Sequence[str], arrays: Sequence[np.ndarr
         listed = "; ".join(f"{', '.join(group)}: {'length ' + str(s[0]) if len(s) == 1 else 'shape ' + str(s)}"
                            for s, group in shapes.items())
         raise InputError(f"{method}: the arrays have different lengths ({listed}); give every argument the same "
-                         f"length, or a scalar") from None
+                         f"length, or a scalar", parameter=tuple(n for g in shapes.values() for n in g)) from None
 
 
 #: The kernel's inputs per draw, in its order, and their allowed closed intervals (params.closed_bounds).

@@ -425,6 +425,16 @@ class GridChoice(NamedTuple):
     provenance: dict[str, Any]
 
 
+def check_grid_spec(spec: Any, parameter: str = "spec") -> None:
+    """Refuse, naming ``parameter``, a grid argument that is not a name, a path, an SNRGrid, a GridChoice or
+    None (the default grid): a dict, a number; before anything is looked up."""
+    from .interp import SNRGrid
+
+    if spec is not None and not isinstance(spec, (str, os.PathLike, SNRGrid, GridChoice)):  # None: the default
+        raise InputError(f"`{parameter}` must be a grid name, a path to a grid file or a loaded grid, got "
+                         f"{type(spec).__name__} {spec!r}", parameter=parameter)
+
+
 def resolve_grid(spec: GridSpec = "default", build_missing: bool = False, progress: Callable[..., Any] | None = None,
                  executor: Any = None) -> GridChoice:
     """The grid a name or a path stands for, with its label and provenance: the one resolver of a grid.
@@ -460,6 +470,7 @@ def resolve_grid(spec: GridSpec = "default", build_missing: bool = False, progre
     """
     from .interp import SNRGrid
 
+    check_grid_spec(spec)
     if isinstance(spec, GridChoice):
         return spec
     if isinstance(spec, SNRGrid):

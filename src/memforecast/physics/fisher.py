@@ -36,9 +36,10 @@ from .covariance import MAX_CONDITION, _gram, degenerate_direction, free_paramet
 from .derivatives import (ANGLE_STEP, DEFAULT_STEPS, INTRINSIC, MAX_SPIN, ModeSpectra, _rotated_channels,
                           refined_peak, signal_derivatives)
 from .params import FISHER_PARAMETERS as PARAMETERS
+from .params import binary_keywords, check_names, check_number
 from .waveforms import DEFAULT_DT, check_waveform_keywords
 from .waveforms.segment import PAPER_N_CYCLES
-from .snr import binary_signal, channel_signals, inner_product, spectrum_scale
+from .snr import binary_signal, channel_signals, check_options, inner_product, spectrum_scale
 
 if TYPE_CHECKING:
     from .instrument import InstrumentNoise
@@ -170,6 +171,12 @@ def fisher_matrix(mass_msun: float, q: float, chi1z: float, chi2z: float, distan
     check_waveform_keywords(waveform, "fisher_matrix")
     if waveform.get("f_start_hz") is not None:
         raise InputError("the Fisher matrix uses the paper's n-cycle segment; drop `f_start_hz`", parameter="f_start_hz")
+    check_fisher_arguments(mass_msun, dict(q=q, chi1z=chi1z, chi2z=chi2z, distance_mpc=distance_mpc,
+                                           inclination=inclination, phase=phase, psi=psi, ra=ra, dec=dec,
+                                           ecliptic_longitude=ecliptic_longitude, ecliptic_latitude=ecliptic_latitude,
+                                           t_c=t_c), fix, steps, max_condition,
+                           dict(observation_years=observation_years, galactic_convention=galactic_convention,
+                                **waveform))
     free = free_parameters(fix, memory)
     timings: dict[str, float] = {}
     binary, signal, channels = _binary_channels(
@@ -183,6 +190,38 @@ def fisher_matrix(mass_msun: float, q: float, chi1z: float, chi2z: float, distan
     derivatives, halved, step_check = signal_derivatives(signal, binary, channels, free, memory, steps,
                                                          check_steps, regenerate, timings)
     return _fisher_result(free, binary, channels, derivatives, halved, step_check, memory, max_condition, timings)
+
+
+def check_fisher_arguments(mass_msun: Any, given: dict[str, Any], fix: Any, steps: Any, max_condition: Any,
+                           options: dict[str, Any]) -> None:
+    """Check the arguments of :func:`fisher_matrix` before any waveform is made.
+
+    The binary (:func:`memforecast.physics.params.binary_keywords`: one number each, in range), ``fix`` (a
+    list of :data:`~memforecast.physics.params.FISHER_PARAMETERS`), ``steps`` (finite numbers > 0 by parameter),
+    ``max_condition`` (a finite number > 1) and the options (:func:`memforecast.physics.snr.check_options`).
+
+    Raises
+    ------
+    memforecast.errors.InputError
+        Naming the parameter as the caller typed it.
+    """
+    binary_keywords(mass_msun, given, options.get("mass_frame", "detector") if isinstance(
+        options.get("mass_frame", "detector"), str) else "detector")
+    for name in check_names(fix, "fix", optional=False):
+        if name not in PARAMETERS:
+            raise InputError(f"`fix`: cannot fix {name}: not a Fisher parameter; choose from {', '.join(PARAMETERS)}",
+                             parameter="fix")
+    if steps is not None:
+        if not isinstance(steps, dict):
+            raise InputError(f"`steps` must be a dict of parameter: step, got {steps!r}", parameter="steps")
+        for name, step in steps.items():
+            try:
+                check_number(step, "steps", above=0)
+            except InputError:
+                raise InputError(f"`steps` {name}={step!r}: a step must be a finite number > 0",
+                                 parameter="steps") from None
+    check_number(max_condition, "max_condition", above=1)
+    check_options(**options)
 
 
 def _binary_channels(source, noise, waveform, timings):

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, whole_number
 from ..runtime.resources import cache_dir
 
 #: The paper's reference binary (arXiv:2601.23230, Table I and Sec. IV): detector-frame total mass
@@ -116,7 +116,8 @@ def binary_keywords(first: object, given: Mapping[str, Any], mass_frame: str = "
     Raises
     ------
     InputError
-        For a Binary with another parameter or ``mass_frame="source"``, or for a parameter missing.
+        For a Binary with another parameter or ``mass_frame="source"``, for a parameter missing, or for one that
+        is not a number (without ``many``: one number) in its range (:func:`check_parameters`), naming it.
     """
     binaries = None
     if isinstance(first, Binary):
@@ -129,8 +130,11 @@ def binary_keywords(first: object, given: Mapping[str, Any], mass_frame: str = "
             names = ", ".join(f"`{name}`" for name in ["mass_msun"] * (first is None) + missing)
             raise InputError(f"the binary needs {names}: give every parameter, or a Binary as the first argument",
                              parameter=tuple(["mass_msun"] * (first is None) + missing))
-        return {"mass_msun": first, **{name: given.get(name) for name in BINARY_KEYWORDS},
-                "t_c": 0.0 if given.get("t_c") is None else given["t_c"]}
+        values = {"mass_msun": first, **{name: given.get(name) for name in BINARY_KEYWORDS},
+                  "t_c": 0.0 if given.get("t_c") is None else given["t_c"]}
+        # numbers in their ranges before anything is computed (one number each for one binary)
+        check_parameters({name: value for name, value in values.items() if value is not None}, scalar=not many)
+        return values
     extra = [name for name in BINARY_KEYWORDS if given.get(name) is not None]
     if extra:
         raise InputError(f"a Binary holds every parameter of the binary: drop {', '.join(f'`{n}`' for n in extra)} "
@@ -171,14 +175,99 @@ SEED_LIMIT = 2 ** 128
 
 
 def check_seed(seed, flag="seed"):
-    """``seed`` as an ``int``, or :class:`InputError` when it is not a whole number in [0, 2**128)."""
+    """``seed`` as an ``int``, or :class:`InputError` when it is not a whole number in [0, 2**128).
+
+    ``flag`` names it: a Python parameter (``"seed"``: the error's ``parameter``) or a command-line flag.
+    """
+    which = flag if flag.isidentifier() else None
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-        raise InputError(f"{flag} {seed!r}: a seed is a whole number, 0 <= seed < 2**128")
+        raise InputError(f"{flag} {seed!r}: a seed is a whole number, 0 <= seed < 2**128", parameter=which)
     seed = int(seed)
     if not 0 <= seed < SEED_LIMIT:
         raise InputError(f"{flag} {seed}: a seed is a whole number, 0 <= seed < 2**128 (what numpy's SeedSequence "
-                         "mixes in); give e.g. 0")
+                         "mixes in); give e.g. 0", parameter=which)
     return seed
+
+
+# --- the checks of a public function's arguments, one per kind (docs/usage.md §errors) ---------------------
+
+def check_number(value, name, *, minimum=None, above=None, maximum=None, optional=False):
+    """``value`` as a finite ``float``, or :class:`InputError` naming the parameter ``name`` (in backticks).
+
+    Refused: a string (``"4"``), a bool, a sequence or array (one number is asked for), NaN and inf, and a value
+    below ``minimum``, not above ``above`` or above ``maximum``. ``optional``: None passes (returned as None).
+    """
+    if value is None and optional:
+        return None
+    if isinstance(value, (str, bytes, bool, np.bool_)) or not isinstance(value, (int, float, np.integer,
+                                                                                  np.floating)):
+        raise InputError(f"`{name}` must be a number, got {value!r}", parameter=name)
+    number = float(value)
+    if not math.isfinite(number):
+        raise InputError(f"`{name}={number!r}` is not a finite number", parameter=name)
+    bounds = [(minimum, number >= minimum if minimum is not None else True, ">="),
+              (above, number > above if above is not None else True, ">"),
+              (maximum, number <= maximum if maximum is not None else True, "<=")]
+    for bound, ok, relation in bounds:
+        if not ok:
+            raise InputError(f"`{name}={number:g}` must be {relation} {bound:g}", parameter=name)
+    return number
+
+
+def check_count(value, name):
+    """``value`` as an ``int`` >= 1 (:func:`memforecast.errors.whole_number`), or :class:`InputError` naming the
+    parameter ``name``: ``"500"``, ``500.5``, NaN, inf and ``[[500]]`` are refused, never converted."""
+    try:
+        return whole_number(value, name, parameter=True)
+    except OverflowError:  # int(inf)
+        raise InputError(f"`{name}` must be a whole number >= 1, got {value!r}", parameter=name) from None
+
+
+def check_name(value, name, *, path=False, optional=False):
+    """``value`` as given when it is a name (a ``str``; with ``path``, also an ``os.PathLike``), or
+    :class:`InputError` naming the parameter ``name``: a dict, a number or a list where a name belongs."""
+    if value is None and optional:
+        return None
+    if isinstance(value, str) or (path and isinstance(value, os.PathLike)):
+        return value
+    what = "a name or a path" if path else "a name (a str)"
+    raise InputError(f"`{name}` must be {what}, got {type(value).__name__} {value!r}", parameter=name)
+
+
+def check_names(values, name, optional=True):
+    """``values`` as a list of names (:func:`check_name`), or :class:`InputError` naming ``name``: a str (which
+    would be read letter by letter), a dict or a list holding anything but names is refused."""
+    if values is None and optional:
+        return None
+    if isinstance(values, (str, bytes, Mapping)) or not isinstance(values, (list, tuple)):
+        raise InputError(f"`{name}` must be a list of names, got {type(values).__name__} {values!r}", parameter=name)
+    for value in values:
+        if not isinstance(value, str):
+            raise InputError(f"`{name}` must be a list of names, got {type(value).__name__} {value!r} in it",
+                             parameter=name)
+    return list(values)
+
+
+def numbers(value, name, scalar=False):
+    """``value`` as a float array (0-d for a number), or :class:`InputError` naming ``name``: a string, a dict,
+    a ragged list of lists or (with ``scalar``) any array where one number belongs."""
+    if isinstance(value, (str, bytes, Mapping)):
+        raise InputError(f"`{name}` must be a number, got {value!r}", parameter=name)
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"`{name}` must be a number or an array of numbers, got {_brief(value)}",
+                         parameter=name) from None
+    if scalar and array.ndim:
+        raise InputError(f"`{name}` must be one number (one binary), got an array of shape {array.shape}; "
+                         "for many binaries, use snr_from_grid", parameter=name)
+    return array
+
+
+def _brief(value):
+    """``repr(value)``, cut at 60 characters."""
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def in_range(name, value):
@@ -210,7 +299,7 @@ def closed_bounds(name):
     return max(low, -biggest), min(high, biggest)
 
 
-def check_parameters(values, flags=None):
+def check_parameters(values, flags=None, scalar=False):
     """Raise :class:`~memforecast.errors.InputError` for the first value out of its range.
 
     Parameters
@@ -220,21 +309,27 @@ def check_parameters(values, flags=None):
         those of :data:`FINITE_PARAMETERS` only checked to be finite.
     flags : dict, optional
         ``{name: command-line flag}``: messages then name the flag (``--chi1 1.5 must lie in [-1, 1]``)
-        instead of the keyword (``chi1z=1.5 must lie in [-1, 1]``).
+        instead of the keyword (``chi1z=1.5 must lie in [-1, 1]``, with the error's ``parameter`` the keyword).
+    scalar : bool
+        Each value must be one number (a binary's parameter in ``compute_snr``), not an array.
+
+    A string (``"1e6"``), a dict or a ragged list of lists is refused as well (:func:`numbers`).
     """
     flags = flags or {}
     for name, value in values.items():
-        array = np.asarray(value, dtype=float)
+        which = None if name in flags else name
+        array = numbers(value, flags.get(name, name), scalar)
         label = f"{flags[name]} {_show(value, '{:g}')}" if name in flags else f"{name}={_show(value, '{!r}')}"
         finite = np.isfinite(array)
         if not np.all(finite):
-            raise InputError(f"{label} is not a finite number{_first_bad(array, finite)}")
+            raise InputError(f"{label} is not a finite number{_first_bad(array, finite)}", parameter=which)
         if name in PARAMETER_RANGES:
             inside = in_range(name, array)
             if not np.all(inside):
                 fix = PARAMETER_RANGES[name][-1]
                 raise InputError(f"{label} {fix}"
-                                 + ("" if array.ndim == 0 else f" for every value{_first_bad(array, inside)}"))
+                                 + ("" if array.ndim == 0 else f" for every value{_first_bad(array, inside)}"),
+                                 parameter=which)
 
 
 def _first_bad(array, good):

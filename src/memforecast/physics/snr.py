@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any
 
 from . import noise, response
 from ..constants import F_MAX_HZ, F_MIN_HZ
+from ..errors import InputError
 from .dispersion import log10_bayes_factor
 from .fourier import (
     LOW_FREQUENCY_BINS,
@@ -48,7 +49,7 @@ from .signals import (
     spectrum_scale,
     tapered_signal,
 )
-from .params import Binary, binary_keywords
+from .params import Binary, binary_keywords, check_name, check_number
 from .waveforms import check_waveform_keywords, model_version
 
 if TYPE_CHECKING:
@@ -139,6 +140,34 @@ def snr_of_signal(signal, binary, tdi="2.0", galactic=False, observation_years=4
     return snr_tot, snr_mem, snr_osc
 
 
+#: The TDI generations (``tdi=``).
+TDI_GENERATIONS = ("1.5", "2.0")
+
+
+def check_options(**options: Any) -> None:
+    """Check the noise and waveform options of a public function before any waveform is made.
+
+    Each option given (not None) of ``tdi`` (a generation of :data:`TDI_GENERATIONS`), ``observation_years``,
+    ``f_min_hz``, ``f_max_hz``, ``n_cycles``, ``f_start_hz`` and ``dt`` (finite numbers > 0), ``model``,
+    ``modes``, ``memory_terms``, ``mass_frame`` and ``galactic_convention`` (names); others are not checked here.
+
+    Raises
+    ------
+    memforecast.errors.InputError
+        Naming the option as the caller typed it (``"`observation_years` must be a number, got '4'"``).
+    """
+    for name, value in options.items():
+        if value is None:
+            continue
+        if name == "tdi":
+            if isinstance(value, bool) or not isinstance(value, (str, int, float)) or str(value) not in TDI_GENERATIONS:
+                raise InputError(f"`tdi={value!r}` is not a TDI generation; use '1.5' or '2.0'", parameter="tdi")
+        elif name in ("observation_years", "f_min_hz", "f_max_hz", "n_cycles", "f_start_hz", "dt"):
+            check_number(value, name, above=0)
+        elif name in ("model", "modes", "memory_terms", "mass_frame", "galactic_convention"):
+            check_name(value, name)
+
+
 def compute_snr(mass_msun: float | Binary, q: float | None = None, chi1z: float | None = None,
                 chi2z: float | None = None, distance_mpc: float | None = None, inclination: float | None = None,
                 phase: float | None = None, psi: float | None = None, ra: float | None = None, dec: float | None = None,
@@ -211,6 +240,7 @@ def compute_snr(mass_msun: float | Binary, q: float | None = None, chi1z: float 
         keyword that is not a waveform keyword (``waveform=``: the model is ``model``).
     """
     check_waveform_keywords(waveform, "compute_snr")
+    check_options(tdi=tdi, observation_years=observation_years, f_min_hz=f_min_hz, f_max_hz=f_max_hz, **waveform)
     given = dict(q=q, chi1z=chi1z, chi2z=chi2z, distance_mpc=distance_mpc, inclination=inclination, phase=phase,
                  psi=psi, ra=ra, dec=dec, ecliptic_longitude=ecliptic_longitude,
                  ecliptic_latitude=ecliptic_latitude, t_c=t_c)

@@ -12,7 +12,8 @@ import os
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
-from ...errors import CatalogueError
+from ...errors import CatalogueError, InputError
+from ...physics.params import check_name, check_names
 from ...runtime.resources import default_catalog_root
 from .columns import parse_column_map, select_columns
 from .model import Catalogue, ModelList, PopulationModel, catalog_layout, describe_skipped, read_catalogue, read_model
@@ -49,6 +50,11 @@ def load_models(root: str | os.PathLike[str] | None = None, names: Sequence[str]
         A list of :class:`PopulationModel`; its ``skipped`` names the root's entries that are neither
         models nor read, with the reason (see :func:`memforecast.population.catalogs.model.catalog_layout`).
     """
+    check_name(root, "root", path=True, optional=True)
+    check_names(names, "names")
+    if columns is not None and not isinstance(columns, (str, Mapping)):
+        raise InputError(f"`columns` must be a column map ('z=0,m1=Mass1' or a dict), got {columns!r}",
+                         parameter="columns")
     root = root or default_catalog_root()
     directories, skipped = catalog_layout(root)
     found = {os.path.basename(os.path.normpath(d)): d for d in directories}
