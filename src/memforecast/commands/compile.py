@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
-from .grids import load_grid
+from .grids import check_grid_spec, load_grid
 from ..population.forecast import compile_kernels
 from ..runtime.resources import CACHE_ENV, NUMBA_CACHE_ENV, PACKAGE_DIR, numba_cache_location
 
@@ -81,6 +81,7 @@ def run_compile(grid: GridSpec = "default") -> Compilation:
     import time
 
     start = time.perf_counter()
+    check_grid_spec(grid, "grid")
     compile_kernels(load_grid(grid))
     for name in FORECAST_IMPORTS:
         importlib.import_module(name)
