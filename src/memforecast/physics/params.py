@@ -130,8 +130,8 @@ def binary_keywords(first: object, given: Mapping[str, Any], mass_frame: str = "
             names = ", ".join(f"`{name}`" for name in ["mass_msun"] * (first is None) + missing)
             raise InputError(f"the binary needs {names}: give every parameter, or a Binary as the first argument",
                              parameter=tuple(["mass_msun"] * (first is None) + missing))
-        values = {"mass_msun": first, **{name: given.get(name) for name in BINARY_KEYWORDS},
-                  "t_c": 0.0 if given.get("t_c") is None else given["t_c"]}
+        values: dict[str, Any] = {"mass_msun": first, **{name: given.get(name) for name in BINARY_KEYWORDS},
+                                  "t_c": 0.0 if given.get("t_c") is None else given["t_c"]}
         # numbers in their ranges before anything is computed (one number each for one binary)
         check_parameters({name: value for name, value in values.items() if value is not None}, scalar=not many)
         return values
@@ -143,7 +143,7 @@ def binary_keywords(first: object, given: Mapping[str, Any], mass_frame: str = "
         raise InputError(f"a Binary's mass is detector-frame: drop `mass_frame={mass_frame!r}` (or give the "
                          "parameters without a Binary)", parameter="mass_frame")
     if len(binaries) == 1 and isinstance(first, Binary):
-        values: dict[str, Any] = {name: getattr(first, name) for name in BINARY_FIELDS}
+        values = {name: getattr(first, name) for name in BINARY_FIELDS}
     else:
         values = {name: np.array([getattr(b, name) for b in binaries]) for name in BINARY_FIELDS}
     return {**values, "ra": None, "dec": None}
