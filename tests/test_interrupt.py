@@ -8,6 +8,7 @@ the checks are those of ``scripts/interrupt_forecast.py`` (which does the same a
 import importlib.util
 import os
 import signal
+import subprocess
 import sys
 import time
 
@@ -218,3 +219,27 @@ def test_the_watchdog_ends_a_process_stuck_in_compiled_code_within_a_second(tmp_
     assert time.perf_counter() - start < 1.5
     assert process.returncode == 130 and err == "reported nothing written\n"
     assert os.listdir(tmp_path) == []  # its staging directory is gone
+
+
+HELD = """
+import os, signal, sys
+from memforecast.runtime.staging import hold_early_interrupts
+hold_early_interrupts()
+os.kill(os.getpid(), signal.{sig})           # arrives while the command line is still being imported
+from memforecast.cli import main
+sys.exit(main(["forecast", "--out", sys.argv[1], "--universes", "5", "--no-progress"]))
+"""
+
+
+@pytest.mark.parametrize("sig, status", [("SIGINT", 130), ("SIGTERM", 130)])
+def test_a_signal_while_the_program_starts_ends_it_with_one_line(tmp_path, sig, status):
+    """A Ctrl-C (or a scheduler's SIGTERM) before cli.main has installed its handlers is held
+    (memforecast.__main__.run: hold_early_interrupts) and acted on as they take over: one line,
+    status 130, nothing written; not a traceback, nor death by the signal."""
+    out = str(tmp_path / "new")
+    env = _script().environment()
+    done = subprocess.run([sys.executable, "-c", HELD.format(sig=sig), out], capture_output=True, text=True,
+                          timeout=120, env=env)
+    assert done.returncode == status, done.stderr
+    assert done.stderr.strip() == f"memforecast forecast: interrupted; --out {out}: nothing written"
+    assert os.listdir(tmp_path) == []

@@ -60,6 +60,18 @@ INTERRUPT_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 _deferring = []   # nesting depth of deferred_interrupts, as a list so the handler sees it
 _pending = []     # signals that arrived while deferred
+_early = []       # signals that arrived before the first interrupt_handlers (hold_early_interrupts)
+
+
+def hold_early_interrupts():
+    """Hold SIGINT and SIGTERM from now until :func:`interrupt_handlers` takes over, which then acts on them.
+
+    The ``memforecast`` program calls it first (``memforecast.__main__.run``), before it imports the command
+    line (about 0.6 s), so that a Ctrl-C or a scheduler's SIGTERM in that time ends the command with its one
+    line and status 130 like any later one, instead of a Python traceback or death by the signal.
+    """
+    for s in INTERRUPT_SIGNALS:
+        signal.signal(s, lambda signum, frame: _early.append(signum))
 
 
 def _handler(signum, frame):
@@ -171,6 +183,10 @@ def interrupt_handlers(report=None, ignore_after=False):
         thread.start()
         wakeup = (read_fd, write_fd, old_fd, thread)
     try:
+        if _early:  # a signal held since the program started (hold_early_interrupts): act on it now
+            signum = _early[0]
+            _early.clear()
+            _interrupt(signum)
         yield
     finally:
         for s, h in previous.items():
