@@ -77,21 +77,26 @@ def _watch(command, probe, log=None):
 
 
 # -- forecasts ---------------------------------------------------------------------------------------
-def _forecast_probe(out, log):
+def _staged(out):
+    """A forecast into ``out`` as its staging directory shows it: ``("commit", None)`` in its commit,
+    ``(None, None)`` with no staging directory, else ``("staging", files)`` (what the run has written)."""
     parent, name = os.path.split(out)
+    staging = [n for n in os.listdir(parent) if n.startswith(f".{name}.staging-")]
+    if not staging:
+        return ("commit" if any(n.startswith(f".{name}.old-") for n in os.listdir(parent)) else None), None
+    try:
+        files = os.listdir(os.path.join(parent, staging[0]))
+    except FileNotFoundError:
+        return "commit", None
+    return ("commit", None) if "forecast.json" in files else ("staging", files)
 
+
+def _forecast_probe(out, log):
+    """The phase of a watched forecast (its staging directory, then its progress log before it writes)."""
     def probe():
-        staging = [n for n in os.listdir(parent) if n.startswith(f".{name}.staging-")]
-        if not staging:
-            if any(n.startswith(f".{name}.old-") for n in os.listdir(parent)):
-                return "commit"
-            return "exit" if os.path.isdir(out) else None
-        try:
-            files = os.listdir(os.path.join(parent, staging[0]))
-        except FileNotFoundError:
-            return "commit"
-        if "forecast.json" in files:
-            return "commit"
+        state, files = _staged(out)
+        if state != "staging":
+            return state or ("exit" if os.path.isdir(out) else None)
         if any(f.endswith(".png") for f in files):
             return "figures"
         if files:
@@ -106,16 +111,9 @@ def _forecast_probe(out, log):
 
 def _forecast_state(out):
     """What a forecast into ``out`` has done by now, from its staging directory (the phase a kill lands in)."""
-    parent, name = os.path.split(out)
-    staging = [n for n in os.listdir(parent) if n.startswith(f".{name}.staging-")]
-    if not staging:
-        return "commit" if any(n.startswith(f".{name}.old-") for n in os.listdir(parent)) else "start-up or exit"
-    try:
-        files = os.listdir(os.path.join(parent, staging[0]))
-    except FileNotFoundError:
-        return "commit"
-    if "forecast.json" in files:
-        return "commit"
+    state, files = _staged(out)
+    if state != "staging":
+        return state or "start-up or exit"
     if any(f.endswith(".png") for f in files):
         return f"figures ({len(files)} files)"
     return f"writing ({len(files)} files)" if files else "reading to universes"
