@@ -87,6 +87,13 @@ def test_full_spectra_give_same_snr_for_tdi_15_and_20(constellation):
         psd = np.stack([noise.psd(f, ch, tdi) for ch in "AET"])
         snr[tdi] = np.sum(np.abs(full) ** 2 / psd)
     psd_red = np.stack([noise.reduced_psd(f, ch) for ch in "AET"])
+    # the generations' spectra and PSDs do differ, by |1 - D^4|^2 = 4 sin^2 2x (Eq. 19): the equality
+    # below is the cancellation, not two copies of one quantity
+    extra = 4.0 * np.sin(2.0 * response.arm_phase(f)) ** 2
+    factor_15, factor_20 = response.full_tdi_factor(f, "1.5"), response.full_tdi_factor(f, "2.0")
+    np.testing.assert_allclose(np.abs(factor_20) ** 2, np.abs(factor_15) ** 2 * extra, rtol=1e-9)
+    np.testing.assert_allclose(noise.psd(f, "A", "2.0"), noise.psd(f, "A", "1.5") * extra, rtol=1e-9)
+    assert np.ptp(extra) > 1.0
     assert snr["1.5"] == pytest.approx(snr["2.0"], rel=1e-10)
     assert snr["2.0"] == pytest.approx(np.sum(np.abs(reduced) ** 2 / psd_red), rel=1e-10)
 
