@@ -377,8 +377,11 @@ class SNRGrid:
         status = np.empty(n, dtype=np.int8)
         gram_ae = np.empty((n, self.gram_ae.shape[-1]), dtype=np.float32)
         gram_t = np.empty((n, self.gram_t.shape[-1]), dtype=np.float32)
-        threads.run_split(kernels.prepare_events, n, self.intrinsic_tables, log_mass, log_q, u1, u2, gram_ae, gram_t,
-                          status)
+        # in grid-cell order (kernels.cell_order): neighbours share stencil rows in cache; each thread takes
+        # a contiguous run of cells, and each event's row of the outputs is its own (the same bits in any order)
+        order = kernels.cell_order(self.intrinsic_tables, log_mass, log_q, u1, u2)
+        threads.run_split(kernels.prepare_events, n, self.intrinsic_tables, log_mass, log_q, u1, u2, order, gram_ae,
+                          gram_t, status)
         prepared = PreparedEvents(gram_ae, gram_t, status)
         if warn and prepared.n_outside:
             self._warn_outside(prepared.n_outside, n, prepared.outside_by_axis())
@@ -468,12 +471,16 @@ class SNRGrid:
         d, iota, phi, psi_, tc = (_kernel_array(a, shape) for a in (*arrays[4:8], arrays[10]))
         lon, lat = (_kernel_array(np.asarray(a, dtype=float).reshape(shape), shape) for a in (lon, lat))
         n = d.size
+        # the binaries in grid-cell order (kernels.cell_order), so that neighbours share stencil rows in cache;
+        # every draw's arithmetic is its own (column by column), so the results are the same bits in any order
+        order = kernels.cell_order(self.intrinsic_tables, *coordinates)
+        ordered = [a[order] for a in (*coordinates, d, iota, phi, psi_, lon, lat, tc)]
         status = np.empty(n, dtype=np.int8)
         tot = np.empty(n)
         mem = np.empty(n)
-        invalid = sum(threads.run_split(kernels.snr_events, n, self.intrinsic_tables, self.extrinsic_tables,
-                                        *coordinates, d, iota, phi, psi_, lon, lat, tc, _DRAW_BOUNDS, status, tot,
-                                        mem))
+        invalid = sum(threads.run_split(kernels.snr_events, n, self.intrinsic_tables, self.extrinsic_tables, *ordered,
+                                        _DRAW_BOUNDS, status, tot, mem))
+        status[order], tot[order], mem[order] = status.copy(), tot.copy(), mem.copy()
         if invalid:
             check_parameters(dict(zip(_DRAW_INPUTS, (d, iota, phi, psi_, lon, lat, tc))))
             raise InputError(f"{invalid} binaries have an input outside its range")  # pragma: no cover

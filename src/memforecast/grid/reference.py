@@ -1,4 +1,4 @@
-"""The previous stage-2 kernel, kept as a reference implementation.
+"""The previous kernels, kept as reference implementations (stage 2, the one-shot path, stage 1).
 
 One draw at a time: the prepared Gram matrix is unpacked to full, zero-padded
 columns and ``y = Q gamma`` is formed column by column before ``gamma^H y``
@@ -6,6 +6,8 @@ columns and ``y = Q gamma`` is formed column by column before ``gamma^H y``
 ``memforecast.grid.kernels.hermitian_forms()``, single-threaded).  The tests use it
 as an oracle for :meth:`memforecast.grid.SNRGrid.evaluate`, and
 ``scripts/bench_lookup.py`` times it beside the production kernel in the same run.
+:func:`snr_blocks` is the one-shot path before ``kernels.snr_events``; :func:`prepare_events`
+is stage 1 before the events were taken in cell order (one event, one table row at a time).
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import numba
 import numpy as np
 
 from .kernels import sky_cell
+from .kernels.intrinsic import _cubic_weights, _status
 from .layout import packed_index
 from ..physics.response import equatorial_to_ecliptic
 
@@ -299,3 +302,101 @@ def snr_blocks(grid, mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phas
                                              flat[5][part], flat[6][part], flat[7][part], lon[part], lat[part],
                                              flat[10][part])
     return tot.reshape(shape), mem.reshape(shape)
+
+
+# -- stage 1 before the cell order (the "previous" line of the stage-1 benchmarks) --------------
+@numba.njit(cache=True, nogil=True)
+def prepare_events(tables, log_mass, log_q, chi1, chi2, out_ae, out_t, status, first, last):
+    """Stage 1 as it was before events were taken in cell order (``kernels.prepare_events`` of b5360aa).
+
+    One event at a time, in the caller's order, one table row at a time (``dst += w * row``):
+    the same arithmetic per event as :func:`memforecast.grid.kernels.prepare_events`, so the
+    same bits (tested); ``scripts/bench_lookup.py`` and ``scripts/roofline.py`` time it as the
+    previous stage 1.
+    """
+    table_ae, table_t, log_norm = tables.table_ae, tables.table_t, tables.log_norm
+    pair_ae, pair_t = tables.pair_ae, tables.pair_t
+    p_ae = table_ae.shape[4]
+    p_t = table_t.shape[4]
+    n_modes = log_norm.shape[4]
+    norm = np.empty(n_modes)
+    amplitude = np.empty(n_modes)
+    mass_index = np.empty(4, dtype=np.int64)
+    mass_weight = np.empty(4)
+    q_index = np.empty(4, dtype=np.int64)
+    q_weight = np.empty(4)
+    c1_index = np.empty(4, dtype=np.int64)
+    c1_weight = np.empty(4)
+    c2_index = np.empty(4, dtype=np.int64)
+    c2_weight = np.empty(4)
+    cubic_norm = tables.cubic_norm
+    dst_ae = np.empty(p_ae)
+    dst_t = np.empty(p_t)
+    for e in range(first, last):
+        bad, im, fm, iq, fq, i1, f1, i2, f2 = _status(tables, log_mass[e], log_q[e], chi1[e], chi2[e])
+        status[e] = bad
+        if bad:
+            out_ae[e, :] = np.nan
+            out_t[e, :] = np.nan
+            continue
+        dst_ae[:] = 0.0
+        dst_t[:] = 0.0
+        norm[:] = 0.0
+        n_mass = _cubic_weights(tables.ax_mass, im, log_mass[e], mass_index, mass_weight)
+        n_q = _cubic_weights(tables.ax_q, iq, log_q[e], q_index, q_weight)
+        n_c1 = _cubic_weights(tables.ax_c1, i1, chi1[e], c1_index, c1_weight)
+        n_c2 = _cubic_weights(tables.ax_c2, i2, chi2[e], c2_index, c2_weight)
+        for tq in range(n_q):
+            for t1 in range(n_c1):
+                for t2 in range(n_c2):
+                    w3 = q_weight[tq] * c1_weight[t1] * c2_weight[t2]
+                    a, b, c = q_index[tq], c1_index[t1], c2_index[t2]
+                    for t in range(n_mass):
+                        wm = w3 * mass_weight[t]
+                        for j in range(n_modes):
+                            if cubic_norm[j]:
+                                norm[j] += wm * log_norm[a, b, c, mass_index[t], j]
+                    for dm in range(2):
+                        wl = w3 * (fm if dm else 1.0 - fm)
+                        if wl == 0.0:
+                            continue
+                        d = im + dm
+                        src_ae = table_ae[a, b, c, d]
+                        src_t = table_t[a, b, c, d]
+                        for k in range(p_ae):
+                            dst_ae[k] += wl * src_ae[k]
+                        for k in range(p_t):
+                            dst_t[k] += wl * src_t[k]
+        for corner in range(8):
+            dq = (corner >> 0) & 1
+            d1 = (corner >> 1) & 1
+            d2 = (corner >> 2) & 1
+            w = (fq if dq else 1.0 - fq) * (f1 if d1 else 1.0 - f1) * (f2 if d2 else 1.0 - f2)
+            if w == 0.0:
+                continue
+            a, b, c = iq + dq, i1 + d1, i2 + d2
+            for t in range(n_mass):
+                wm = w * mass_weight[t]
+                for j in range(n_modes):
+                    if not cubic_norm[j]:
+                        norm[j] += wm * log_norm[a, b, c, mass_index[t], j]
+        for j in range(n_modes):
+            amplitude[j] = math.exp(0.5 * norm[j])
+        for k in range(p_ae):
+            out_ae[e, k] = dst_ae[k] * (amplitude[pair_ae[k, 0]] * amplitude[pair_ae[k, 1]])
+        for k in range(p_t):
+            out_t[e, k] = dst_t[k] * (amplitude[pair_t[k, 0]] * amplitude[pair_t[k, 1]])
+
+
+def prepare(grid, mass_msun, q, chi1z, chi2z):
+    """:meth:`~memforecast.grid.SNRGrid.prepare` with the previous stage-1 kernel (:func:`prepare_events`), one thread.
+
+    Returns ``(gram_ae, gram_t, status)`` in the caller's order.
+    """
+    coordinates = grid._coordinates(mass_msun, q, chi1z, chi2z)
+    n = coordinates[0].size
+    status = np.empty(n, dtype=np.int8)
+    gram_ae = np.empty((n, grid.gram_ae.shape[-1]), dtype=np.float32)
+    gram_t = np.empty((n, grid.gram_t.shape[-1]), dtype=np.float32)
+    prepare_events(grid.intrinsic_tables, *coordinates, gram_ae, gram_t, status, 0, n)
+    return gram_ae, gram_t, status

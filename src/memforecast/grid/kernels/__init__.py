@@ -10,7 +10,7 @@ The kernels, one module per job (docs/grid.md §6-§7), all re-exported here (``
 that ``kernels.prepare_events`` and the rest keep their names:
 
 * :mod:`~memforecast.grid.kernels.intrinsic`: stage 1, each event's Gram matrices
-  (:func:`prepare_events`, :func:`grid_status`);
+  (:func:`prepare_events`, in the order of :func:`cell_order`; :func:`grid_status`);
 * :mod:`~memforecast.grid.kernels.blocks`: the per-draw steps of stage 2 (geometry, sky lookup,
   mode factors, coefficient vectors) and :data:`DRAW_BLOCK`;
 * :mod:`~memforecast.grid.kernels.contraction`: stage 2, the draws of prepared events
@@ -37,14 +37,16 @@ from .blocks import (DRAW_BLOCK, _atan2, _block_coefficients, _block_geometry, _
                      _outside, _sincos, _wrap, sky_cell)
 from .contraction import (AE_COLUMNS, T_COLUMNS, _contract_group, draw_blocks, draw_order, evaluate_draws,
                           hermitian_forms)
-from .intrinsic import _cubic_weights, _locate, _prepare_range, _status, grid_status, prepare_events
+from .intrinsic import (_add_rows, _cubic_weights, _locate, _prepare_range, _status, cell_order, grid_status,
+                        prepare_events)
 from .oneshot import _contract_group_per_draw, _transpose_rows, hermitian_forms_per_draw, snr_events
 
 #: Re-exported from the modules above (the private kernels too, for the tests and the benchmark).
 __all__ = [
     "IntrinsicTables", "GroupTables", "ExtrinsicTables",
     "DRAW_BLOCK", "AE_COLUMNS", "T_COLUMNS",
-    "grid_status", "prepare_events", "_locate", "_cubic_weights", "_status", "_prepare_range",
+    "grid_status", "prepare_events", "cell_order", "_add_rows", "_locate", "_cubic_weights", "_status",
+    "_prepare_range",
     "sky_cell", "_sincos", "_atan2", "_wrap", "_block_geometry", "_block_sky", "_block_mode_factors",
     "_block_coefficients", "_outside",
     "hermitian_forms", "draw_order", "draw_blocks", "evaluate_draws", "_contract_group",

@@ -80,8 +80,39 @@ def grid_status(tables, log_mass, log_q, chi1, chi2, status, first, last):
         status[e] = _status(tables, log_mass[e], log_q[e], chi1[e], chi2[e])[0]
 
 
+@numba.njit(cache=True)
+def cell_order(tables, log_mass, log_q, chi1, chi2):
+    """The events in grid-cell order: the permutation that :func:`prepare_events` runs them in.
+
+    A stable counting sort (O(n + cells)) on the cell (iq, i1, i2, im) of each event,
+    lexicographic with the mass innermost (the tables' own order, shape (n_q, n_c1, n_c2,
+    n_mass, P)): consecutive events then read the same stencil rows, or rows next to them, so
+    the 4 x 4 x 4 x 2 rows of an event (~620 KiB) come from cache instead of memory
+    (docs/performance.md, "Stage 1 in cell order"). Events outside the grid come last.
+    Each event's arithmetic does not depend on its place, so the results are the same bits.
+    """
+    n = log_mass.size
+    n_m = tables.ax_mass.size - 1
+    n_1 = tables.ax_c1.size - 1
+    n_2 = tables.ax_c2.size - 1
+    n_cells = (tables.ax_q.size - 1) * n_1 * n_2 * n_m
+    key = np.empty(n, dtype=np.int64)
+    start = np.zeros(n_cells + 2, dtype=np.int64)
+    for e in range(n):
+        bad, im, _, iq, _, i1, _, i2, _ = _status(tables, log_mass[e], log_q[e], chi1[e], chi2[e])
+        key[e] = n_cells if bad else ((iq * n_1 + i1) * n_2 + i2) * n_m + im
+        start[key[e] + 1] += 1
+    for c in range(n_cells + 1):
+        start[c + 1] += start[c]
+    order = np.empty(n, dtype=np.int64)
+    for e in range(n):
+        order[start[key[e]]] = e
+        start[key[e]] += 1
+    return order
+
+
 @numba.njit(cache=True, nogil=True)
-def prepare_events(tables, log_mass, log_q, chi1, chi2, out_ae, out_t, status, first, last):
+def prepare_events(tables, log_mass, log_q, chi1, chi2, order, out_ae, out_t, status, first, last):
     """Interpolate the packed Gram tables for each event, then restore each mode's power.
 
     The normalised matrices are interpolated with a 4-node Lagrange cubic
@@ -102,21 +133,62 @@ def prepare_events(tables, log_mass, log_q, chi1, chi2, out_ae, out_t, status, f
     Sums run in float64 in a fixed order; the outputs ``out_ae``, ``out_t``
     (packed, any float dtype) are rounded once.  ``status[i]`` is 0 inside the
     grid, else 1 + the first axis (0 mass, 1 q, 2 chi1, 3 chi2) on which the
-    event lies outside; its outputs are NaN.  Runs over events ``first <= i < last``
-    without the GIL (threads take disjoint ranges).
+    event lies outside; its outputs are NaN.  Runs over the events ``order[i]``,
+    ``first <= i < last`` (``order`` from :func:`cell_order`, or empty for the events
+    ``first <= e < last`` in turn), without the GIL (threads take disjoint ranges); event
+    ``e``'s results go to row ``e`` whatever its place in ``order``.
     """
     prefer_wide_vectors()
-    _prepare_range(tables, log_mass, log_q, chi1, chi2, out_ae, out_t, status, first, last, 0)
+    _prepare_range(tables, log_mass, log_q, chi1, chi2, order, out_ae, out_t, status, first, last, 0)
 
 
 @numba.njit(cache=True, **NOALIAS)
-def _prepare_range(tables, log_mass, log_q, chi1, chi2, out_ae, out_t, status, first, last, out_first):
-    """:func:`prepare_events` of events ``first <= e < last``, event ``e`` into row ``e - out_first`` of the outputs."""
+def _add_rows(dst, table, rows, weights, n_rows):
+    """``dst[k] += weights[r] * table[rows[r], k]`` for ``r = 0 .. n_rows - 1`` in turn, float64.
+
+    Eight rows (then four, then one) go into each pass over ``dst``: ``dst[k] + w0 s0[k] +
+    w1 s1[k] + ...`` is evaluated left to right, each product and sum rounded on its own (no
+    fused multiply-add), so every ``dst[k]`` gets the additions of the row-by-row loop in the
+    same order: the same bits, with one load and store of ``dst[k]`` per eight rows instead
+    of per row (1.5x on table rows in cache; docs/performance.md).
+    """
+    width = dst.size
+    r = 0
+    while r + 8 <= n_rows:
+        s0, s1, s2, s3 = table[rows[r]], table[rows[r + 1]], table[rows[r + 2]], table[rows[r + 3]]
+        s4, s5, s6, s7 = table[rows[r + 4]], table[rows[r + 5]], table[rows[r + 6]], table[rows[r + 7]]
+        w0, w1, w2, w3 = weights[r], weights[r + 1], weights[r + 2], weights[r + 3]
+        w4, w5, w6, w7 = weights[r + 4], weights[r + 5], weights[r + 6], weights[r + 7]
+        for k in range(width):
+            dst[k] = (dst[k] + w0 * s0[k] + w1 * s1[k] + w2 * s2[k] + w3 * s3[k] + w4 * s4[k] + w5 * s5[k]
+                      + w6 * s6[k] + w7 * s7[k])
+        r += 8
+    while r + 4 <= n_rows:
+        s0, s1, s2, s3 = table[rows[r]], table[rows[r + 1]], table[rows[r + 2]], table[rows[r + 3]]
+        w0, w1, w2, w3 = weights[r], weights[r + 1], weights[r + 2], weights[r + 3]
+        for k in range(width):
+            dst[k] = dst[k] + w0 * s0[k] + w1 * s1[k] + w2 * s2[k] + w3 * s3[k]
+        r += 4
+    while r < n_rows:
+        s0 = table[rows[r]]
+        w0 = weights[r]
+        for k in range(width):
+            dst[k] = dst[k] + w0 * s0[k]
+        r += 1
+
+
+@numba.njit(cache=True, **NOALIAS)
+def _prepare_range(tables, log_mass, log_q, chi1, chi2, order, out_ae, out_t, status, first, last, out_first):
+    """:func:`prepare_events` of events ``order[i]`` (or ``i``, if ``order`` is empty), ``first <= i < last``;
+    event ``e`` into row ``e - out_first`` of the outputs."""
     prefer_wide_vectors()
     table_ae, table_t, log_norm = tables.table_ae, tables.table_t, tables.log_norm
     pair_ae, pair_t = tables.pair_ae, tables.pair_t
     p_ae = table_ae.shape[4]
     p_t = table_t.shape[4]
+    n_c1_nodes, n_c2_nodes, n_mass_nodes = table_ae.shape[1], table_ae.shape[2], table_ae.shape[3]
+    rows_ae = table_ae.reshape((table_ae.size // p_ae, p_ae))
+    rows_t = table_t.reshape((table_t.size // p_t, p_t))
     n_modes = log_norm.shape[4]
     norm = np.empty(n_modes)
     amplitude = np.empty(n_modes)
@@ -131,7 +203,11 @@ def _prepare_range(tables, log_mass, log_q, chi1, chi2, out_ae, out_t, status, f
     cubic_norm = tables.cubic_norm
     dst_ae = np.empty(p_ae)
     dst_t = np.empty(p_t)
-    for e in range(first, last):
+    stencil = np.empty(128, dtype=np.int64)
+    stencil_weight = np.empty(128)
+    ordered = order.size > 0
+    for i in range(first, last):
+        e = order[i] if ordered else i
         bad, im, fm, iq, fq, i1, f1, i2, f2 = _status(tables, log_mass[e], log_q[e], chi1[e], chi2[e])
         status[e] = bad
         row = e - out_first
@@ -146,6 +222,7 @@ def _prepare_range(tables, log_mass, log_q, chi1, chi2, out_ae, out_t, status, f
         n_q = _cubic_weights(tables.ax_q, iq, log_q[e], q_index, q_weight)
         n_c1 = _cubic_weights(tables.ax_c1, i1, chi1[e], c1_index, c1_weight)
         n_c2 = _cubic_weights(tables.ax_c2, i2, chi2[e], c2_index, c2_weight)
+        n_rows = 0
         for tq in range(n_q):
             for t1 in range(n_c1):
                 for t2 in range(n_c2):
@@ -156,18 +233,17 @@ def _prepare_range(tables, log_mass, log_q, chi1, chi2, out_ae, out_t, status, f
                         for j in range(n_modes):
                             if cubic_norm[j]:
                                 norm[j] += wm * log_norm[a, b, c, mass_index[t], j]
-                    # the normalised matrices: the same cubic along (ln q, u1, u2), linear in mass
+                    # the normalised matrices: the same cubic along (ln q, u1, u2), linear in mass; the
+                    # rows with a weight are summed below, in this order
                     for dm in range(2):
                         wl = w3 * (fm if dm else 1.0 - fm)
                         if wl == 0.0:
                             continue
-                        d = im + dm
-                        src_ae = table_ae[a, b, c, d]
-                        src_t = table_t[a, b, c, d]
-                        for k in range(p_ae):
-                            dst_ae[k] += wl * src_ae[k]
-                        for k in range(p_t):
-                            dst_t[k] += wl * src_t[k]
+                        stencil[n_rows] = ((a * n_c1_nodes + b) * n_c2_nodes + c) * n_mass_nodes + im + dm
+                        stencil_weight[n_rows] = wl
+                        n_rows += 1
+        _add_rows(dst_ae, rows_ae, stencil, stencil_weight, n_rows)
+        _add_rows(dst_t, rows_t, stencil, stencil_weight, n_rows)
         for corner in range(8):
             dq = (corner >> 0) & 1
             d1 = (corner >> 1) & 1
@@ -187,4 +263,3 @@ def _prepare_range(tables, log_mass, log_q, chi1, chi2, out_ae, out_t, status, f
             out_ae[row, k] = dst_ae[k] * (amplitude[pair_ae[k, 0]] * amplitude[pair_ae[k, 1]])
         for k in range(p_t):
             out_t[row, k] = dst_t[k] * (amplitude[pair_t[k, 0]] * amplitude[pair_t[k, 1]])
-

@@ -161,11 +161,12 @@ def snr_events(intrinsic, tables, log_mass, log_q, chi1, chi2, distance, inclina
     memory = np.empty(width, dtype=np.float32)
     sum_tot = np.empty(DRAW_BLOCK)
     sum_mem = np.empty(DRAW_BLOCK)
+    in_turn = np.empty(0, dtype=np.int64)  # no order: the events start .. stop - 1 in turn
     invalid = 0
     for start in range(first, last, DRAW_BLOCK):
         stop = min(start + DRAW_BLOCK, last)
         n = stop - start
-        _prepare_range(intrinsic, log_mass, log_q, chi1, chi2, q_ae, q_t, status, start, stop, start)
+        _prepare_range(intrinsic, log_mass, log_q, chi1, chi2, in_turn, q_ae, q_t, status, start, stop, start)
         _transpose_rows(q_ae, n, q_ae_t)
         _transpose_rows(q_t, n, q_t_t)
         _block_geometry(tables, t_c, lon, lat, psi, start, n, lon_r, lat_r, c2, s2)
