@@ -177,89 +177,219 @@ def _add_rows(dst, table, rows, weights, n_rows):
         r += 1
 
 
+#: Events of one cell summed in one pass over their shared table rows (:func:`_add_rows_shared`).
+GROUP = 4
+
+
+@numba.njit(cache=True, **NOALIAS)
+def _add_rows_shared(dst, n_events, table, rows, weights, n_rows):
+    """:func:`_add_rows` for ``n_events`` (2 or 4) events that sum the same rows: ``dst[e, k] += weights[e, r] *
+    table[rows[r], k]``, rows in turn.
+
+    Each row's entry is read (and widened to float64) once for all the events; four rows go into
+    each pass, then one, each event's sum evaluated left to right as in :func:`_add_rows`: every
+    ``dst[e, k]`` gets the same additions in the same order, the same bits.
+    """
+    width = dst.shape[1]
+    r = 0
+    if n_events == 4:
+        d0, d1, d2, d3 = dst[0], dst[1], dst[2], dst[3]
+        while r + 4 <= n_rows:
+            s0, s1, s2, s3 = table[rows[r]], table[rows[r + 1]], table[rows[r + 2]], table[rows[r + 3]]
+            a0, a1, a2, a3 = weights[0, r], weights[0, r + 1], weights[0, r + 2], weights[0, r + 3]
+            b0, b1, b2, b3 = weights[1, r], weights[1, r + 1], weights[1, r + 2], weights[1, r + 3]
+            c0, c1, c2, c3 = weights[2, r], weights[2, r + 1], weights[2, r + 2], weights[2, r + 3]
+            e0, e1, e2, e3 = weights[3, r], weights[3, r + 1], weights[3, r + 2], weights[3, r + 3]
+            for k in range(width):
+                v0, v1, v2, v3 = np.float64(s0[k]), np.float64(s1[k]), np.float64(s2[k]), np.float64(s3[k])
+                d0[k] = d0[k] + a0 * v0 + a1 * v1 + a2 * v2 + a3 * v3
+                d1[k] = d1[k] + b0 * v0 + b1 * v1 + b2 * v2 + b3 * v3
+                d2[k] = d2[k] + c0 * v0 + c1 * v1 + c2 * v2 + c3 * v3
+                d3[k] = d3[k] + e0 * v0 + e1 * v1 + e2 * v2 + e3 * v3
+            r += 4
+        while r < n_rows:
+            s0 = table[rows[r]]
+            a0, b0, c0, e0 = weights[0, r], weights[1, r], weights[2, r], weights[3, r]
+            for k in range(width):
+                v0 = np.float64(s0[k])
+                d0[k] = d0[k] + a0 * v0
+                d1[k] = d1[k] + b0 * v0
+                d2[k] = d2[k] + c0 * v0
+                d3[k] = d3[k] + e0 * v0
+            r += 1
+    else:
+        d0, d1 = dst[0], dst[1]
+        while r + 4 <= n_rows:
+            s0, s1, s2, s3 = table[rows[r]], table[rows[r + 1]], table[rows[r + 2]], table[rows[r + 3]]
+            a0, a1, a2, a3 = weights[0, r], weights[0, r + 1], weights[0, r + 2], weights[0, r + 3]
+            b0, b1, b2, b3 = weights[1, r], weights[1, r + 1], weights[1, r + 2], weights[1, r + 3]
+            for k in range(width):
+                v0, v1, v2, v3 = np.float64(s0[k]), np.float64(s1[k]), np.float64(s2[k]), np.float64(s3[k])
+                d0[k] = d0[k] + a0 * v0 + a1 * v1 + a2 * v2 + a3 * v3
+                d1[k] = d1[k] + b0 * v0 + b1 * v1 + b2 * v2 + b3 * v3
+            r += 4
+        while r < n_rows:
+            s0 = table[rows[r]]
+            a0, b0 = weights[0, r], weights[1, r]
+            for k in range(width):
+                v0 = np.float64(s0[k])
+                d0[k] = d0[k] + a0 * v0
+                d1[k] = d1[k] + b0 * v0
+            r += 1
+
+
+@numba.njit(cache=True, **NOALIAS)
+def _sum_group(dst, n_events, table, rows, weights, n_rows):
+    """The sums of :func:`_add_rows` for the ``n_events`` (1 to :data:`GROUP`) events of ``dst``, rows shared."""
+    dst[:n_events] = 0.0
+    done = 0
+    while n_events - done >= 2:
+        take = 4 if n_events - done >= 4 else 2
+        _add_rows_shared(dst[done:done + take], take, table, rows, weights[done:done + take], n_rows)
+        done += take
+    if done < n_events:
+        _add_rows(dst[done], table, rows, weights[done], n_rows)
+
+
+@numba.njit(cache=True, **NOALIAS)
+def _event_weights(tables, log_mass, log_q, chi1, chi2, e, im, fm, iq, fq, i1, f1, i2, f2, stencil, weight, norm,
+                   scratch_index, scratch_weight):
+    """One event's stencil rows and their weights (in summing order), and its interpolated log powers ``norm``.
+
+    Returns the number of rows (those of weight exactly 0 are left out, as the row-by-row loop skipped them).
+    """
+    log_norm = tables.log_norm
+    n_c1_nodes, n_c2_nodes, n_mass_nodes = tables.table_ae.shape[1], tables.table_ae.shape[2], tables.table_ae.shape[3]
+    n_modes = log_norm.shape[4]
+    cubic_norm = tables.cubic_norm
+    mass_index, q_index, c1_index, c2_index = (scratch_index[0], scratch_index[1], scratch_index[2],
+                                               scratch_index[3])
+    mass_weight, q_weight, c1_weight, c2_weight = (scratch_weight[0], scratch_weight[1], scratch_weight[2],
+                                                   scratch_weight[3])
+    norm[:] = 0.0
+    n_mass = _cubic_weights(tables.ax_mass, im, log_mass[e], mass_index, mass_weight)
+    n_q = _cubic_weights(tables.ax_q, iq, log_q[e], q_index, q_weight)
+    n_c1 = _cubic_weights(tables.ax_c1, i1, chi1[e], c1_index, c1_weight)
+    n_c2 = _cubic_weights(tables.ax_c2, i2, chi2[e], c2_index, c2_weight)
+    n_rows = 0
+    for tq in range(n_q):
+        for t1 in range(n_c1):
+            for t2 in range(n_c2):
+                w3 = q_weight[tq] * c1_weight[t1] * c2_weight[t2]
+                a, b, c = q_index[tq], c1_index[t1], c2_index[t2]
+                for t in range(n_mass):
+                    wm = w3 * mass_weight[t]
+                    for j in range(n_modes):
+                        if cubic_norm[j]:
+                            norm[j] += wm * log_norm[a, b, c, mass_index[t], j]
+                # the normalised matrices: the same cubic along (ln q, u1, u2), linear in mass
+                for dm in range(2):
+                    wl = w3 * (fm if dm else 1.0 - fm)
+                    if wl == 0.0:
+                        continue
+                    stencil[n_rows] = ((a * n_c1_nodes + b) * n_c2_nodes + c) * n_mass_nodes + im + dm
+                    weight[n_rows] = wl
+                    n_rows += 1
+    for corner in range(8):
+        dq = (corner >> 0) & 1
+        d1 = (corner >> 1) & 1
+        d2 = (corner >> 2) & 1
+        w = (fq if dq else 1.0 - fq) * (f1 if d1 else 1.0 - f1) * (f2 if d2 else 1.0 - f2)
+        if w == 0.0:
+            continue
+        a, b, c = iq + dq, i1 + d1, i2 + d2
+        for t in range(n_mass):
+            wm = w * mass_weight[t]
+            for j in range(n_modes):
+                if not cubic_norm[j]:
+                    norm[j] += wm * log_norm[a, b, c, mass_index[t], j]
+    return n_rows
+
+
+@numba.njit(cache=True, **NOALIAS)
+def _finish_group(tables, n_events, dst_ae, dst_t, norm, rows_out, amplitude, out_ae, out_t):
+    """Each event's power restored on its sums (``sqrt(N_a N_b)`` per entry), rounded into its output row."""
+    pair_ae, pair_t = tables.pair_ae, tables.pair_t
+    for s in range(n_events):
+        for j in range(norm.shape[1]):
+            amplitude[j] = math.exp(0.5 * norm[s, j])
+        row = rows_out[s]
+        for k in range(dst_ae.shape[1]):
+            out_ae[row, k] = dst_ae[s, k] * (amplitude[pair_ae[k, 0]] * amplitude[pair_ae[k, 1]])
+        for k in range(dst_t.shape[1]):
+            out_t[row, k] = dst_t[s, k] * (amplitude[pair_t[k, 0]] * amplitude[pair_t[k, 1]])
+
+
 @numba.njit(cache=True, **NOALIAS)
 def _prepare_range(tables, log_mass, log_q, chi1, chi2, order, out_ae, out_t, status, first, last, out_first):
     """:func:`prepare_events` of events ``order[i]`` (or ``i``, if ``order`` is empty), ``first <= i < last``;
-    event ``e`` into row ``e - out_first`` of the outputs."""
+    event ``e`` into row ``e - out_first`` of the outputs.
+
+    Up to :data:`GROUP` consecutive events that sum the same stencil rows (in cell order, the
+    events of one cell) are summed together (:func:`_sum_group`): each row is read once for all.
+    """
     prefer_wide_vectors()
-    table_ae, table_t, log_norm = tables.table_ae, tables.table_t, tables.log_norm
-    pair_ae, pair_t = tables.pair_ae, tables.pair_t
+    table_ae, table_t = tables.table_ae, tables.table_t
     p_ae = table_ae.shape[4]
     p_t = table_t.shape[4]
-    n_c1_nodes, n_c2_nodes, n_mass_nodes = table_ae.shape[1], table_ae.shape[2], table_ae.shape[3]
     rows_ae = table_ae.reshape((table_ae.size // p_ae, p_ae))
     rows_t = table_t.reshape((table_t.size // p_t, p_t))
-    n_modes = log_norm.shape[4]
-    norm = np.empty(n_modes)
+    n_modes = tables.log_norm.shape[4]
+    norm = np.empty((GROUP, n_modes))
     amplitude = np.empty(n_modes)
-    mass_index = np.empty(4, dtype=np.int64)
-    mass_weight = np.empty(4)
-    q_index = np.empty(4, dtype=np.int64)
-    q_weight = np.empty(4)
-    c1_index = np.empty(4, dtype=np.int64)
-    c1_weight = np.empty(4)
-    c2_index = np.empty(4, dtype=np.int64)
-    c2_weight = np.empty(4)
-    cubic_norm = tables.cubic_norm
-    dst_ae = np.empty(p_ae)
-    dst_t = np.empty(p_t)
-    stencil = np.empty(128, dtype=np.int64)
-    stencil_weight = np.empty(128)
+    scratch_index = np.empty((4, 4), dtype=np.int64)
+    scratch_weight = np.empty((4, 4))
+    dst_ae = np.empty((GROUP, p_ae))
+    dst_t = np.empty((GROUP, p_t))
+    stencil = np.empty((GROUP, 128), dtype=np.int64)
+    weight = np.empty((GROUP, 128))
+    n_rows = np.zeros(GROUP, dtype=np.int64)
+    rows_out = np.empty(GROUP, dtype=np.int64)
     ordered = order.size > 0
+    n_group = 0
     for i in range(first, last):
         e = order[i] if ordered else i
         bad, im, fm, iq, fq, i1, f1, i2, f2 = _status(tables, log_mass[e], log_q[e], chi1[e], chi2[e])
         status[e] = bad
-        row = e - out_first
         if bad:
-            out_ae[row, :] = np.nan
-            out_t[row, :] = np.nan
+            out_ae[e - out_first, :] = np.nan
+            out_t[e - out_first, :] = np.nan
             continue
-        dst_ae[:] = 0.0
-        dst_t[:] = 0.0
-        norm[:] = 0.0
-        n_mass = _cubic_weights(tables.ax_mass, im, log_mass[e], mass_index, mass_weight)
-        n_q = _cubic_weights(tables.ax_q, iq, log_q[e], q_index, q_weight)
-        n_c1 = _cubic_weights(tables.ax_c1, i1, chi1[e], c1_index, c1_weight)
-        n_c2 = _cubic_weights(tables.ax_c2, i2, chi2[e], c2_index, c2_weight)
-        n_rows = 0
-        for tq in range(n_q):
-            for t1 in range(n_c1):
-                for t2 in range(n_c2):
-                    w3 = q_weight[tq] * c1_weight[t1] * c2_weight[t2]
-                    a, b, c = q_index[tq], c1_index[t1], c2_index[t2]
-                    for t in range(n_mass):
-                        wm = w3 * mass_weight[t]
-                        for j in range(n_modes):
-                            if cubic_norm[j]:
-                                norm[j] += wm * log_norm[a, b, c, mass_index[t], j]
-                    # the normalised matrices: the same cubic along (ln q, u1, u2), linear in mass; the
-                    # rows with a weight are summed below, in this order
-                    for dm in range(2):
-                        wl = w3 * (fm if dm else 1.0 - fm)
-                        if wl == 0.0:
-                            continue
-                        stencil[n_rows] = ((a * n_c1_nodes + b) * n_c2_nodes + c) * n_mass_nodes + im + dm
-                        stencil_weight[n_rows] = wl
-                        n_rows += 1
-        _add_rows(dst_ae, rows_ae, stencil, stencil_weight, n_rows)
-        _add_rows(dst_t, rows_t, stencil, stencil_weight, n_rows)
-        for corner in range(8):
-            dq = (corner >> 0) & 1
-            d1 = (corner >> 1) & 1
-            d2 = (corner >> 2) & 1
-            w = (fq if dq else 1.0 - fq) * (f1 if d1 else 1.0 - f1) * (f2 if d2 else 1.0 - f2)
-            if w == 0.0:
-                continue
-            a, b, c = iq + dq, i1 + d1, i2 + d2
-            for t in range(n_mass):
-                wm = w * mass_weight[t]
-                for j in range(n_modes):
-                    if not cubic_norm[j]:
-                        norm[j] += wm * log_norm[a, b, c, mass_index[t], j]
-        for j in range(n_modes):
-            amplitude[j] = math.exp(0.5 * norm[j])
-        for k in range(p_ae):
-            out_ae[row, k] = dst_ae[k] * (amplitude[pair_ae[k, 0]] * amplitude[pair_ae[k, 1]])
-        for k in range(p_t):
-            out_t[row, k] = dst_t[k] * (amplitude[pair_t[k, 0]] * amplitude[pair_t[k, 1]])
+        s = n_group
+        n_rows[s] = _event_weights(tables, log_mass, log_q, chi1, chi2, e, im, fm, iq, fq, i1, f1, i2, f2,
+                                   stencil[s], weight[s], norm[s], scratch_index, scratch_weight)
+        rows_out[s] = e - out_first
+        same = s == 0 or n_rows[s] == n_rows[0]
+        if same and s > 0:
+            for r in range(n_rows[0]):
+                if stencil[s, r] != stencil[0, r]:
+                    same = False
+                    break
+        if same:
+            n_group += 1
+        else:
+            # another stencil: the group so far is summed, and this event starts the next one
+            _sum_and_finish(tables, n_group, rows_ae, rows_t, stencil[0], weight, n_rows[0], dst_ae, dst_t, norm,
+                            rows_out, amplitude, out_ae, out_t)
+            n_rows[0] = n_rows[s]
+            stencil[0, :n_rows[s]] = stencil[s, :n_rows[s]]
+            weight[0, :n_rows[s]] = weight[s, :n_rows[s]]
+            norm[0] = norm[s]
+            rows_out[0] = rows_out[s]
+            n_group = 1
+        if n_group == GROUP:
+            _sum_and_finish(tables, n_group, rows_ae, rows_t, stencil[0], weight, n_rows[0], dst_ae, dst_t, norm,
+                            rows_out, amplitude, out_ae, out_t)
+            n_group = 0
+    if n_group:
+        _sum_and_finish(tables, n_group, rows_ae, rows_t, stencil[0], weight, n_rows[0], dst_ae, dst_t, norm,
+                        rows_out, amplitude, out_ae, out_t)
+
+
+@numba.njit(cache=True, **NOALIAS)
+def _sum_and_finish(tables, n_events, rows_ae, rows_t, stencil, weight, n_rows, dst_ae, dst_t, norm, rows_out,
+                    amplitude, out_ae, out_t):
+    """A group's sums (:func:`_sum_group`, both tables), then its outputs (:func:`_finish_group`)."""
+    _sum_group(dst_ae, n_events, rows_ae, stencil, weight, n_rows)
+    _sum_group(dst_t, n_events, rows_t, stencil, weight, n_rows)
+    _finish_group(tables, n_events, dst_ae, dst_t, norm, rows_out, amplitude, out_ae, out_t)
