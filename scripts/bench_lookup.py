@@ -11,7 +11,10 @@ After JIT warm-up:
     in --rounds alternating rounds (best of each, and the median for one thread);
     targets: >= 5e6 draws/s on one thread and >= 4x the previous kernel;
   * the same draws in random event order (grouped by the production path), on all threads;
-  * stage 1 alone (SNRGrid.prepare);
+  * stage 1 alone (SNRGrid.prepare, events in cell order) on one thread and on all, beside the previous
+    stage 1 (memforecast.grid.reference.prepare: one event and one table row at a time, the caller's
+    order, one thread), alternating; targets: >= 3e5 events/s on one thread (out of reach here, see
+    scripts/roofline.py and docs/performance.md);
   * random one-shot events through SNRGrid.snr beside the previous one-shot path
     (memforecast.grid.reference.snr_blocks), alternating, on one thread and on all threads;
   * direct compute_snr (SEOBNRv5HM, new waveform each time) for the ratios (--direct 0 skips it).
@@ -29,9 +32,8 @@ import numpy as np
 from memforecast.constants import YEAR_S
 from memforecast.grid import get_threads, load_grid, reference, set_threads
 from memforecast.grid.kernels import DRAW_BLOCK
+from roofline import fma_peak_f32  # scripts/roofline.py: this machine's float32 FMA peak, measured
 
-#: float32 peak of one core here: AVX-512, two FMA units, 2.6 GHz (flop/s).
-CORE_PEAK_FLOPS = 2.6e9 * 2 * 16 * 2
 
 
 def random_extrinsic(rng, n):
@@ -98,7 +100,18 @@ def main():
     intrinsic = random_intrinsic(rng, grid, args.events)
     ext = random_extrinsic(rng, args.events)
     ra, dec = rng.uniform(0, 2 * math.pi, args.events), np.arcsin(rng.uniform(-1, 1, args.events))
-    t_prepare, _ = best_of(lambda: grid.prepare(*intrinsic))
+    stage1 = {k: [] for k in ("production 1", "production all", "previous 1")}
+    for _ in range(args.rounds):
+        for threads in sorted({1, all_threads}):
+            set_threads(threads)
+            stage1["production 1" if threads == 1 else "production all"].append(
+                best_of(lambda: grid.prepare(*intrinsic, warn=False), repeats=1))
+        set_threads(None)
+        stage1["previous 1"].append(best_of(lambda: reference.prepare(grid, *intrinsic), repeats=1))
+    if all_threads == 1:
+        stage1["production all"] = stage1["production 1"]
+    stage1_rate = {k: (args.events / min(v)[0], args.events / min(v)[1]) for k, v in stage1.items()}
+    t_prepare = args.events / stage1_rate["production all"][0]
     one_shot = (*intrinsic, ext["distance_mpc"], ext["inclination"], ext["phase"], ext["psi"], ra, dec, ext["t_c"])
     # the one-shot pass beside the previous one (reference.snr_blocks: prepare, then evaluate with one
     # block per draw, 1024 events at a time), alternating, on one thread and on all
@@ -136,6 +149,7 @@ def main():
     table_rows = 4 * 4 * 4 * 2
     table_bytes = table_rows * (grid.gram_ae.shape[-1] + grid.gram_t.shape[-1]) * 4
     one, many, previous = rates[1], rates[all_threads], rates["previous"]
+    CORE_PEAK_FLOPS = fma_peak_f32()
     print(f"grid {grid.describe()}")
     print(f"two-stage, 1000 prepared events, draws grouped by event, blocks of {DRAW_BLOCK} draws per event:")
     print(f"  production kernel, 1 thread:  {one[0]:.3g} draws/s wall, {one[1]:.3g} per CPU-second (target 5e6); "
@@ -154,13 +168,17 @@ def main():
           f"{form_flops * one[1] / 1e9:.1f} GFlop/s of form flops per CPU-second")
     print(f"per prepared event: {bytes_event / 1024:.2f} KiB of packed float32 Gram data "
           f"({1000 * bytes_event / 2**20:.1f} MiB for 1000 events)")
-    print(f"stage 1 (prepare), {args.events} random events: {args.events / t_prepare:.3g} events/s on {all_threads} "
-          f"threads; each reads up to {table_rows} table rows (the matrices' cubic along q and the spins, "
+    print(f"stage 1 (prepare, cell order), {args.events} random events, best of {args.rounds} rounds (events/s wall, "
+          f"per CPU-second): 1 thread {stage1_rate['production 1'][0]:.3g}, {stage1_rate['production 1'][1]:.3g}; "
+          f"{all_threads} threads {stage1_rate['production all'][0]:.3g}; previous (reference.prepare, 1 thread) "
+          f"{stage1_rate['previous 1'][0]:.3g}, {stage1_rate['previous 1'][1]:.3g}: "
+          f"{stage1_rate['production 1'][0] / stage1_rate['previous 1'][0]:.2f}x on one thread")
+    print(f"  each event reads up to {table_rows} table rows (the matrices' cubic along q and the spins, "
           f"linear in mass; docs/grid.md §6) x {grid.gram_ae.shape[-1] + grid.gram_t.shape[-1]} float32 = "
-          f"{table_bytes / 1024:.0f} KiB of tables at random places ({table_bytes * args.events / t_prepare / 1e9:.1f}"
-          f" GB/s)")
+          f"{table_bytes / 1024:.0f} KiB of tables, in cell order mostly from cache "
+          f"({table_bytes * args.events / t_prepare / 1e9:.1f} GB/s touched)")
     print(f"one-shot SNRGrid.snr, {args.events} random events (ICRS sky), one draw each, both stages in one pass "
-          f"(best of {args.rounds} rounds, median in brackets; target >= 1e5 events/s on one thread):")
+          f"(best of {args.rounds} rounds, median in brackets; target >= 2e5 events/s on one thread):")
     for threads in sorted({1, all_threads}):
         now, before = shot_rate["production", threads], shot_rate["previous", threads]
         print(f"  {threads} thread{'s' if threads > 1 else ''}: {now[0]:.3g} ({now[1]:.3g}) events/s; previous "

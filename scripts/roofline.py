@@ -356,8 +356,8 @@ def main():
               f"{'B/unit':>9s} {'GFlop/s':>8s} {'GB/s':>6s} {'of peak':>8s} {'of BW':>6s}")
     print(header)
     rows = [("stage1_previous_1", "stage 1, previous (row by row, in turn)", stage1_flops, stage1_bytes, peak64),
-            ("stage1_1", "stage 1 (cell order, 8 rows a pass)", stage1_flops, stage1_bytes, peak64),
-            ("stage1_all", "stage 1 (cell order, 8 rows a pass)", stage1_flops, stage1_bytes, peak64),
+            ("stage1_1", "stage 1 (cell order, rows shared)", stage1_flops, stage1_bytes, peak64),
+            ("stage1_all", "stage 1 (cell order, rows shared)", stage1_flops, stage1_bytes, peak64),
             ("stage1_cached_1", "stage 1, one event repeated (in cache)", stage1_flops, stage1_bytes, peak64),
             ("oneshot_1", "one-shot SNRGrid.snr", stage1_flops + form_flops, stage1_bytes, None),
             ("oneshot_all", "one-shot SNRGrid.snr", stage1_flops + form_flops, stage1_bytes, None),

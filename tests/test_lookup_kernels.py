@@ -307,3 +307,162 @@ def test_cubic_matrices_pass_through_the_nodes_and_keep_every_snr_finite(grid):
                         np.arcsin(rng.uniform(-1, 1, n)), rng.uniform(0, 4 * YEAR_S, n))
     assert np.all(np.isfinite(tot)) and np.all(np.isfinite(mem))
     assert np.all(tot > 0) and np.all(mem >= 0)
+
+
+def _clustered_events(grid, rng, n):
+    """Events of every kind stage 1 meets: uniform, clustered in a few cells (as a catalogue's are), exactly on
+    nodes of each axis (rows of weight 0, so neighbours with other stencils), at the axes' ends, and outside."""
+    lo, hi = grid.log10_mass[0], grid.log10_mass[-1]
+    k = n // 5
+    uniform = (10 ** rng.uniform(lo, hi, k), rng.uniform(1, grid.q[-1], k), rng.uniform(-0.99, 0.99, k),
+               rng.uniform(-0.99, 0.99, k))
+    centre = (10 ** rng.uniform(lo, hi, 6), rng.uniform(1, 9, 6), rng.uniform(-0.9, 0.9, 6), rng.uniform(-0.9, 0.9, 6))
+    pick = rng.integers(0, 6, 2 * k)
+    clustered = (centre[0][pick] * 10 ** rng.normal(0, 0.01, 2 * k),
+                 centre[1][pick] * (1 + rng.uniform(0, 0.01, 2 * k)),
+                 np.clip(centre[2][pick] + rng.normal(0, 0.005, 2 * k), -0.99, 0.99),
+                 np.clip(centre[3][pick] + rng.normal(0, 0.005, 2 * k), -0.99, 0.99))
+    on_nodes = [a.copy() for a in (c[:k] for c in clustered)]
+    on_nodes[0][: k // 4] = 10 ** grid.log10_mass[rng.integers(0, grid.log10_mass.size, k // 4)]
+    on_nodes[1][k // 4: k // 2] = grid.q[rng.integers(0, grid.q.size, k // 2 - k // 4)]
+    on_nodes[2][k // 2: 3 * k // 4] = grid.chi1z[rng.integers(0, grid.chi1z.size, 3 * k // 4 - k // 2)]
+    on_nodes[3][3 * k // 4:] = grid.chi2z[rng.integers(0, grid.chi2z.size, k - 3 * k // 4)]
+    rest = n - 4 * k
+    edges = (10 ** rng.choice([lo, hi, lo - 0.1, hi + 0.1], rest), rng.choice([1.0, grid.q[-1], 12.0], rest),
+             rng.choice([-0.99, 0.99, 0.995], rest), rng.uniform(-0.99, 0.99, rest))
+    parts = (uniform, clustered, tuple(on_nodes), edges)
+    return tuple(np.concatenate([p[i] for p in parts]) for i in range(4))
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_stage_one_in_cell_order_gives_the_previous_kernels_bits(grid, threads):
+    """SNRGrid.prepare (events in cell order, rows eight to a pass, events of one stencil four at a time)
+    against the previous stage 1 (reference.prepare_events: the caller's order, one event and one row at a
+    time), bit for bit, for events of every kind in shuffled order, and the same bits in any input order."""
+    rng = np.random.default_rng(31)
+    events = _clustered_events(grid, rng, 6000)
+    order = rng.permutation(events[0].size)
+    events = tuple(a[order] for a in events)
+    previous = reference.prepare(grid, *events)
+    assert 0 < np.count_nonzero(previous[2]) < events[0].size // 5   # some outside the grid, not many
+    try:
+        set_threads(threads)
+        now = grid.prepare(*events, warn=False)
+        again = rng.permutation(events[0].size)
+        permuted = grid.prepare(*(a[again] for a in events), warn=False)
+    finally:
+        set_threads(None)
+    for got, want in zip((now.gram_ae, now.gram_t, now.status), previous):
+        assert np.array_equal(got, want, equal_nan=True)
+    assert np.isnan(now.gram_ae[now.status != 0]).all() and np.isfinite(now.gram_ae[now.status == 0]).all()
+    for got, want in zip((permuted.gram_ae, permuted.gram_t, permuted.status), (now.gram_ae, now.gram_t, now.status)):
+        assert np.array_equal(got, want[again], equal_nan=True)
+
+
+def test_stage_one_of_no_event_and_of_one_event(grid):
+    empty = grid.prepare(np.array([]), np.array([]), np.array([]), np.array([]))
+    assert empty.gram_ae.shape == (0, grid.gram_ae.shape[-1]) and empty.status.size == 0
+    one = grid.prepare(3e5, 2.5, 0.3, -0.4)
+    previous = reference.prepare(grid, 3e5, 2.5, 0.3, -0.4)
+    assert np.array_equal(one.gram_ae, previous[0]) and np.array_equal(one.gram_t, previous[1])
+    with pytest.warns(Warning, match="outside the grid"):
+        outside = grid.prepare(1e12, 2.5, 0.3, -0.4)
+    assert outside.status.tolist() == [1] and np.isnan(outside.gram_ae).all()
+
+
+def test_cell_order_is_the_stable_sort_by_cell_with_outside_events_last(grid):
+    rng = np.random.default_rng(4)
+    events = _clustered_events(grid, rng, 3000)
+    coordinates = grid._coordinates(*events)
+    tables = grid.intrinsic_tables
+    order = kernels.cell_order(tables, *coordinates)
+    axes = (tables.ax_q, tables.ax_c1, tables.ax_c2, tables.ax_mass)
+    x = (coordinates[1], coordinates[2], coordinates[3], coordinates[0])
+    cells = [np.clip(np.searchsorted(ax, v, side="right") - 1, 0, ax.size - 2) for ax, v in zip(axes, x)]
+    outside = grid.locate(*events) != 0
+    key = np.ravel_multi_index(cells, [ax.size - 1 for ax in axes])
+    key[outside] = key.max() + 1
+    assert np.array_equal(order, np.argsort(key, kind="stable"))
+
+
+def test_row_sums_eight_four_and_one_at_a_time_are_the_row_by_row_sum():
+    """_add_rows and _add_rows_shared (2 and 4 events) against the plain loop, for every remainder of rows."""
+    rng = np.random.default_rng(9)
+    table = rng.standard_normal((40, 37)).astype(np.float32)
+    for n_rows in range(0, 20):
+        rows = rng.integers(0, 40, 20)
+        weights = rng.standard_normal((4, 20))
+        want = np.zeros((4, 37))
+        for e in range(4):
+            for r in range(n_rows):
+                want[e] = want[e] + weights[e, r] * table[rows[r]].astype(np.float64)
+        got = np.zeros(37)
+        kernels._add_rows(got, table, rows, weights[0], n_rows)
+        assert np.array_equal(got, want[0])
+        for n_events in (2, 4):
+            shared = np.zeros((n_events, 37))
+            kernels._add_rows_shared(shared, n_events, table, rows, weights[:n_events], n_rows)
+            assert np.array_equal(shared, want[:n_events])
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_one_shot_in_cell_order_gives_the_bits_of_the_callers_order(grid, threads):
+    """SNRGrid.snr (binaries taken in cell order, results put back) against the same kernel run in the
+    caller's order, bit for bit, with clustered, on-node and outside binaries; and for no and one binary."""
+    rng = np.random.default_rng(17)
+    events = _clustered_events(grid, rng, 3000)
+    n = events[0].size
+    extrinsic = (10 ** rng.uniform(0, 5, n), np.arccos(rng.uniform(-1, 1, n)), rng.uniform(0, 2 * math.pi, n),
+                 rng.uniform(0, math.pi, n), rng.uniform(0, 2 * math.pi, n), np.arcsin(rng.uniform(-1, 1, n)),
+                 rng.uniform(0, 10 * YEAR_S, n))
+    try:
+        set_threads(threads)
+        with pytest.warns(Warning, match="outside the grid"):
+            tot, mem = grid.snr(*events, *extrinsic)
+    finally:
+        set_threads(None)
+    from memforecast.grid.interp import _DRAW_BOUNDS
+    from memforecast.physics.response import equatorial_to_ecliptic
+
+    coordinates = grid._coordinates(*events)
+    lon, lat = equatorial_to_ecliptic(extrinsic[4], extrinsic[5])
+    status, in_turn_tot, in_turn_mem = np.empty(n, dtype=np.int8), np.empty(n), np.empty(n)
+    kernels.snr_events(grid.intrinsic_tables, grid.extrinsic_tables, *coordinates, *extrinsic[:4],
+                       np.ascontiguousarray(lon), np.ascontiguousarray(lat), extrinsic[6], _DRAW_BOUNDS, status,
+                       in_turn_tot, in_turn_mem, 0, n)
+    assert 0 < np.isnan(tot).sum() < n // 5
+    assert np.array_equal(tot, in_turn_tot, equal_nan=True) and np.array_equal(mem, in_turn_mem, equal_nan=True)
+    empty = grid.snr(*([np.array([])] * 11))
+    assert empty[0].shape == (0,)
+    single = grid.snr(*(a[:1] for a in events), *(a[:1] for a in extrinsic))
+    assert np.array_equal(single[0], tot[:1], equal_nan=True) and np.array_equal(single[1], mem[:1], equal_nan=True)
+
+
+_FRESH = """
+import numpy as np, sys
+sys.path.insert(0, {tests!r})
+from test_lookup_kernels import _clustered_events
+from memforecast.grid import load_grid
+grid = load_grid()
+events = _clustered_events(grid, np.random.default_rng(31), 2000)
+prepared = grid.prepare(*events, warn=False)
+np.savez({out!r}, ae=prepared.gram_ae, t=prepared.gram_t)
+"""
+
+
+@pytest.mark.slow  # compiles stage 1 afresh in a subprocess (~30 s)
+def test_stage_one_compiled_afresh_gives_the_cached_bits(grid, tmp_path):
+    """Stage 1 compiled into an empty numba cache gives the bits of the cached kernels of this process:
+    its sums are written without fastmath, so no compilation can fuse a multiply and an add."""
+    import os
+    import subprocess
+    import sys
+
+    out = tmp_path / "fresh.npz"
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    code = _FRESH.format(tests=os.path.dirname(__file__), out=str(out))
+    subprocess.run([sys.executable, "-c", code], check=True, env=env, timeout=600)
+    fresh = np.load(out)
+    cached = grid.prepare(*_clustered_events(grid, np.random.default_rng(31), 2000), warn=False)
+    assert np.array_equal(fresh["ae"], cached.gram_ae, equal_nan=True)
+    assert np.array_equal(fresh["t"], cached.gram_t, equal_nan=True)

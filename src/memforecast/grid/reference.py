@@ -17,8 +17,7 @@ import math
 import numba
 import numpy as np
 
-from .kernels import sky_cell
-from .kernels.intrinsic import _cubic_weights, _status
+from .kernels import _cubic_weights, _status, sky_cell
 from .layout import packed_index
 from ..physics.response import equatorial_to_ecliptic
 

@@ -37,16 +37,16 @@ from .blocks import (DRAW_BLOCK, _atan2, _block_coefficients, _block_geometry, _
                      _outside, _sincos, _wrap, sky_cell)
 from .contraction import (AE_COLUMNS, T_COLUMNS, _contract_group, draw_blocks, draw_order, evaluate_draws,
                           hermitian_forms)
-from .intrinsic import (_add_rows, _cubic_weights, _locate, _prepare_range, _status, cell_order, grid_status,
-                        prepare_events)
+from .intrinsic import (GROUP, _add_rows, _add_rows_shared, _cubic_weights, _locate, _prepare_range, _status,
+                        cell_order, grid_status, prepare_events)
 from .oneshot import _contract_group_per_draw, _transpose_rows, hermitian_forms_per_draw, snr_events
 
 #: Re-exported from the modules above (the private kernels too, for the tests and the benchmark).
 __all__ = [
     "IntrinsicTables", "GroupTables", "ExtrinsicTables",
     "DRAW_BLOCK", "AE_COLUMNS", "T_COLUMNS",
-    "grid_status", "prepare_events", "cell_order", "_add_rows", "_locate", "_cubic_weights", "_status",
-    "_prepare_range",
+    "GROUP", "grid_status", "prepare_events", "cell_order", "_add_rows", "_add_rows_shared", "_locate",
+    "_cubic_weights", "_status", "_prepare_range",
     "sky_cell", "_sincos", "_atan2", "_wrap", "_block_geometry", "_block_sky", "_block_mode_factors",
     "_block_coefficients", "_outside",
     "hermitian_forms", "draw_order", "draw_blocks", "evaluate_draws", "_contract_group",
