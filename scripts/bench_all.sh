@@ -8,8 +8,10 @@
 # of wide-q and modes-22 (synthetic:NAME; the real ones are built on demand, minutes of CPU each), then
 # times `memforecast forecast --years 4 10 --no-progress` as a whole process (/usr/bin/time -v: wall,
 # CPU seconds, peak RSS). It prints one table: each figure now, in the baseline, and their ratio
-# (> 1 is better for rates, < 1 for times and memory), flagged SLID when a rate falls below 0.85x or a
-# time or memory rises above 1.15x its baseline (this machine's noise is ~10 %: rerun before acting).
+# (> 1 is better for rates, < 1 for times and memory), flagged SLID when a rate per CPU-second falls
+# below 0.85x or the forecast's CPU seconds or peak RSS rise above 1.15x the baseline (this machine's
+# noise is ~10 %: rerun before acting). Wall-clock figures (and the triad and FMA peak) are printed,
+# not judged: on a shared machine they follow the other jobs.
 #
 # The baseline is scripts/baselines/<cpu-key>.json, one file per CPU (key: vendor-model-family-model-ISA,
 # printed first). A CPU without a file gets the table without ratios, and the line saying so.
@@ -26,7 +28,7 @@ for arg in "$@"; do
   case "$arg" in
     --refresh) refresh=1 ;;
     --no-forecast) forecast=0 ;;
-    -h|--help) sed -n '2,21p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,23p' "$0"; exit 0 ;;
     *) echo "bench_all.sh: unknown argument $arg (give --refresh, --no-forecast)" >&2; exit 2 ;;
   esac
 done
@@ -67,10 +69,10 @@ for path in sorted(glob.glob(os.path.join(work, "lookup-*.json"))):
     for case in ("stage1_1", "stage1_all", "oneshot_1", "oneshot_all", "twostage_1", "twostage_all"):
         rate = r["rates"][case]
         now[f"{g} {case} per CPU-s"] = (rate["per_cpu_s"], "rate")
-        now[f"{g} {case} best wall"] = (rate["best"], "rate")
+        now[f"{g} {case} best wall"] = (rate["best"], "info")
 for key in ("triad_1", "triad_all", "peak_f32"):
     if machine and key in machine:
-        now[f"machine {key}"] = (machine[key], "rate")
+        now[f"machine {key}"] = (machine[key], "info")
 timing = os.path.join(work, "forecast.time")
 if os.path.exists(timing):
     text = open(timing).read()
@@ -79,7 +81,7 @@ if os.path.exists(timing):
     user = float(re.search(r"User time \(seconds\): (\S+)", text).group(1))
     system = float(re.search(r"System time \(seconds\): (\S+)", text).group(1))
     rss = int(re.search(r"Maximum resident set size \(kbytes\): (\d+)", text).group(1)) * 1024
-    now["forecast --years 4 10 wall s"] = (seconds, "cost")
+    now["forecast --years 4 10 wall s"] = (seconds, "info")
     now["forecast --years 4 10 CPU s"] = (user + system, "cost")
     now["forecast --years 4 10 peak RSS MB"] = (rss / 1e6, "cost")
 key, cpu = machine["cpu_key"], machine["cpu"]
@@ -98,11 +100,12 @@ for name, (value, kind) in now.items():
         print(f"{name:48s} {value:10.4g} {'-':>10s} {'-':>7s}")
         continue
     ratio = value / old
-    bad = ratio < 0.85 if kind == "rate" else ratio > 1.15
+    bad = (ratio < 0.85) if kind == "rate" else (ratio > 1.15) if kind == "cost" else False
     slid += bad
     print(f"{name:48s} {value:10.4g} {old:10.4g} {ratio:7.2f}{'  SLID' if bad else ''}")
 if baseline is not None:
-    print(f"{slid} figures slid beyond the noise band (rates < 0.85x, times and memory > 1.15x)")
+    print(f"{slid} figures slid beyond the noise band (rates per CPU-second < 0.85x, CPU seconds and memory "
+          f"> 1.15x; wall-clock figures and the machine's are shown, not judged: they follow the other jobs)")
 if refresh:
     import datetime
     os.makedirs(base_dir, exist_ok=True)
