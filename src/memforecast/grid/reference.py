@@ -309,7 +309,7 @@ def prepare_events(tables, log_mass, log_q, chi1, chi2, out_ae, out_t, status, f
     """Stage 1 as it was before events were taken in cell order (``kernels.prepare_events`` of b5360aa).
 
     One event at a time, in the caller's order, one table row at a time (``dst += w * row``):
-    the same arithmetic per event as :func:`memforecast.grid.kernels.prepare_events`, so the
+    the same arithmetic per event as ``memforecast.grid.kernels.prepare_events``, so the
     same bits (tested); ``scripts/bench_lookup.py`` and ``scripts/roofline.py`` time it as the
     previous stage 1.
     """
