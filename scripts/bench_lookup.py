@@ -72,6 +72,7 @@ def main():
     warm = grid.prepare(*random_intrinsic(rng, grid, 10))
     grid.evaluate(warm, np.arange(10), **random_extrinsic(rng, 10))
     reference.evaluate(grid, warm, np.arange(10), **random_extrinsic(rng, 10))
+    reference.prepare(grid, *random_intrinsic(rng, grid, 10))
     grid.snr(*random_intrinsic(rng, grid, 10), *random_extrinsic(rng, 10).values())
 
     prepared = grid.prepare(*random_intrinsic(rng, grid, 1000))
