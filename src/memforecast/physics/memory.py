@@ -15,6 +15,10 @@ Each term already counts the ``m < 0`` partners of the ``m > 0`` modes
 (``h_{l,-m} = (-1)^l conj(h_lm)`` for non-precessing binaries).  Modes that a
 waveform model lacks contribute nothing; :func:`memory_terms_used` says which
 terms a mode set supports, and every grid records it.
+
+``memory_terms="energy-flux"`` selects instead the full energy-flux sum over every pair of modes,
+for every (l, m) memory mode (:mod:`memforecast.physics.memory_modes`, docs/physics.md Eq. 2.3):
+the default of the precessing models, and selectable for the aligned ones.
 """
 
 from __future__ import annotations
@@ -36,7 +40,8 @@ MEMORY_TERMS = {
     "44": ((4, 4), (4, 4), -(2.0 / 11.0) * math.sqrt(2.0 / (15.0 * math.pi)), "square"),
 }
 
-MEMORY_TERM_SETS = ("all", "22")
+#: The memory-term selections: the five-term formula, its first term, and the full energy-flux sum.
+MEMORY_TERM_SETS = ("all", "22", "energy-flux")
 
 
 def memory_terms_used(modes, terms="all"):
@@ -46,17 +51,21 @@ def memory_terms_used(modes, terms="all"):
     ----------
     modes : iterable of (l, m)
         Oscillatory modes available (m > 0).
-    terms : {"all", "22"}
-        ``"22"`` keeps only the first term (the paper's NRHybSur (2,2) runs).
+    terms : {"all", "22", "energy-flux"}
+        ``"22"`` keeps only the first term (the paper's NRHybSur (2,2) runs); ``"energy-flux"`` is the full
+        sum (:mod:`memforecast.physics.memory_modes`), which every mode set with (2,2) feeds.
 
     Returns
     -------
     list of str
-        Keys of :data:`MEMORY_TERMS`, in formula order.
+        Keys of :data:`MEMORY_TERMS`, in formula order; ``["energy-flux"]`` for the full sum.
     """
     if terms not in MEMORY_TERM_SETS:
-        raise InputError(f"unknown memory terms {terms!r}; use 'all' (5-term formula) or '22' (first term only)")
+        raise InputError(f"unknown memory terms {terms!r}; use 'all' (5-term formula), '22' (first term only) "
+                         "or 'energy-flux' (the full sum, every memory mode)", parameter="memory_terms")
     available = set(modes)
+    if terms == "energy-flux":
+        return ["energy-flux"] if (2, 2) in available else []
     names = ["22"] if terms == "22" else list(MEMORY_TERMS)
     return [n for n in names if MEMORY_TERMS[n][0] in available and MEMORY_TERMS[n][1] in available]
 
@@ -99,6 +108,9 @@ def memory_rate(times, modes, terms="all", derivatives=None):
     ndarray
         Real ``d h20_mem / dt`` per unit time [1/M].
     """
+    if terms == "energy-flux":
+        raise InputError("memory_rate() is the five-term (2,0) rate; the full energy-flux sum of every memory mode "
+                         "is memforecast.physics.memory_modes.memory_mode_rates", parameter="terms")
     names = memory_terms_used(modes, terms)
     if not names:
         raise InputError("no memory term can be formed: the (2,2) mode is missing from the modes given")

@@ -214,6 +214,35 @@ def check_number(value, name, *, minimum=None, above=None, maximum=None, optiona
     return number
 
 
+def check_spin_vector(value, name):
+    """A spin as the vector ``(x, y, z)`` of three finite floats with ``|chi| <= 1``, or :class:`InputError` naming ``name``.
+
+    One number is the z component (along the orbital angular momentum), as the aligned spins are given:
+    ``0.4`` is ``(0.0, 0.0, 0.4)``.  The frame is the L0 frame at the reference frequency
+    (docs/conventions.md §9).
+
+    Returns
+    -------
+    tuple of float
+        ``(x, y, z)``.
+    """
+    if isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_)):
+        components = (0.0, 0.0, check_number(value, name))
+    else:
+        if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, (list, tuple, np.ndarray)):
+            raise InputError(f"`{name}` must be a spin vector (x, y, z) or one number (its z component), got "
+                             f"{_brief(value)}", parameter=name)
+        if len(value) != 3 or (isinstance(value, np.ndarray) and value.ndim != 1):
+            raise InputError(f"`{name}` must hold three components (x, y, z), got {len(value)}: {_brief(value)}",
+                             parameter=name)
+        components = tuple(check_number(v, f"{name}[{i}]") for i, v in enumerate(value))
+    magnitude = math.sqrt(sum(c * c for c in components))
+    if magnitude > 1.0:
+        raise InputError(f"`{name}={components}` has |chi| = {magnitude:.6g} > 1; a black hole's dimensionless spin "
+                         "has a magnitude of at most 1", parameter=name)
+    return components
+
+
 def check_count(value, name):
     """``value`` as an ``int`` >= 1 (:func:`memforecast.errors.whole_number`), or :class:`InputError` naming the
     parameter ``name``: ``"500"``, ``500.5``, NaN, inf and ``[[500]]`` are refused, never converted."""

@@ -8,7 +8,10 @@ validates a binary and prepares its signal.  :func:`polarization_spectra` gives 
 :func:`channel_signals` their TDI A, E, T spectra with the noise that weighs them
 (:class:`ChannelSignals`, physics.md §5-§8): the inputs of every inner product.  The memory is a
 step: its transform is ``FT(dh20/dt) / (2 pi i f)``, with ``dh20/dt`` the windowed balance-law
-rate (:mod:`memforecast.physics.memory`).  Re-exported by :mod:`memforecast.physics.snr`.
+rate (:mod:`memforecast.physics.memory`).  With ``memory_terms="energy-flux"`` (the precessing
+models' default) every memory mode ``(l, m)`` of the full sum (:mod:`memforecast.physics.memory_modes`)
+is a step of its own, with its own ``-2Y_lm``, through the same response (:func:`memory_mode_spectra`).
+Re-exported by :mod:`memforecast.physics.snr`.
 """
 
 from __future__ import annotations
@@ -23,8 +26,9 @@ from . import response, strain
 from ..constants import F_MAX_HZ, F_MIN_HZ, MPC_M, MSUN_M, MSUN_S
 from .fourier import FrequencyGrid, fourier_transform, frequency_grid, noise_psd_reduced
 from .memory import memory_rate, memory_terms_used
+from .memory_modes import memory_mode_rates
 from .params import Binary, check_parameters, redshift_from_distance
-from .waveforms import DEFAULT_DT, DEFAULT_MODEL, generate_modes, model_modes
+from .waveforms import DEFAULT_DT, DEFAULT_MODEL, default_memory_terms, generate_modes, model_modes
 from .waveforms.segment import PAPER_N_CYCLES, gap_window, planck_taper
 from ..errors import InputError
 
@@ -40,13 +44,17 @@ class GeometricSignal:
     modes : dict
         Tapered modes ``{(l, m): complex ndarray}`` (``r h / M``).
     memory_rate : ndarray
-        Tapered ``d h20_mem / dt`` [1/M].
+        Tapered ``d h20_mem / dt`` [1/M] (with ``memory_terms="energy-flux"``, the real part of the
+        (2,0) mode of the full sum; all its modes are in ``memory_modes``).
     model, mode_set, memory_terms : str
     terms_used : tuple of str
         Balance-law terms that entered the memory.
     taper_m : float, optional
         Length of the segment's Planck rise at its start [M] (one (2,2) cycle there); the
         default taper of a gap's edges (:func:`mask_gaps`).
+    memory_modes : dict, optional
+        With ``memory_terms="energy-flux"``: the tapered rate ``d h^mem_lm / dt`` [1/M] of every memory
+        mode (complex, ``l <= 4``, every m; Eq. 2.3); None for the five-term formula.
     """
 
     times: np.ndarray
@@ -57,6 +65,7 @@ class GeometricSignal:
     memory_terms: str
     terms_used: tuple
     taper_m: float | None = None
+    memory_modes: dict | None = None
 
     @property
     def dt(self):
@@ -76,12 +85,15 @@ def prepare_signal(
     f_start_hz=None,
     mass_msun=None,
     dt=DEFAULT_DT,
+    chi1_inplane=(0.0, 0.0),
+    chi2_inplane=(0.0, 0.0),
 ):
     """Generate the modes and the memory rate of one binary (cached).
 
     The memory rate is computed from the untapered modes and then multiplied
     by the same Planck window as the modes (the paper's segment; docs/conventions.md §7).  Returned arrays
-    are shared by the cache: do not modify them.
+    are shared by the cache: do not modify them.  ``chi1_inplane, chi2_inplane`` are the spins' x, y
+    components (L0 frame; precessing models only, :func:`memforecast.physics.waveforms.generate_modes`).
 
     Returns
     -------
@@ -90,6 +102,7 @@ def prepare_signal(
     times, raw, taper = generate_modes(
         model, q, chi1z, chi2z, modes=modes, n_cycles=n_cycles, f_start_hz=f_start_hz,
         mass_msun=mass_msun, dt=dt, taper=False, return_taper=True,
+        chi1_inplane=tuple(chi1_inplane), chi2_inplane=tuple(chi2_inplane),
     )
     return tapered_signal(times, raw, taper, model, modes, memory_terms)
 
@@ -115,8 +128,15 @@ def tapered_signal(times, raw, taper, model, modes, memory_terms):
     """
     t_taper, taper_length = taper
     window = planck_taper(times, t_taper, taper_length)
-    rate = memory_rate(times, raw, memory_terms) * window
     tapered = {lm: h * window for lm, h in raw.items()}
+    if memory_terms == "energy-flux":
+        if (2, 2) not in raw:
+            raise InputError("no memory can be formed: the (2,2) mode is missing from the modes given")
+        rates = memory_mode_rates(times, strain.complete_modes(raw))
+        mode_rates = {lm: r * window for lm, r in rates.items()}
+        return GeometricSignal(times, tapered, mode_rates[(2, 0)].real.copy(), model, modes, memory_terms,
+                               ("energy-flux",), float(taper_length), mode_rates)
+    rate = memory_rate(times, raw, memory_terms) * window
     return GeometricSignal(
         times, tapered, rate, model, modes, memory_terms, tuple(memory_terms_used(raw, memory_terms)),
         float(taper_length),
@@ -156,8 +176,9 @@ def mask_gaps(signal, mass_msun, gaps_s, taper_s=None):
     if not taper_s >= 0:
         raise InputError(f"gap taper {taper_s!r} s: give a length >= 0 (0 cuts sharply)")
     window = gap_window(signal.times * m_s, gaps_s, float(taper_s))
+    masked = None if signal.memory_modes is None else {lm: r * window for lm, r in signal.memory_modes.items()}
     return replace(signal, modes={lm: h * window for lm, h in signal.modes.items()},
-                   memory_rate=signal.memory_rate * window)
+                   memory_rate=signal.memory_rate * window, memory_modes=masked)
 
 
 def channel_spectra(transfer, h_plus, h_cross):
@@ -184,14 +205,53 @@ def polarization_spectra(signal, binary, grid):
         rotation; the memory's pair is separate so that SNR_mem and SNR_tot
         come from one evaluation.
     """
+    return _spectra(signal, binary, grid)[:4]
+
+
+def _spectra(signal, binary, grid):
+    """:func:`polarization_spectra` and, with every memory mode, their spectra (:func:`memory_mode_spectra`; else None)."""
     scale = spectrum_scale(binary.mass_msun, binary.distance_mpc)
     h_plus_t, h_cross_t = strain.polarizations(signal.modes, binary.inclination, binary.phase, psi=0.0)
+    if signal.memory_modes is not None:
+        transforms = fourier_transform(np.stack([h_plus_t, h_cross_t]), signal.times, grid)
+        h_plus, h_cross = strain.rotate_polarization(transforms[0] * scale, transforms[1] * scale, binary.psi)
+        per_mode = memory_mode_spectra(signal, binary, grid)
+        memory_plus = np.sum([p for p, _ in per_mode.values()], axis=0)
+        memory_cross = np.sum([c for _, c in per_mode.values()], axis=0)
+        return h_plus, h_cross, memory_plus, memory_cross, per_mode
     transforms = fourier_transform(np.stack([h_plus_t, h_cross_t, signal.memory_rate]), signal.times, grid)
     h_plus, h_cross = strain.rotate_polarization(transforms[0] * scale, transforms[1] * scale, binary.psi)
     mf = grid.f_hz * binary.mass_msun * MSUN_S
     memory = transforms[2] / (2j * math.pi * mf) * scale * strain.memory_coefficient(binary.inclination)
     memory_plus, memory_cross = strain.rotate_polarization(memory, np.zeros_like(memory), binary.psi)
-    return h_plus, h_cross, memory_plus, memory_cross
+    return h_plus, h_cross, memory_plus, memory_cross, None
+
+
+def memory_mode_spectra(signal, binary, grid):
+    """The h+ and hx spectra of each memory mode alone [1/Hz] (``memory_terms="energy-flux"``).
+
+    Memory mode ``(l, m)`` contributes ``-2Y_lm(iota, pi/2 - phi_ref) h^mem_lm`` to ``h+ - i hx``
+    (Eq. 2.2); its rate's real and imaginary parts are transformed and divided by ``2 pi i f``, as the
+    (2,0) step of the five-term path is (docs/physics.md §4).
+
+    Returns
+    -------
+    dict
+        ``{(l, m): (memory_plus, memory_cross)}``, complex arrays of shape (F,) after the polarization rotation.
+    """
+    if signal.memory_modes is None:
+        raise InputError("memory_mode_spectra() needs a signal with memory_terms='energy-flux' (every memory mode)")
+    scale = spectrum_scale(binary.mass_msun, binary.distance_mpc)
+    keys = list(signal.memory_modes)
+    series = []
+    for lm in keys:
+        rate = strain.complex_strain({lm: signal.memory_modes[lm]}, binary.inclination, binary.phase)
+        series.extend([rate.real, -rate.imag])
+    transforms = fourier_transform(np.stack(series), signal.times, grid)
+    mf = grid.f_hz * binary.mass_msun * MSUN_S
+    transforms = transforms / (2j * math.pi * mf) * scale
+    return {lm: strain.rotate_polarization(transforms[2 * i], transforms[2 * i + 1], binary.psi)
+            for i, lm in enumerate(keys)}
 
 
 @dataclass(frozen=True)
@@ -212,6 +272,9 @@ class ChannelSignals:
         Reduced TDI transfer of (h+, hx) (:func:`memforecast.physics.response.tdi_transfer`).
     constellation : memforecast.physics.response.Constellation, optional
         The static constellation of the response.
+    memory_modes : dict, optional
+        ``{(l, m): complex ndarray (3, F)}``: each memory mode's channel spectra alone
+        (``memory_terms="energy-flux"``; their sum is ``memory``); None for the five-term formula.
     """
 
     f_hz: np.ndarray
@@ -222,6 +285,7 @@ class ChannelSignals:
     grid: FrequencyGrid | None = None
     transfer: np.ndarray | None = None
     constellation: object = None
+    memory_modes: dict | None = None
 
 
 def channel_signals(signal, binary, galactic=False, observation_years=4.0, constellation=None, orbits=None,
@@ -234,15 +298,17 @@ def channel_signals(signal, binary, galactic=False, observation_years=4.0, const
     transfer = response.tdi_transfer(grid.f_hz, k, u, v, constellation)
     psd = noise_psd_reduced(grid.f_hz, galactic, observation_years, constellation.arm_length_m, galactic_convention,
                             noise_budget)
-    h_plus, h_cross, m_plus, m_cross = polarization_spectra(signal, binary, grid)
+    h_plus, h_cross, m_plus, m_cross, per_mode = _spectra(signal, binary, grid)
     osc = channel_spectra(transfer, h_plus, h_cross)
     mem = channel_spectra(transfer, m_plus, m_cross)
-    return ChannelSignals(grid.f_hz, grid.weights_hz, osc, mem, psd, grid, transfer, constellation)
+    modes = None if per_mode is None else {lm: channel_spectra(transfer, p, c) for lm, (p, c) in per_mode.items()}
+    return ChannelSignals(grid.f_hz, grid.weights_hz, osc, mem, psd, grid, transfer, constellation, modes)
 
 
 def binary_signal(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi, ra=None, dec=None,
                   ecliptic_longitude=None, ecliptic_latitude=None, t_c=0.0, model=DEFAULT_MODEL, modes="all",
-                  memory_terms="all", mass_frame="detector", n_cycles=PAPER_N_CYCLES, f_start_hz=None, dt=DEFAULT_DT):
+                  memory_terms=None, mass_frame="detector", n_cycles=PAPER_N_CYCLES, f_start_hz=None, dt=DEFAULT_DT,
+                  chi1_inplane=(0.0, 0.0), chi2_inplane=(0.0, 0.0)):
     """Validated :class:`Binary` (detector-frame mass) and its prepared signal.
 
     Parameters
@@ -252,12 +318,16 @@ def binary_signal(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, 
     model : str
         Waveform model (:func:`memforecast.physics.waveforms.available_models`).
     modes : {"all", "22"}
-    memory_terms : {"all", "22"}
-        Five-term balance law or its first term.
+    memory_terms : {"all", "22", "energy-flux"}, optional
+        Five-term balance law, its first term, or the full energy-flux sum; default the model's
+        (:func:`memforecast.physics.waveforms.default_memory_terms`: ``"energy-flux"`` for the precessing
+        models, ``"all"`` for the aligned ones).
     mass_frame : {"detector", "source"}
         With ``"source"`` the mass is redshifted by ``1 + z(d_L)`` (Planck15).
     n_cycles, f_start_hz, dt
         Segment and sampling (:func:`memforecast.physics.waveforms.generate_modes`).
+    chi1_inplane, chi2_inplane : (float, float)
+        The spins' x, y components in the L0 frame (precessing models only).
 
     Returns
     -------
@@ -285,8 +355,14 @@ def binary_signal(mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, 
     else:
         binary = Binary(ecliptic_longitude=float(ecliptic_longitude), ecliptic_latitude=float(ecliptic_latitude), **common)
     model_modes(model, modes)  # validates model and mode selection before any waveform work
+    if memory_terms is None:
+        memory_terms = default_memory_terms(model)
+    memory_terms_used((), memory_terms)  # an unknown selection: InputError before any waveform work
+    inplane = {} if not any((*chi1_inplane, *chi2_inplane)) else dict(
+        chi1_inplane=tuple(float(c) for c in chi1_inplane), chi2_inplane=tuple(float(c) for c in chi2_inplane))
     signal = prepare_signal(
         model=model, q=binary.q, chi1z=binary.chi1z, chi2z=binary.chi2z, modes=modes, memory_terms=memory_terms,
         n_cycles=n_cycles, f_start_hz=f_start_hz, mass_msun=detector_mass if f_start_hz is not None else None, dt=dt,
+        **inplane,
     )
     return binary, signal, redshift

@@ -49,7 +49,7 @@ from .signals import (
     spectrum_scale,
     tapered_signal,
 )
-from .params import Binary, binary_keywords, check_name, check_number
+from .params import Binary, binary_keywords, check_name, check_number, check_spin_vector
 from .waveforms import check_waveform_keywords, model_version
 
 if TYPE_CHECKING:
@@ -58,7 +58,7 @@ if TYPE_CHECKING:
 #: Defined here, in :mod:`~memforecast.physics.fourier` and in :mod:`~memforecast.physics.signals`
 #: (``log10_bayes_factor``: :mod:`~memforecast.physics.dispersion`); every name is importable from here.
 __all__ = [
-    "SNRResult", "snr_of_signal", "compute_snr", "log10_bayes_factor",
+    "SNRResult", "snr_of_signal", "channel_snrs", "compute_snr", "log10_bayes_factor",
     "PAD_FACTOR", "LOW_FREQUENCY_BINS", "LOW_FREQUENCY_PER_DECADE", "FrequencyGrid", "trapezoid_weights",
     "frequency_grid", "direct_fourier_sum", "fourier_transform", "noise_psd_reduced", "inner_product",
     "GeometricSignal", "prepare_signal", "tapered_signal", "mask_gaps", "channel_spectra", "spectrum_scale",
@@ -89,6 +89,11 @@ class SNRResult:
     noise : dict or None
         The instrument noise (:meth:`memforecast.physics.noise.InstrumentNoise.to_dict`); None for the
         default SciRD budget (and then left out of ``to_dict``).
+    snr_mem_modes : dict
+        ``{(l, m): SNR of that memory mode alone}``: every memory mode of the full sum with
+        ``memory_terms="energy-flux"`` (``l <= 4``, every m; docs/physics.md Eq. 2.3), ``{(2, 0): snr_mem}``
+        for the five-term formula (whose memory is that mode alone; then left out of ``to_dict``).  The
+        modes' SNRs do not add in quadrature to ``snr_mem``: the modes overlap in the channels.
     """
 
     snr_tot: float
@@ -106,13 +111,18 @@ class SNRResult:
     galactic: bool
     galactic_convention: str | None = None
     noise: dict[str, Any] | None = None
+    snr_mem_modes: dict[tuple[int, int], float] | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain-JSON dictionary."""
+        """Plain-JSON dictionary (``snr_mem_modes`` keyed ``"l,m"``, only for the full energy-flux sum)."""
         out = asdict(self)
         out["terms_used"] = list(self.terms_used)
         if self.noise is None:
             del out["noise"]  # the default SciRD budget: the output of before budgets existed
+        if self.memory_terms == "energy-flux" and self.snr_mem_modes is not None:
+            out["snr_mem_modes"] = {f"{l},{m}": value for (l, m), value in self.snr_mem_modes.items()}
+        else:
+            del out["snr_mem_modes"]  # the five-term memory is the (2,0) mode alone: snr_mem
         return out
 
 
@@ -133,11 +143,30 @@ def snr_of_signal(signal, binary, tdi="2.0", galactic=False, observation_years=4
     noise.check_tdi(tdi)
     c = channel_signals(signal, binary, galactic, observation_years, constellation, orbits, f_min_hz, f_max_hz,
                         galactic_convention, noise_budget)
+    return channel_snrs(c)[:3]
+
+
+def channel_snrs(c):
+    """SNR_tot, SNR_mem, SNR_osc and each memory mode's SNR of a binary's channel spectra.
+
+    Parameters
+    ----------
+    c : ChannelSignals
+
+    Returns
+    -------
+    tuple
+        ``(snr_tot, snr_mem, snr_osc, snr_mem_modes)``; ``snr_mem_modes`` is ``{(l, m): SNR}`` of each memory
+        mode alone when ``c.memory_modes`` holds them, else ``{(2, 0): snr_mem}`` (the five-term memory).
+    """
     snr_mem = math.sqrt(inner_product(c.memory, c.memory, c.psd, c.weights_hz))
     snr_osc = math.sqrt(inner_product(c.oscillatory, c.oscillatory, c.psd, c.weights_hz))
     tot = c.oscillatory + c.memory
     snr_tot = math.sqrt(inner_product(tot, tot, c.psd, c.weights_hz))
-    return snr_tot, snr_mem, snr_osc
+    if c.memory_modes is None:
+        return snr_tot, snr_mem, snr_osc, {(2, 0): snr_mem}
+    modes = {lm: math.sqrt(max(inner_product(x, x, c.psd, c.weights_hz), 0.0)) for lm, x in c.memory_modes.items()}
+    return snr_tot, snr_mem, snr_osc, modes
 
 
 #: The TDI generations (``tdi=``).
@@ -176,7 +205,8 @@ def compute_snr(mass_msun: float | Binary, q: float | None = None, chi1z: float 
                 galactic_convention: str | None = None, noise_budget: str | dict | InstrumentNoise | None = None,
                 f_min_hz: float = F_MIN_HZ, f_max_hz: float = F_MAX_HZ, orbits: object = None,
                 constellation: response.Constellation | None = None, gaps_s: Sequence[tuple[float, float]] | None = None,
-                gap_taper_s: float | None = None, **waveform: Any) -> SNRResult:
+                gap_taper_s: float | None = None, chi1: float | Sequence[float] | None = None,
+                chi2: float | Sequence[float] | None = None, **waveform: Any) -> SNRResult:
     """SNR_tot, SNR_mem and the mean log10 Bayes factor of one binary.
 
     ``compute_snr(binary)`` with a :class:`~memforecast.physics.params.Binary` gives the same numbers as its
@@ -189,7 +219,7 @@ def compute_snr(mass_msun: float | Binary, q: float | None = None, chi1z: float 
         :class:`~memforecast.physics.params.Binary` (detector frame), and then no other parameter of the binary.
     q, chi1z, chi2z : float
         Mass ratio ``>= 1`` and aligned spins (needed without a Binary, as ``distance_mpc``, ``inclination``,
-        ``phase``, ``psi`` and a sky position).
+        ``phase``, ``psi`` and a sky position; ``chi1, chi2`` give the spins as vectors instead).
     distance_mpc : float
         Luminosity distance [Mpc].
     inclination, phase, psi : float
@@ -223,9 +253,15 @@ def compute_snr(mass_msun: float | Binary, q: float | None = None, chi1z: float 
         (:func:`mask_gaps`; docs/gaps.md §3). Default: none.
     gap_taper_s : float, optional
         Taper of each gap's edges [s] (:func:`mask_gaps`).
+    chi1, chi2 : float or (float, float, float), optional
+        The spins as vectors ``(x, y, z)`` in the L0 frame at the reference frequency (docs/conventions.md §9;
+        ``|chi| <= 1``), instead of ``chi1z, chi2z``; one number is the z component.  In-plane components need a
+        precessing model (``model="SEOBNRv5PHM"`` or ``"IMRPhenomTPHM"``).  With a Binary, their z components
+        must be the Binary's.
     **waveform
         ``model``, ``modes``, ``memory_terms``, ``mass_frame``, ``n_cycles``, ``f_start_hz``, ``dt``:
         the waveform and its conditioning, with their defaults, as in :func:`binary_signal`
+        (``memory_terms`` default: ``"energy-flux"`` for the precessing models, the five-term ``"all"`` else)
         (:data:`memforecast.physics.waveforms.WAVEFORM_KEYWORDS`). The model is ``model``, the command
         line's ``--waveform``.
 
@@ -241,26 +277,55 @@ def compute_snr(mass_msun: float | Binary, q: float | None = None, chi1z: float 
     """
     check_waveform_keywords(waveform, "compute_snr")
     check_options(tdi=tdi, observation_years=observation_years, f_min_hz=f_min_hz, f_max_hz=f_max_hz, **waveform)
+    chi1z, chi2z, inplane = _spin_keywords(mass_msun, chi1z, chi2z, chi1, chi2)
     given = dict(q=q, chi1z=chi1z, chi2z=chi2z, distance_mpc=distance_mpc, inclination=inclination, phase=phase,
                  psi=psi, ra=ra, dec=dec, ecliptic_longitude=ecliptic_longitude,
                  ecliptic_latitude=ecliptic_latitude, t_c=t_c)
     binary, signal, redshift = binary_signal(
-        **binary_keywords(mass_msun, given, waveform.get("mass_frame", "detector")), **waveform)
+        **binary_keywords(mass_msun, given, waveform.get("mass_frame", "detector")), **waveform, **inplane)
     if gaps_s is not None:
         signal = mask_gaps(signal, binary.mass_msun, gaps_s, gap_taper_s)
     convention = noise.check_galactic_convention(
         noise.DEFAULT_GALACTIC_CONVENTION if galactic_convention is None else galactic_convention)
     instrument = noise.as_instrument_noise(noise_budget, tdi=str(tdi))
-    snr_tot, snr_mem, snr_osc = snr_of_signal(
-        signal, binary, tdi=tdi, galactic=galactic, observation_years=observation_years,
-        constellation=constellation, orbits=orbits, f_min_hz=f_min_hz, f_max_hz=f_max_hz,
-        galactic_convention=convention, noise_budget=instrument,
-    )
+    noise.check_tdi(tdi)
+    channels = channel_signals(signal, binary, galactic, observation_years, constellation, orbits, f_min_hz,
+                               f_max_hz, convention, instrument)
+    snr_tot, snr_mem, snr_osc, snr_mem_modes = channel_snrs(channels)
     return SNRResult(
         snr_tot=snr_tot, snr_mem=snr_mem, snr_osc=snr_osc,
         log10_bayes_factor=float(log10_bayes_factor(snr_mem)),
         mass_msun=binary.mass_msun, redshift=redshift, model=signal.model, model_version=model_version(signal.model),
         modes=signal.mode_set, memory_terms=signal.memory_terms, terms_used=signal.terms_used, tdi=str(tdi),
         galactic=bool(galactic), galactic_convention=convention if galactic else None,
-        noise=None if instrument.is_default else instrument.to_dict(),
+        noise=None if instrument.is_default else instrument.to_dict(), snr_mem_modes=snr_mem_modes,
     )
+
+
+def _spin_keywords(first, chi1z, chi2z, chi1, chi2):
+    """``(chi1z, chi2z, in-plane keywords)`` from the spins as given: z spins, or vectors ``chi1, chi2``.
+
+    Raises
+    ------
+    memforecast.errors.InputError
+        For a spin given both as ``chi1z`` and as ``chi1`` (likewise 2), a vector that is not three finite
+        components with ``|chi| <= 1``, or a vector whose z component contradicts a Binary's.
+    """
+    inplane = {}
+    z = {"chi1z": chi1z, "chi2z": chi2z}
+    for name, vector in (("chi1", chi1), ("chi2", chi2)):
+        if vector is None:
+            continue
+        if z[name + "z"] is not None:
+            raise InputError(f"give the spin once: `{name}z` or the vector `{name}`, not both", parameter=name)
+        x, y, vz = check_spin_vector(vector, name)
+        if isinstance(first, Binary):
+            if vz != getattr(first, name + "z"):
+                raise InputError(f"`{name}={vector!r}` has z component {vz:g}, but the Binary's {name}z is "
+                                 f"{getattr(first, name + 'z'):g}: give the same z, or the parameters without a Binary",
+                                 parameter=name)
+        else:
+            z[name + "z"] = vz
+        if x or y:
+            inplane[name + "_inplane"] = (x, y)
+    return z["chi1z"], z["chi2z"], inplane

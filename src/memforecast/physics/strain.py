@@ -8,7 +8,8 @@ The observer sits at azimuth ``pi/2 - phi_ref`` in the source frame, as in
 ``lalsimulation.SimInspiralChooseTDWaveform`` and
 ``pyseobnr.generate_waveform.GenerateWaveform``: ``phi_ref`` here means what
 it means there.  For non-precessing binaries ``h_{l,-m} = (-1)^l conj(h_lm)``,
-so only m > 0 modes are stored.  The memory ``h20`` is real, and
+so only m > 0 modes are stored; a mode set holding any ``m <= 0`` (the precessing models') is
+complete, and every mode enters with its own ``-2Y_lm``, no symmetry assumed.  The memory ``h20`` is real, and
 ``-2Y_20 = (1/4) sqrt(15/(2 pi)) sin^2 iota`` is real, so it enters h+ only.
 The polarization angle rotates the pair::
 
@@ -102,13 +103,39 @@ def rotate_polarization(h_plus, h_cross, psi):
     return h_plus * c - h_cross * s, h_cross * c + h_plus * s
 
 
+def is_complete(modes):
+    """Whether a mode set is complete (holds some ``m <= 0``: every mode given, none by symmetry)."""
+    return any(m <= 0 for (_, m) in modes)
+
+
+def complete_modes(modes):
+    """The mode set with every ``m``: as given if complete (:func:`is_complete`), else with the ``m < 0`` partners
+    of the m > 0 modes of an aligned-spin binary, ``h_{l,-m} = (-1)^l conj(h_lm)``."""
+    if is_complete(modes):
+        return dict(modes)
+    out = dict(modes)
+    for (l, m), h in modes.items():
+        out[(l, -m)] = (-1) ** l * np.conj(np.asarray(h))
+    return out
+
+
+def complex_strain(modes, inclination, phase):
+    """``sum_lm -2Y_lm(iota, pi/2 - phi_ref) h_lm`` over a complete mode set (``h+ - i hx``; Eq. 2.2)."""
+    azimuth = 0.5 * math.pi - phase
+    total = 0.0
+    for (l, m), h in modes.items():
+        total = total + complex(spin_weighted_harmonic(-2, l, m, inclination, azimuth)) * np.asarray(h)
+    return np.asarray(total)
+
+
 def polarizations(modes, inclination, phase, psi=0.0, memory=None):
-    """Polarizations from the m > 0 modes and, optionally, the (2,0) memory.
+    """Polarizations from the modes and, optionally, the (2,0) memory.
 
     Parameters
     ----------
     modes : dict
-        ``{(l, m): complex ndarray}`` with m > 0 (LAL convention).
+        ``{(l, m): complex ndarray}`` (LAL convention): m > 0, the partners by symmetry, or a complete set
+        (:func:`is_complete`), each mode with its own harmonic.
     inclination, phase, psi : float
         ``iota``, ``phi_ref`` and the polarization angle [rad].
     memory : ndarray, optional
@@ -119,13 +146,16 @@ def polarizations(modes, inclination, phase, psi=0.0, memory=None):
     h_plus, h_cross : ndarray
         In the units of the modes (multiply by ``M / d_L`` for strain).
     """
-    complex_strain = 0.0
-    for (l, m), (y_pos, y_neg) in mode_coefficients(modes, inclination, phase).items():
-        h = np.asarray(modes[(l, m)])
-        complex_strain = complex_strain + y_pos * h + y_neg * (-1) ** l * np.conj(h)
-    complex_strain = np.asarray(complex_strain)
-    h_plus = complex_strain.real.copy()
-    h_cross = -complex_strain.imag
+    if is_complete(modes):
+        strain = complex_strain(modes, inclination, phase)
+    else:
+        strain = 0.0
+        for (l, m), (y_pos, y_neg) in mode_coefficients(modes, inclination, phase).items():
+            h = np.asarray(modes[(l, m)])
+            strain = strain + y_pos * h + y_neg * (-1) ** l * np.conj(h)
+        strain = np.asarray(strain)
+    h_plus = strain.real.copy()
+    h_cross = -strain.imag
     if memory is not None:
         h_plus = h_plus + memory_coefficient(inclination) * np.asarray(memory, dtype=float)
     return rotate_polarization(h_plus, h_cross, psi)

@@ -1,8 +1,9 @@
 """Waveform backends behind one interface, :func:`~memforecast.physics.waveforms.generate_modes`.
 
 All backends return uniformly sampled modes as ``r h / M`` against time in
-units of the total mass ``M``, with ``t = 0`` at the peak of ``|h22|``, for
-m > 0 only, in LAL's sign convention (``h+ - i hx = sum -2Y_lm h_lm``, see
+units of the total mass ``M``, with ``t = 0`` at the peak of ``|h22|``, in LAL's
+sign convention; the aligned-spin models give m > 0 only (``h_{l,-m} = (-1)^l conj(h_lm)``), the
+precessing ones (``PRECESSING``: SEOBNRv5PHM, IMRPhenomTPHM) every m, in the L0 frame (``h+ - i hx = sum -2Y_lm h_lm``, see
 :mod:`memforecast.physics.strain`).  Backend packages are imported only when their
 model is asked for.
 """
@@ -17,12 +18,13 @@ from typing import ParamSpec, TypeVar
 import numpy as np
 
 from ...constants import MSUN_S
-from . import phenom, seobnr, surrogate
+from . import phenom, phenom_tphm, seobnr, seobnr_phm, surrogate
 from .segment import PAPER_N_CYCLES, align_and_cut, check_static_duration, cycles_before_peak, planck_taper
 from ...errors import InputError
-from ..params import check_parameters
+from ..params import check_parameters, check_spin_vector
 
-BACKENDS = {seobnr.NAME: seobnr, phenom.NAME: phenom, surrogate.NAME: surrogate}
+BACKENDS = {seobnr.NAME: seobnr, phenom.NAME: phenom, surrogate.NAME: surrogate, seobnr_phm.NAME: seobnr_phm,
+            phenom_tphm.NAME: phenom_tphm}
 DEFAULT_MODEL = seobnr.NAME
 MODE_SELECTIONS = ("all", "22")
 
@@ -38,6 +40,21 @@ _R = TypeVar("_R")
 
 #: First orbital frequency tried for the 10-cycle segment [1/M] (about 2.5 orbits more than needed).
 _OMEGA_SEGMENT_START = 0.022
+#: The reference orbital frequency ``M omega_ref`` of a precessing binary's spin vectors in the paper's
+#: segment (``M f22_ref = 0.022 / pi = 0.0070``; docs/conventions.md §9): the first start tried, kept
+#: fixed when the start is lowered, so that the same spins give the same binary.
+REFERENCE_OMEGA = _OMEGA_SEGMENT_START
+
+
+def is_precessing(model):
+    """Whether ``model`` takes full spin vectors and gives modes of every m (in the L0 frame)."""
+    return bool(getattr(backend(model), "PRECESSING", False))
+
+
+def default_memory_terms(model):
+    """The memory terms a model uses by default: ``"energy-flux"`` (the full sum, Eq. 2.3) for the precessing
+    models, the paper's five-term ``"all"`` (Eq. 2.1) for the aligned ones."""
+    return "energy-flux" if is_precessing(model) else "all"
 
 
 def available_models() -> tuple[str, ...]:
@@ -107,28 +124,58 @@ def backend(model):
 
 
 def model_modes(model, modes="all"):
-    """The (l, m) modes, m > 0, that ``model`` provides under a mode selection."""
+    """The (l, m) modes that ``model`` provides under a mode selection (m > 0 for the aligned models, every m
+    for the precessing ones, which take ``"all"`` only)."""
     if modes not in MODE_SELECTIONS:
         raise InputError(f"unknown mode selection {modes!r}; use 'all' or '22'")
-    return ((2, 2),) if modes == "22" else backend(model).MODES
+    module = backend(model)
+    if getattr(module, "PRECESSING", False) and modes != "all":
+        raise InputError(f"{model} is precessing: its (2,2) mode feeds every l = 2 mode of the L0 frame, so it takes "
+                         f"modes='all' only (modes='22' is for the aligned models, e.g. {module.ALIGNED_SIBLING})",
+                         parameter="modes")
+    return ((2, 2),) if modes == "22" else module.MODES
 
 
 def _check_intrinsic(q, chi1z, chi2z):
     check_parameters({"q": q, "chi1z": chi1z, "chi2z": chi2z})
 
 
+def _spin_vectors(module, chi1z, chi2z, chi1_inplane, chi2_inplane):
+    """The two spin vectors a backend is called with; an aligned model refuses in-plane spins."""
+    chi1 = check_spin_vector((*chi1_inplane, chi1z), "chi1")
+    chi2 = check_spin_vector((*chi2_inplane, chi2z), "chi2")
+    if not getattr(module, "PRECESSING", False) and any((*chi1[:2], *chi2[:2])):
+        raise InputError(f"{module.NAME} is an aligned-spin model: it takes no in-plane spin (chi1={chi1}, "
+                         f"chi2={chi2}); use its precessing sibling model={module.PRECESSING_SIBLING!r}"
+                         if hasattr(module, "PRECESSING_SIBLING") else
+                         f"{module.NAME} is an aligned-spin model: it takes no in-plane spin (chi1={chi1}, "
+                         f"chi2={chi2}); use a precessing model, SEOBNRv5PHM or IMRPhenomTPHM",
+                         parameter=("chi1", "chi2"))
+    return chi1, chi2
+
+
+def _raw(module, q, spins, omega_start, dt, wanted, omega_ref):
+    """One call of a backend: the aligned ones with the z spins, the precessing ones with the vectors and
+    the reference frequency."""
+    chi1, chi2 = spins
+    if getattr(module, "PRECESSING", False):
+        return module.raw_modes(q, chi1, chi2, omega_start, dt, wanted, omega_ref=omega_ref)
+    return module.raw_modes(q, chi1[2], chi2[2], omega_start, dt, wanted)
+
+
 def generate_modes(model=DEFAULT_MODEL, q=1.0, chi1z=0.0, chi2z=0.0, modes="all", n_cycles=PAPER_N_CYCLES,
-                   f_start_hz=None, mass_msun=None, dt=DEFAULT_DT, taper=True, return_taper=False):
-    """Oscillatory modes of an aligned-spin binary, conditioned as in the paper.
+                   f_start_hz=None, mass_msun=None, dt=DEFAULT_DT, taper=True, return_taper=False,
+                   chi1_inplane=(0.0, 0.0), chi2_inplane=(0.0, 0.0)):
+    """Oscillatory modes of a binary, conditioned as in the paper.
 
     Parameters
     ----------
-    model : {"SEOBNRv5HM", "IMRPhenomTHM", "NRHybSur3dq8_CCE"}
+    model : {"SEOBNRv5HM", "IMRPhenomTHM", "NRHybSur3dq8_CCE", "SEOBNRv5PHM", "IMRPhenomTPHM"}
         Waveform model.
     q : float
         Mass ratio ``m1/m2 >= 1``.
     chi1z, chi2z : float
-        Dimensionless aligned spins of the heavier and lighter black hole.
+        Dimensionless spins along the orbital angular momentum of the heavier and lighter black hole.
     modes : {"all", "22"}
         All modes of the model, or (2,2) only.
     n_cycles : float
@@ -148,23 +195,28 @@ def generate_modes(model=DEFAULT_MODEL, q=1.0, chi1z=0.0, chi2z=0.0, modes="all"
     return_taper : bool
         Also return ``(taper_start, taper_length)`` [M], so that callers can
         apply the same window to the memory rate.
+    chi1_inplane, chi2_inplane : (float, float)
+        The spins' x and y components in the L0 frame at the reference frequency (:data:`REFERENCE_OMEGA`;
+        docs/conventions.md §9); only the precessing models take non-zero ones.
 
     Returns
     -------
     times : ndarray
         Uniform times [M], ``t = 0`` at the peak of ``|h22|``.
     modes : dict
-        ``{(l, m): complex ndarray}`` as ``r h / M`` (LAL convention, m > 0).
+        ``{(l, m): complex ndarray}`` as ``r h / M`` (LAL convention; m > 0 for the aligned models, every m
+        in the L0 frame for the precessing ones).
     taper : tuple, optional
         ``(taper_start, taper_length)`` when ``return_taper``.
     """
     _check_intrinsic(q, chi1z, chi2z)
     module = backend(model)
+    spins = _spin_vectors(module, chi1z, chi2z, chi1_inplane, chi2_inplane)
     wanted = model_modes(model, modes)
     if f_start_hz is not None:
-        times, raw, t_taper, taper_length = _long_inspiral(module, wanted, q, chi1z, chi2z, f_start_hz, mass_msun, dt)
+        times, raw, t_taper, taper_length = _long_inspiral(module, wanted, q, spins, f_start_hz, mass_msun, dt)
     else:
-        times, raw, t_taper, taper_length = _paper_segment(module, wanted, q, chi1z, chi2z, n_cycles, dt)
+        times, raw, t_taper, taper_length = _paper_segment(module, wanted, q, spins, n_cycles, dt)
     if taper:
         window = planck_taper(times, t_taper, taper_length)
         raw = {lm: h * window for lm, h in raw.items()}
@@ -173,35 +225,39 @@ def generate_modes(model=DEFAULT_MODEL, q=1.0, chi1z=0.0, chi2z=0.0, modes="all"
     return times, raw
 
 
-def _long_inspiral(module, wanted, q, chi1z, chi2z, f_start_hz, mass_msun, dt):
-    """Modes from the (2,2) frequency ``f_start_hz`` to the end of ringdown, aligned and cut (docs/conventions.md §7)."""
+def _long_inspiral(module, wanted, q, spins, f_start_hz, mass_msun, dt):
+    """Modes from the (2,2) frequency ``f_start_hz`` to the end of ringdown, aligned and cut (docs/conventions.md §7).
+
+    A precessing binary's spins are given at :data:`REFERENCE_OMEGA`, or at the start if it lies above."""
     if mass_msun is None or not mass_msun > 0:
         raise InputError(f"f_start_hz needs the detector-frame total mass (mass_msun > 0), got {mass_msun!r}")
     if not f_start_hz > 0:
         raise InputError(f"f_start_hz={f_start_hz!r} must be > 0 Hz")
     check_static_duration(mass_msun, q, f_start_hz)
     omega_start = math.pi * f_start_hz * mass_msun * MSUN_S
-    times, raw = module.raw_modes(q, chi1z, chi2z, omega_start, dt, wanted)
-    return align_and_cut(times, raw, (q, chi1z, chi2z), n_cycles=None)
+    times, raw = _raw(module, q, spins, omega_start, dt, wanted, max(omega_start, REFERENCE_OMEGA))
+    return align_and_cut(times, raw, (q, spins[0][2], spins[1][2]), n_cycles=None)
 
 
-def _paper_segment(module, wanted, q, chi1z, chi2z, n_cycles, dt):
+def _paper_segment(module, wanted, q, spins, n_cycles, dt):
     """Modes of the paper's segment, ``n_cycles`` (2,2) cycles before the peak to the end (docs/conventions.md §7).
 
     The backend starts at an orbital frequency scaled from :data:`_OMEGA_SEGMENT_START` by
     ``(10 / n_cycles)^(3/5)`` and, while it yields fewer than ``n_cycles + 1`` cycles, again
-    at 0.8 times that frequency (at most six tries).
+    at 0.8 times that frequency (at most six tries).  A precessing binary's spins are given at the
+    first frequency tried (:data:`REFERENCE_OMEGA` for 10 cycles), whatever the start.
     """
     if not (n_cycles and n_cycles > 0):
         raise InputError(f"n_cycles={n_cycles!r} must be > 0")
     omega_start = _OMEGA_SEGMENT_START * (PAPER_N_CYCLES / n_cycles) ** (3.0 / 5.0)
+    omega_ref = omega_start
     for _attempt in range(6):
-        times, raw = module.raw_modes(q, chi1z, chi2z, omega_start, dt, wanted)
+        times, raw = _raw(module, q, spins, omega_start, dt, wanted, omega_ref)
         shifted = times - times[np.argmax(np.abs(raw[(2, 2)]))]
         if cycles_before_peak(shifted, raw[(2, 2)]) > n_cycles + 1.0:
             break
         omega_start *= 0.8
-    return align_and_cut(times, raw, (q, chi1z, chi2z), n_cycles=n_cycles)
+    return align_and_cut(times, raw, (q, spins[0][2], spins[1][2]), n_cycles=n_cycles)
 
 
 def model_version(model):

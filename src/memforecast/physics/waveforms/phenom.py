@@ -25,41 +25,76 @@ def package_version():
     return str(lalsimulation.__version__)
 
 
+#: A precessing model gives every m; this one the m > 0 half (``h_{l,-m} = (-1)^l conj(h_lm)``).
+PRECESSING = False
+#: Its precessing sibling (full spin vectors).
+PRECESSING_SIBLING = "IMRPhenomTPHM"
+
+
 def raw_modes(q, chi1z, chi2z, omega_start, dt, modes=MODES):
     """Modes from IMRPhenomTHM starting at orbital frequency ``omega_start`` [1/M].
 
     See :func:`memforecast.physics.waveforms.seobnr.raw_modes` for the parameters.
     """
+    return lal_modes(NAME, q, (0.0, 0.0, chi1z), (0.0, 0.0, chi2z), omega_start, dt, modes, omega_start)
+
+
+def lal_modes(approximant, q, chi1, chi2, omega_start, dt, modes, omega_ref):
+    """Modes of a LAL time-domain model through ``SimInspiralChooseTDModes``, as ``r h / M`` against ``t / M``.
+
+    Parameters
+    ----------
+    approximant : str
+        The LAL approximant's name (``"IMRPhenomTHM"``, ``"IMRPhenomTPHM"``).
+    q : float
+        Mass ratio ``m1/m2 >= 1``.
+    chi1, chi2 : sequence of 3 floats
+        Spin vectors in the L0 frame at the reference frequency.
+    omega_start, omega_ref : float
+        Starting and reference orbital frequencies ``M omega`` (LAL's ``f_min``, ``f_ref`` of the (2,2) mode).
+    dt : float
+        Sampling step [M].
+    modes : tuple of (l, m)
+        The modes kept: for an aligned model each is activated with its ``-m`` partner; a precessing
+        model (whose mode array selects co-precessing modes) gives its default set, of which these are kept.
+
+    Returns
+    -------
+    times : ndarray
+    modes : dict
+    """
     try:
         import lal
         import lalsimulation as ls
     except ImportError as error:  # pragma: no cover - depends on the install
-        raise MissingDependencyError("IMRPhenomTHM needs lalsuite; install memforecast[build]") from error
+        raise MissingDependencyError(f"{approximant} needs lalsuite; install memforecast[build]") from error
     mass = _REFERENCE_MASS_MSUN
     m_s = mass * lal.MTSUN_SI
     m1 = mass * q / (1.0 + q)
     m2 = mass / (1.0 + q)
     f22_start = omega_start / (np.pi * m_s)
+    f22_ref = f22_start if omega_ref == omega_start else omega_ref / (np.pi * m_s)
     params = lal.CreateDict()
-    mode_array = ls.SimInspiralCreateModeArray()
-    for l, m in modes:
-        ls.SimInspiralModeArrayActivateMode(mode_array, l, m)
-        ls.SimInspiralModeArrayActivateMode(mode_array, l, -m)
-    ls.SimInspiralWaveformParamsInsertModeArray(params, mode_array)
+    if all(m > 0 for _, m in modes):
+        mode_array = ls.SimInspiralCreateModeArray()
+        for l, m in modes:
+            ls.SimInspiralModeArrayActivateMode(mode_array, l, m)
+            ls.SimInspiralModeArrayActivateMode(mode_array, l, -m)
+        ls.SimInspiralWaveformParamsInsertModeArray(params, mode_array)
     distance = lal.PC_SI * 1.0e6
     series = ls.SimInspiralChooseTDModes(
         0.0,
         float(dt) * m_s,
         m1 * lal.MSUN_SI,
         m2 * lal.MSUN_SI,
-        0.0, 0.0, float(chi1z),
-        0.0, 0.0, float(chi2z),
+        float(chi1[0]), float(chi1[1]), float(chi1[2]),
+        float(chi2[0]), float(chi2[1]), float(chi2[2]),
         f22_start,
-        f22_start,
+        f22_ref,
         distance,
         params,
         5,
-        ls.IMRPhenomTHM,
+        getattr(ls, approximant),
     )
     scale = distance / (mass * lal.MRSUN_SI)
     out = {}
@@ -74,6 +109,6 @@ def raw_modes(q, chi1z, chi2z, omega_start, dt, modes=MODES):
         series = series.next
     missing = [lm for lm in modes if lm not in out]
     if missing:
-        raise RuntimeError(f"lalsimulation returned no {missing} mode(s) for IMRPhenomTHM")
+        raise RuntimeError(f"lalsimulation returned no {missing} mode(s) for {approximant}")
     times = (epoch + np.arange(n) * float(dt) * m_s) / m_s
     return times, out

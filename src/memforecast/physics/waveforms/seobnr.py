@@ -16,6 +16,10 @@ from ...errors import MissingDependencyError
 
 NAME = "SEOBNRv5HM"
 MODES = ((2, 2), (2, 1), (3, 3), (3, 2), (4, 4), (4, 3))
+#: A precessing model gives every m; this one the m > 0 half (``h_{l,-m} = (-1)^l conj(h_lm)``).
+PRECESSING = False
+#: Its precessing sibling (full spin vectors).
+PRECESSING_SIBLING = "SEOBNRv5PHM"
 
 
 def package_version():
