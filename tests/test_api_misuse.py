@@ -49,6 +49,20 @@ CASES = [
     ("compute_snr", "observation_years", dict(BINARY, observation_years="4")),
     ("compute_snr", "f_min_hz", dict(BINARY, f_min_hz=NAN)),
     ("compute_snr", "f_max_hz", dict(BINARY, f_max_hz=INF)),
+    # spin vectors (issue 32): three finite components, |chi| <= 1, given once
+    ("compute_snr", "chi1", dict(binary(chi1z=None), chi1=(0.4, 0.1))),
+    ("compute_snr", "chi1", dict(binary(chi1z=None), chi1=(NAN, 0.0, 0.1))),
+    ("compute_snr", "chi1", dict(binary(chi1z=None), chi1="0.4")),
+    ("compute_snr", "chi2", dict(binary(chi2z=None), chi2=(0.9, 0.9, 0.0), model="SEOBNRv5PHM")),
+    ("compute_snr", "chi1", dict(BINARY, chi1=(0.1, 0.0, 0.4))),
+    # the memory of any mode set
+    ("memory_modes", "modes", dict(times=np.arange(8.0), modes={(2, 2): np.ones(7)})),
+    ("memory_modes", "modes", dict(times=np.arange(8.0), modes=[np.ones(8)])),
+    ("memory_modes", "modes", dict(times=np.arange(8.0), modes={(2, 2): np.full(8, NAN)})),
+    ("memory_modes", "modes", dict(times=np.arange(8.0), modes={(2, 3): np.ones(8)})),
+    ("memory_modes", "times", dict(times=[[0.0, 1.0]], modes={(2, 2): np.ones(2)})),
+    ("memory_modes", "ell_max", dict(times=np.arange(8.0), modes={(2, 2): np.ones(8)}, ell_max=4.5)),
+    ("memory_modes", "terms", dict(times=np.arange(8.0), modes={(2, 2): np.ones(8)}, terms="spin")),
     # --- fisher_matrix ---
     ("fisher_matrix", "mass_msun", binary(mass_msun="1e6")),
     ("fisher_matrix", "q", binary(q=[[1.5]])),

@@ -80,6 +80,7 @@ _API = {
     "Compilation": ("memforecast.commands", "Compilation"),
     "run_report": ("memforecast.commands", "run_report"),
     "Report": ("memforecast.commands", "Report"),
+    "memory_modes": ("memforecast.physics.memory_modes", "memory_modes"),
     "fisher_matrix": ("memforecast.physics.fisher", "fisher_matrix"),
     "FisherResult": ("memforecast.physics.fisher", "FisherResult"),
     "InputError": ("memforecast.errors", "InputError"),
@@ -95,6 +96,7 @@ if TYPE_CHECKING:  # the names of _API as type checkers see them (imported on fi
     from .errors import InputError
     from .grid.interp import SNRGrid
     from .physics.fisher import FisherResult, fisher_matrix
+    from .physics.memory_modes import memory_modes
     from .physics.snr import SNRResult, compute_snr
     from .population.catalogs import PopulationModel, load_models
 

@@ -26,7 +26,9 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Mapping
 from fractions import Fraction
+from typing import Any
 
 import numpy as np
 
@@ -135,7 +137,7 @@ def _check_modes(times, modes, ell_max, terms):
     if isinstance(ell_max, bool) or not isinstance(ell_max, (int, np.integer)) or ell_max < 2:
         raise InputError(f"`ell_max={ell_max!r}` must be a whole number >= 2 (the memory's lowest degree is 2)",
                          parameter="ell_max")
-    if not isinstance(modes, dict) or not modes:
+    if not isinstance(modes, Mapping) or not modes:
         raise InputError("`modes` must be a non-empty mapping {(l, m): complex array}", parameter="modes")
     t = np.asarray(times, dtype=float)
     if t.ndim != 1 or t.size < 4 or not np.all(np.isfinite(t)) or not np.all(np.diff(t) > 0):
@@ -200,7 +202,8 @@ def integrate_rates(times, rates):
     return out
 
 
-def memory_modes(times, modes, ell_max=DEFAULT_ELL_MAX, terms="energy-flux"):
+def memory_modes(times: Any, modes: Mapping[tuple[int, int], Any], ell_max: int = DEFAULT_ELL_MAX,
+                 terms: str = "energy-flux") -> dict[tuple[int, int], np.ndarray]:
     """Every memory mode ``h^mem_lm(t)`` of any set of oscillatory modes (Eq. 2.3).
 
     Parameters
@@ -226,5 +229,5 @@ def memory_modes(times, modes, ell_max=DEFAULT_ELL_MAX, terms="energy-flux"):
         For unknown terms, ``ell_max < 2``, a key that is not an (l, m), or an array of another
         shape than ``times`` or holding NaN.
     """
-    rates = memory_mode_rates(times, modes, ell_max, terms)
+    rates = memory_mode_rates(times, dict(modes), ell_max, terms)
     return integrate_rates(times, rates)

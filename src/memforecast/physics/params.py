@@ -235,7 +235,14 @@ def check_spin_vector(value, name):
         if len(value) != 3 or (isinstance(value, np.ndarray) and value.ndim != 1):
             raise InputError(f"`{name}` must hold three components (x, y, z), got {len(value)}: {_brief(value)}",
                              parameter=name)
-        components = tuple(check_number(v, f"{name}[{i}]") for i, v in enumerate(value))
+        components = []
+        for axis, v in zip("xyz", value):
+            try:
+                components.append(check_number(v, name))
+            except InputError:
+                raise InputError(f"`{name}` must hold three finite numbers (x, y, z); its {axis} component is "
+                                 f"{_brief(v)}", parameter=name) from None
+        components = tuple(components)
     magnitude = math.sqrt(sum(c * c for c in components))
     if magnitude > 1.0:
         raise InputError(f"`{name}={components}` has |chi| = {magnitude:.6g} > 1; a black hole's dimensionless spin "
