@@ -1,8 +1,8 @@
 """Independent reference chains used to validate the fast physics core.
 
 Not a pipeline stage: these functions call the full time-domain LISA
-simulation chain (lisagwresponse link responses + pytdi TDI 2.0) and
-gwmemory, all from the ``[build]`` extra, so that tests and the scripts under
+simulation chain (lisagwresponse link responses + pytdi TDI 2.0),
+gwmemory (the ``[build]`` extra) and sxs's memory of any mode set (``pip install sxs``), so that tests and the scripts under
 ``scripts/`` compare memforecast against them in exactly the same way.
 """
 
@@ -186,6 +186,37 @@ def gwmemory_h20(times, modes):
         full[(l, -m)] = (-1) ** l * np.conj(h)
     memory, _ = gwmemory.time_domain_memory(h_lm=full, times=np.asarray(times))
     return np.real(memory[(2, 0)])
+
+
+def sxs_memory_modes(times, modes, ell_max=4):
+    """Every memory mode from sxs's energy-flux term, ``sxs.waveforms.memory.J_E`` (Mitman et al. 2020, Eq. 17b).
+
+    The modes are given to sxs as they are (LAL's convention, every m; sxs's ``-2Y_lm`` is the same
+    function, ``tests/test_memory_modes.py``); modes up to ``ell_max`` that are not given are zero, so that
+    sxs's output (truncated at its input's largest l) reaches ``ell_max``.  The memory is set to 0 at
+    ``times[0]``, as memforecast's is.
+
+    Returns
+    -------
+    dict
+        ``{(l, m): complex ndarray}`` for ``2 <= l <= ell_max``.
+    """
+    import spherical
+    import sxs
+
+    t = np.asarray(times, dtype=float)
+    top = max(ell_max, max(l for l, _ in modes))
+    data = np.zeros((t.size, spherical.LM_total_size(2, top)), dtype=complex)
+    for (l, m), h in modes.items():
+        data[:, spherical.LM_index(l, m, 2)] = h
+    waveform = sxs.WaveformModes(data, time=t, time_axis=0, modes_axis=1, ell_min=2, ell_max=top, spin_weight=-2)
+    memory = sxs.waveforms.memory.J_E(waveform)
+    out = {}
+    for l in range(2, ell_max + 1):
+        for m in range(-l, l + 1):
+            h = np.asarray(memory.data[:, memory.index(l, m)])
+            out[(l, m)] = h - h[0]
+    return out
 
 
 def stochastic_background_tdi(strain_psd, constellation, duration_s, dt_s, nside=2, seed=None,
