@@ -1,4 +1,4 @@
-"""The energy-flux memory of any mode set (memforecast.physics.memory_modes; docs/physics.md Eq. 2.3).
+"""The energy-flux memory of any mode set (memforecast.physics.memory_modes; docs/physics.md §12).
 
 Checks: the exact Wigner 3j symbols (against sympy's), the (2,2)-only coefficient (1/7) sqrt(5/(6 pi)), the
 five-term limit (the sum's coefficients of the five products are the paper's, and a mode set that the
@@ -112,6 +112,18 @@ def test_no_symmetry_is_assumed():
     after = mf.memory_modes(t, changed)
     assert abs(after[(2, 0)][-1] - base[(2, 0)][-1]) > 1e-3 * abs(base[(2, 0)][-1])
     assert set(base) == set(memory_mode_list(4))
+
+
+def test_memory_is_electric_for_any_input():
+    """The energy-flux memory is ``ethbar^2`` of a real potential, whatever the input: h^mem_{l,-m} = (-1)^m
+    conj(h^mem_lm), so every (l, 0) memory mode is real, also for modes without symmetry (a precessing set)."""
+    t, modes = chirp_modes(4, all_m=True, seed=5)
+    memory = mf.memory_modes(t, modes)
+    scale = np.max(np.abs(memory[(2, 0)]))
+    for (l, m), h in memory.items():
+        assert np.max(np.abs(memory[(l, -m)] - (-1) ** m * np.conj(h))) < 1e-13 * scale, (l, m)
+    # the input's own symmetry, (-1)^l, is not what holds: the test can fail
+    assert np.max(np.abs(memory[(3, 0)].imag)) < 1e-13 * scale and np.max(np.abs(memory[(3, 0)])) > 1e-3 * scale
 
 
 def _rotate(modes, wigner, rotor, ell_max):

@@ -17,7 +17,7 @@ waveform model lacks contribute nothing; :func:`memory_terms_used` says which
 terms a mode set supports, and every grid records it.
 
 ``memory_terms="energy-flux"`` selects instead the full energy-flux sum over every pair of modes,
-for every (l, m) memory mode (:mod:`memforecast.physics.memory_modes`, docs/physics.md Eq. 2.3):
+for every (l, m) memory mode (:mod:`memforecast.physics.memory_modes`, docs/physics.md §12):
 the default of the precessing models, and selectable for the aligned ones.
 """
 

@@ -3,7 +3,7 @@ r"""The energy-flux memory of any set of modes: every (l, m) memory mode, no sym
 The electric (displacement) memory sourced by the energy flux of the oscillatory modes (the BMS
 balance law; Mitman et al. 2020, arXiv:2011.01309, Eq. 17b, the ``J_E`` of ``sxs.waveforms.memory``),
 with modes as ``r h / M`` in LAL's convention (``h+ - i hx = sum h_lm -2Y_lm``) and time in ``M``
-(docs/physics.md Eq. 2.3)::
+(docs/physics.md §12)::
 
     d h^mem_lm / dt = sqrt((l-2)! / (l+2)!)  sum_{l1 m1 l2 m2}  C(l1 m1, l2 m2; l)  dh_{l1 m1} conj(dh_{l2 m2})
 
@@ -15,7 +15,7 @@ mirror images of the ``m > 0`` ones.  With the (2, +-2) modes alone the (2, 0) c
 ``(1/7) sqrt(5 / (6 pi))``, the first term of the paper's five-term formula
 (:mod:`memforecast.physics.memory`), and the other four terms are the sum's coefficients of their
 products; the sum also holds the products the truncation leaves out (``|dh33|^2``, ``|dh32|^2``,
-``dh21 conj(dh32)``, ...; docs/validation.md §9 measures them).
+``dh21 conj(dh32)``, ...; docs/validation.md §10 measures them).
 
 The 3j symbols are computed exactly (Racah's formula in integers and fractions, one rounding at the
 end) and cached, as is the table of coefficients of each mode set.  The derivatives and the
@@ -35,7 +35,7 @@ import numpy as np
 from ..errors import InputError
 from .memory import mode_derivatives
 
-#: The memory terms of the full sum: ``"energy-flux"`` (Eq. 2.3).
+#: The memory terms of the full sum: ``"energy-flux"`` (docs/physics.md §12).
 FULL_MEMORY_TERMS = ("energy-flux",)
 #: Highest memory degree computed by default.
 DEFAULT_ELL_MAX = 4
@@ -76,7 +76,7 @@ def wigner_3j(j1: int, j2: int, j3: int, m1: int, m2: int, m3: int) -> float:
 
 @functools.lru_cache(maxsize=None)
 def pair_coefficient(l1: int, m1: int, l2: int, m2: int, l: int) -> float:
-    """The coefficient of ``dh_{l1 m1} conj(dh_{l2 m2})`` in ``d h^mem_{l, m1 - m2} / dt`` (Eq. 2.3).
+    """The coefficient of ``dh_{l1 m1} conj(dh_{l2 m2})`` in ``d h^mem_{l, m1 - m2} / dt`` (docs/physics.md §12).
 
     Returns
     -------
@@ -99,7 +99,7 @@ def pair_coefficient(l1: int, m1: int, l2: int, m2: int, l: int) -> float:
 
 @functools.lru_cache(maxsize=64)
 def coefficient_table(modes: tuple, ell_max: int = DEFAULT_ELL_MAX) -> tuple:
-    """The non-zero coefficients of a mode set, cached per set (Eq. 2.3).
+    """The non-zero coefficients of a mode set, cached per set (docs/physics.md §12).
 
     Parameters
     ----------
@@ -155,7 +155,7 @@ def _check_modes(times, modes, ell_max, terms):
 
 
 def memory_mode_rates(times, modes, ell_max=DEFAULT_ELL_MAX, terms="energy-flux", derivatives=None):
-    """Time derivatives of every memory mode, ``d h^mem_lm / dt`` (Eq. 2.3).
+    """Time derivatives of every memory mode, ``d h^mem_lm / dt`` (docs/physics.md §12).
 
     Parameters
     ----------
@@ -204,7 +204,7 @@ def integrate_rates(times, rates):
 
 def memory_modes(times: Any, modes: Mapping[tuple[int, int], Any], ell_max: int = DEFAULT_ELL_MAX,
                  terms: str = "energy-flux") -> dict[tuple[int, int], np.ndarray]:
-    """Every memory mode ``h^mem_lm(t)`` of any set of oscillatory modes (Eq. 2.3).
+    """Every memory mode ``h^mem_lm(t)`` of any set of oscillatory modes (docs/physics.md §12).
 
     Parameters
     ----------

@@ -219,7 +219,7 @@ def check_spin_vector(value, name):
 
     One number is the z component (along the orbital angular momentum), as the aligned spins are given:
     ``0.4`` is ``(0.0, 0.0, 0.4)``.  The frame is the L0 frame at the reference frequency
-    (docs/conventions.md §9).
+    (docs/conventions.md §11).
 
     Returns
     -------

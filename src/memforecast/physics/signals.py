@@ -54,7 +54,7 @@ class GeometricSignal:
         default taper of a gap's edges (:func:`mask_gaps`).
     memory_modes : dict, optional
         With ``memory_terms="energy-flux"``: the tapered rate ``d h^mem_lm / dt`` [1/M] of every memory
-        mode (complex, ``l <= 4``, every m; Eq. 2.3); None for the five-term formula.
+        mode (complex, ``l <= 4``, every m; docs/physics.md §12); None for the five-term formula.
     """
 
     times: np.ndarray
@@ -231,7 +231,7 @@ def memory_mode_spectra(signal, binary, grid):
     """The h+ and hx spectra of each memory mode alone [1/Hz] (``memory_terms="energy-flux"``).
 
     Memory mode ``(l, m)`` contributes ``-2Y_lm(iota, pi/2 - phi_ref) h^mem_lm`` to ``h+ - i hx``
-    (Eq. 2.2); its rate's real and imaginary parts are transformed and divided by ``2 pi i f``, as the
+    (docs/physics.md §2); its rate's real and imaginary parts are transformed and divided by ``2 pi i f``, as the
     (2,0) step of the five-term path is (docs/physics.md §4).
 
     Returns

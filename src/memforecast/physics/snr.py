@@ -91,7 +91,7 @@ class SNRResult:
         default SciRD budget (and then left out of ``to_dict``).
     snr_mem_modes : dict
         ``{(l, m): SNR of that memory mode alone}``: every memory mode of the full sum with
-        ``memory_terms="energy-flux"`` (``l <= 4``, every m; docs/physics.md Eq. 2.3), ``{(2, 0): snr_mem}``
+        ``memory_terms="energy-flux"`` (``l <= 4``, every m; docs/physics.md §12), ``{(2, 0): snr_mem}``
         for the five-term formula (whose memory is that mode alone; then left out of ``to_dict``).  The
         modes' SNRs do not add in quadrature to ``snr_mem``: the modes overlap in the channels.
     """
@@ -254,7 +254,7 @@ def compute_snr(mass_msun: float | Binary, q: float | None = None, chi1z: float 
     gap_taper_s : float, optional
         Taper of each gap's edges [s] (:func:`mask_gaps`).
     chi1, chi2 : float or (float, float, float), optional
-        The spins as vectors ``(x, y, z)`` in the L0 frame at the reference frequency (docs/conventions.md §9;
+        The spins as vectors ``(x, y, z)`` in the L0 frame at the reference frequency (docs/conventions.md §11;
         ``|chi| <= 1``), instead of ``chi1z, chi2z``; one number is the z component.  In-plane components need a
         precessing model (``model="SEOBNRv5PHM"`` or ``"IMRPhenomTPHM"``).  With a Binary, their z components
         must be the Binary's.

@@ -120,7 +120,7 @@ def complete_modes(modes):
 
 
 def complex_strain(modes, inclination, phase):
-    """``sum_lm -2Y_lm(iota, pi/2 - phi_ref) h_lm`` over a complete mode set (``h+ - i hx``; Eq. 2.2)."""
+    """``sum_lm -2Y_lm(iota, pi/2 - phi_ref) h_lm`` over a complete mode set (``h+ - i hx``; docs/physics.md §2)."""
     azimuth = 0.5 * math.pi - phase
     total = 0.0
     for (l, m), h in modes.items():

@@ -41,7 +41,7 @@ _R = TypeVar("_R")
 #: First orbital frequency tried for the 10-cycle segment [1/M] (about 2.5 orbits more than needed).
 _OMEGA_SEGMENT_START = 0.022
 #: The reference orbital frequency ``M omega_ref`` of a precessing binary's spin vectors in the paper's
-#: segment (``M f22_ref = 0.022 / pi = 0.0070``; docs/conventions.md §9): the first start tried, kept
+#: segment (``M f22_ref = 0.022 / pi = 0.0070``; docs/conventions.md §11): the first start tried, kept
 #: fixed when the start is lowered, so that the same spins give the same binary.
 REFERENCE_OMEGA = _OMEGA_SEGMENT_START
 
@@ -52,8 +52,8 @@ def is_precessing(model):
 
 
 def default_memory_terms(model):
-    """The memory terms a model uses by default: ``"energy-flux"`` (the full sum, Eq. 2.3) for the precessing
-    models, the paper's five-term ``"all"`` (Eq. 2.1) for the aligned ones."""
+    """The memory terms a model uses by default: ``"energy-flux"`` (the full sum, docs/physics.md §12) for the precessing
+    models, the paper's five-term ``"all"`` (docs/physics.md §3) for the aligned ones."""
     return "energy-flux" if is_precessing(model) else "all"
 
 
@@ -197,7 +197,7 @@ def generate_modes(model=DEFAULT_MODEL, q=1.0, chi1z=0.0, chi2z=0.0, modes="all"
         apply the same window to the memory rate.
     chi1_inplane, chi2_inplane : (float, float)
         The spins' x and y components in the L0 frame at the reference frequency (:data:`REFERENCE_OMEGA`;
-        docs/conventions.md §9); only the precessing models take non-zero ones.
+        docs/conventions.md §11); only the precessing models take non-zero ones.
 
     Returns
     -------

@@ -2,7 +2,7 @@
 
 ``SimInspiralChooseTDModes`` returns the modes of every ``m`` with ``l <= 5`` in the inertial L0
 frame (``z`` along the Newtonian orbital angular momentum at the reference frequency, ``x`` along the
-separation from the lighter to the heavier hole there; docs/conventions.md §9), converted to
+separation from the lighter to the heavier hole there; docs/conventions.md §11), converted to
 ``r h / M`` against time in ``M`` as for IMRPhenomTHM (:mod:`memforecast.physics.waveforms.phenom`).
 Its co-precessing modes are 22, 21, 33, 44, 55, those of IMRPhenomTHM.
 """

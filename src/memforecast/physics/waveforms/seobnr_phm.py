@@ -3,7 +3,7 @@
 ``pyseobnr.generate_waveform.generate_modes_opt(..., approximant="SEOBNRv5PHM")`` returns every
 mode with ``l <= 4`` (all ``m``, zero and negative included) in the inertial L0 frame: ``z`` along
 the Newtonian orbital angular momentum at the reference frequency, ``x`` along the separation from
-the lighter to the heavier hole there (docs/conventions.md §9).  As for SEOBNRv5HM
+the lighter to the heavier hole there (docs/conventions.md §11).  As for SEOBNRv5HM
 (:mod:`memforecast.physics.waveforms.seobnr`), the modes are multiplied by -1, the sign of
 ``GenerateWaveform.generate_td_modes`` "to satisfy LAL convention".  The co-precessing modes are
 22, 21, 33, 32, 44, 43, those of SEOBNRv5HM; rotated to the L0 frame they fill all ``m``.
