@@ -210,7 +210,7 @@ def test_physics_numbers_its_equations_in_order():
     order; every "Eq. (N)" the documentation cites of it must be one of them."""
     text = page("docs/physics.md")
     count = len(re.findall(r"\$\$ \((eq-[\w-]+)\)", text))
-    assert count == 33
+    assert count == 35  # 33, and the two of §12 (the memory of any mode set)
     cited = [int(n) for n in re.findall(r"(?<!et al\., )Eq\. \((\d+)\)", text)]  # not [Z] Eq. (39)
     cited += [int(n) for n in re.findall(r"Eq\. \((\d+)\) of physics\.md", page("docs/validation.md"))]
     assert cited and max(cited) <= count

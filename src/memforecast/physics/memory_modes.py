@@ -177,6 +177,7 @@ def memory_mode_rates(times, modes, ell_max=DEFAULT_ELL_MAX, terms="energy-flux"
         ``{(l, m): complex ndarray}`` for every ``2 <= l <= ell_max``, ``|m| <= l`` [1/M].
     """
     t = _check_modes(times, modes, ell_max, terms)
+    modes = dict(modes)
     keys = tuple(sorted(modes))
     if derivatives is None:
         derivatives = mode_derivatives(t, modes)
@@ -229,5 +230,5 @@ def memory_modes(times: Any, modes: Mapping[tuple[int, int], Any], ell_max: int 
         For unknown terms, ``ell_max < 2``, a key that is not an (l, m), or an array of another
         shape than ``times`` or holding NaN.
     """
-    rates = memory_mode_rates(times, dict(modes), ell_max, terms)
+    rates = memory_mode_rates(times, modes, ell_max, terms)
     return integrate_rates(times, rates)
