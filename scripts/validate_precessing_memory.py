@@ -7,7 +7,8 @@ It prints, as Markdown tables:
 
 1. memforecast's energy-flux memory (``mf.memory_modes``, docs/physics.md §12) against sxs's ``J_E`` on the
    same untapered L0-frame modes of 6 precessing binaries x 2 backends (SEOBNRv5PHM, IMRPhenomTPHM), per
-   (l, m): the relative error of the final value and of the L2 norm over the segment;
+   (l, m): the relative error of the final value and of the L2 norm over the segment; (1b) the same
+   against gwmemory's ``time_domain_memory`` at dt = 0.1 M (gwmemory's derivatives are second order);
 2. the five-term truncation (the paper's, docs/physics.md §3) against the full sum for SEOBNRv5HM's modes (aligned): each
    product's share of the final (2,0) memory and the SNR_mem of the five-term, the full (2,0) and all modes;
 3. each precessing model against its aligned sibling for spins along L (same binary, energy-flux memory);
@@ -33,7 +34,7 @@ from memforecast.physics.memory import MEMORY_TERMS, mode_derivatives
 from memforecast.physics.memory_modes import coefficient_table
 from memforecast.physics.params import REFERENCE_BINARY
 from memforecast.physics.strain import complete_modes
-from memforecast.physics.validation import sxs_memory_modes
+from memforecast.physics.validation import gwmemory_memory_modes, sxs_memory_modes
 from memforecast.physics.waveforms import generate_modes
 
 PRECESSING = ("SEOBNRv5PHM", "IMRPhenomTPHM")
@@ -51,18 +52,19 @@ ALIGNED = ((1.5, 0.4, 0.4), (1.0, 0.0, 0.0), (3.0, 0.6, 0.6), (8.0, -0.6, -0.6),
 BINARY = {k: v for k, v in REFERENCE_BINARY.items() if k not in ("chi1z", "chi2z")}
 
 
-def raw(model, q, chi1, chi2):
+def raw(model, q, chi1, chi2, dt=0.5):
     """Untapered L0-frame modes (what the memory is computed from)."""
-    return generate_modes(model, q, chi1[2], chi2[2], taper=False, chi1_inplane=chi1[:2], chi2_inplane=chi2[:2])
+    return generate_modes(model, q, chi1[2], chi2[2], taper=False, dt=dt, chi1_inplane=chi1[:2],
+                          chi2_inplane=chi2[:2])
 
 
-def sxs_table(binaries):
+def sxs_table(binaries, reference=sxs_memory_modes, dt=0.5):
     rows, worst = [], {}
     for model in PRECESSING:
         for q, chi1, chi2 in binaries:
-            times, modes = raw(model, q, chi1, chi2)
+            times, modes = raw(model, q, chi1, chi2, dt)
             ours = mf.memory_modes(times, modes, ell_max=4)
-            theirs = sxs_memory_modes(times, modes, ell_max=4)
+            theirs = reference(times, modes)
             final20 = abs(theirs[(2, 0)][-1])
             case_final = case_l2 = 0.0
             for lm, h in ours.items():
@@ -77,7 +79,7 @@ def sxs_table(binaries):
                     entry[0], entry[1] = max(entry[0], final), max(entry[1], l2)
                     case_final, case_l2 = max(case_final, final), max(case_l2, l2)
             rows.append((model, q, chi1, chi2, final20, case_final, case_l2))
-    out = ["| model | q | chi1 | chi2 | abs h20 final (sxs) | worst final rel. | worst L2 rel. |", "|---|---|---|---|---|---|---|"]
+    out = ["| model | q | chi1 | chi2 | abs h20 final (reference) | worst final rel. | worst L2 rel. |", "|---|---|---|---|---|---|---|"]
     for model, q, chi1, chi2, final20, f, l2 in rows:
         out.append(f"| {model} | {q:g} | {fmt(chi1)} | {fmt(chi2)} | {final20:.5g} | {f:.1e} | {l2:.1e} |")
     out += ["", "| (l, m) | largest abs final / abs h20 final | worst final rel. | worst L2 rel. | worst abs final diff / abs h20 final |",
@@ -191,6 +193,8 @@ def main():
     sections = [
         ("1. Energy-flux memory vs sxs J_E (untapered L0-frame modes, dt = 0.5 M)",
          lambda: sxs_table(SXS_BINARIES[:2] if args.quick else SXS_BINARIES)),
+        ("1b. Energy-flux memory vs gwmemory's time_domain_memory (the same modes at dt = 0.1 M)",
+         lambda: sxs_table(SXS_BINARIES[:2] if args.quick else SXS_BINARIES, gwmemory_memory_modes, 0.1)),
         ("2. Five-term truncation vs the full sum, SEOBNRv5HM (share of the final (2,0) memory; SNRs of the reference "
          "binary's extrinsic parameters)", five_term_table),
         ("3. Precessing models vs their aligned siblings, spins along L (energy-flux memory)", sibling_table),

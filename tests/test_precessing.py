@@ -125,3 +125,35 @@ def test_cli_takes_spin_vectors(capsys):
     assert out["snr_mem_modes"]["2,0"] == direct.snr_mem_modes[(2, 0)] and len(out["snr_mem_modes"]) == 21
     assert main(["snr", "--chi1", "0.2", "0.3"]) != 0
     assert "one number" in capsys.readouterr().err
+
+
+def test_precessing_memory_modes_agree_with_lisagwresponse_and_pytdi():
+    """Every oscillatory and memory mode of a precessing binary, through the fast static response, against the
+    time-domain link responses of lisagwresponse and TDI 2.0 of pytdi on the same strain (validation.md §4's
+    chain): SNR_tot, SNR_osc and SNR_mem within 3 %, spectra overlap > 0.999."""
+    pytest.importorskip("pytdi")
+    pytest.importorskip("lisagwresponse")
+    from memforecast.physics import response, validation
+    from memforecast.physics.params import Binary
+    from memforecast.physics.snr import prepare_signal
+
+    chi = tilted(60)
+    signal = prepare_signal("SEOBNRv5PHM", 1.5, chi[2], chi[2], "all", "energy-flux",
+                            chi1_inplane=chi[:2], chi2_inplane=chi[:2])
+    binary = Binary.from_equatorial(0.74, 0.29, mass_msun=1e6, q=1.5, chi1z=chi[2], chi2z=chi[2], distance_mpc=1e4,
+                                    inclination=1.047, phase=1.0, psi=0.4)
+    result = validation.compare_with_time_domain(signal, binary, response.constellation_at(0.0))
+    for part in ("tot", "osc", "mem"):
+        assert result[part]["ratio"] == pytest.approx(1.0, abs=0.03), part
+        assert result[part]["overlap"] > 0.999, part
+
+
+@pytest.mark.parametrize("options, match", [(dict(memory_terms="energyflux"), "unknown memory_terms"),
+                                            (dict(memory_terms="energy-flux"), "not built into grids yet"),
+                                            (dict(waveform="SEOBNRv5PHM"), "aligned spins only")])
+def test_grid_configurations_refuse_what_a_grid_cannot_hold(options, match):
+    """A grid holds aligned spins and the one (2,0) memory mode: the full sum and the precessing models are
+    refused with the option named (never a grid with part of the memory)."""
+    with pytest.raises(InputError, match=match) as caught:
+        mf.grid_config("grids/default.toml", **options)
+    assert set(options) & set(caught.value.parameters)

@@ -81,7 +81,7 @@ def grid_config(config: str | os.PathLike[str] | GridConfig | None = None, *, wa
         An unreadable or invalid file, a bad noise option (its ``parameter``: the noise options given)
         or an axis of fewer than 2 points.
     """
-    from ..grid.build import GridConfig
+    from ..grid.build import GridConfig, check_grid_physics
 
     if not isinstance(config, GridConfig):
         check_name(config, "config", path=True, optional=True)
@@ -109,6 +109,7 @@ def grid_config(config: str | os.PathLike[str] | GridConfig | None = None, *, wa
     for key, value in overrides.items():
         if value is not None:
             setattr(config, key, value)
+    check_grid_physics(config.waveform, config.memory_terms)  # what a grid cannot hold, before any work
     if any(value is not None for value in noise.values()):
         if noise["noise_psd"] is not None:  # a table replaces the configuration's budget
             config.noise_budget, config.noise_psd_sha256 = DEFAULT_NOISE_BUDGET, None

@@ -183,6 +183,7 @@ class GridConfig:
 
     def __post_init__(self):
         schema.check_mantissa_bits(self.gram_mantissa_bits)
+        check_grid_physics(self.waveform, self.memory_terms)
         check_galactic_convention(self.galactic_convention)
         self.noise_budget = check_noise_budget(self.noise_budget)
         if self.noise_psd is not None:
@@ -264,6 +265,26 @@ POWER_FLOOR = 1e-12
 #: executor, the environment or the machine's cores.  Two, the count the shipped grid was built with (a pool on
 #: this 2-core machine), so that it still rebuilds to its checksum.
 BLAS_THREADS = 2
+
+
+def check_grid_physics(waveform, memory_terms):
+    """Refuse what a grid cannot hold: an unknown memory-term selection, a precessing model, or the full
+    energy-flux sum (a grid stores aligned spins and the one (2,0) memory mode of the five-term formula;
+    physics.md §12): :class:`InputError` naming the option and what to do instead."""
+    from ..physics.memory import MEMORY_TERM_SETS
+    from ..physics.waveforms import BACKENDS
+
+    if memory_terms not in MEMORY_TERM_SETS:
+        raise InputError(f"grid configuration: unknown memory_terms {memory_terms!r}; use one of "
+                         f"{', '.join(MEMORY_TERM_SETS)}", parameter="memory_terms")
+    if getattr(BACKENDS.get(waveform), "PRECESSING", False):  # an unknown model is refused where it is used
+        raise InputError(f"grid configuration: {waveform} is precessing, and a grid holds aligned spins only; "
+                         "compute precessing binaries directly (compute_snr(..., chi1=(x, y, z)))",
+                         parameter="waveform")
+    if memory_terms == "energy-flux":
+        raise InputError("grid configuration: memory_terms='energy-flux' (every memory mode) is not built into "
+                         "grids yet (a grid holds the one (2,0) memory mode); use 'all' or '22', or compute "
+                         "directly (compute_snr(..., memory_terms='energy-flux'))", parameter="memory_terms")
 
 
 @contextlib.contextmanager
@@ -415,6 +436,7 @@ def build_grid(config, out, *, resume=False, progress=None, executor=None):
     dict
         The grid's metadata (with its data checksum).
     """
+    check_grid_physics(config.waveform, config.memory_terms)
     start = time.time()
     config.axes()
     config.instrument()  # a bad or changed noise table is refused before any work

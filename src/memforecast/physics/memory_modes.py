@@ -45,7 +45,7 @@ DEFAULT_ELL_MAX = 4
 def wigner_3j(j1: int, j2: int, j3: int, m1: int, m2: int, m3: int) -> float:
     """The Wigner 3j symbol ``(j1 j2 j3; m1 m2 m3)`` for integer arguments, exact until its one rounding.
 
-    Racah's formula (e.g. Edmonds 1957, Eq. 3.7.3): the sum is a :class:`fractions.Fraction` and the
+    Racah's formula (e.g. Edmonds 1957, Eq. 3.7.3): the sum is an exact ``fractions.Fraction`` and the
     square root of the exact prefactor is taken once, so the symbol is the exact value rounded.
 
     Returns

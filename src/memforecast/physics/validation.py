@@ -31,6 +31,15 @@ def strain_time_series(signal, binary, include_memory=True, include_oscillatory=
     m_s = binary.mass_msun * MSUN_S
     scale = spectrum_scale(binary.mass_msun, binary.distance_mpc) / m_s  # strain per geometric unit
     times = signal.times * m_s
+    if signal.memory_modes is not None:  # every memory mode, each with its own -2Y_lm (physics.md §12)
+        h_plus, h_cross = (strain.polarizations(signal.modes, binary.inclination, binary.phase, 0.0)
+                           if include_oscillatory else (np.zeros(times.size), np.zeros(times.size)))
+        if include_memory:
+            rate = _memory_strain_rate(signal, binary)
+            memory = np.concatenate([[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * signal.dt)])
+            h_plus, h_cross = h_plus + memory.real, h_cross - memory.imag
+        h_plus, h_cross = strain.rotate_polarization(h_plus, h_cross, binary.psi)
+        return times, h_plus * scale, h_cross * scale
     memory = None
     if include_memory:
         rate = signal.memory_rate
@@ -94,6 +103,11 @@ def time_domain_tdi(signal, binary, constellation, include_memory=True, include_
     return t, channels
 
 
+def _memory_strain_rate(signal, binary):
+    """``d(h+ - i hx)_mem / dt`` of every memory mode together, ``sum_lm -2Y_lm dh^mem_lm/dt`` (physics.md §12)."""
+    return strain.complex_strain(signal.memory_modes, binary.inclination, binary.phase)
+
+
 def fast_tdi_spectra(signal, binary, constellation, f_hz, include_memory=True, include_oscillatory=True, tdi="2.0"):
     """Full (not reduced) A, E, T spectra of the fast response at ``f_hz``."""
     m_s = binary.mass_msun * MSUN_S
@@ -110,7 +124,11 @@ def fast_tdi_spectra(signal, binary, constellation, f_hz, include_memory=True, i
         hp_t, hc_t = strain.polarizations(signal.modes, binary.inclination, binary.phase, 0.0)
         h_plus += transform(hp_t) * scale
         h_cross += transform(hc_t) * scale
-    if include_memory:
+    if include_memory and signal.memory_modes is not None:
+        rate = _memory_strain_rate(signal, binary)
+        h_plus += transform(rate.real) / (2j * math.pi * mf) * scale
+        h_cross += transform(-rate.imag) / (2j * math.pi * mf) * scale
+    elif include_memory:
         memory = transform(signal.memory_rate) / (2j * math.pi * mf)
         h_plus += memory * scale * strain.memory_coefficient(binary.inclination)
     h_plus, h_cross = strain.rotate_polarization(h_plus, h_cross, binary.psi)
@@ -186,6 +204,17 @@ def gwmemory_h20(times, modes):
         full[(l, -m)] = (-1) ** l * np.conj(h)
     memory, _ = gwmemory.time_domain_memory(h_lm=full, times=np.asarray(times))
     return np.real(memory[(2, 0)])
+
+
+def gwmemory_memory_modes(times, modes):
+    """Every memory mode (l <= 4) from ``gwmemory.time_domain_memory`` on a complete mode set (every m given,
+    none built by symmetry), set to 0 at ``times[0]``.  gwmemory differentiates with ``np.gradient``
+    (second order): give it finely sampled modes (dt = 0.1 M)."""
+    import gwmemory
+
+    memory, _ = gwmemory.time_domain_memory(h_lm={lm: np.asarray(h) for lm, h in modes.items()},
+                                            times=np.asarray(times))
+    return {lm: np.asarray(h) - np.asarray(h)[0] for lm, h in memory.items()}
 
 
 def sxs_memory_modes(times, modes, ell_max=4):

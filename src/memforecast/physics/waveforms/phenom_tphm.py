@@ -19,7 +19,9 @@ PRECESSING = True
 #: The aligned-spin model it reduces to for spins along L.
 ALIGNED_SIBLING = phenom.NAME
 
-package_version = phenom.package_version
+def package_version():
+    """Version string of lalsimulation (:func:`memforecast.physics.waveforms.phenom.package_version`)."""
+    return phenom.package_version()
 
 
 def raw_modes(q, chi1, chi2, omega_start, dt, modes=MODES, omega_ref=None):

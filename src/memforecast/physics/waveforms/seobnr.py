@@ -49,18 +49,44 @@ def raw_modes(q, chi1z, chi2z, omega_start, dt, modes=MODES):
     modes : dict
         ``{(l, m): complex ndarray}``.
     """
+    return pyseobnr_modes(NAME, q, float(chi1z), float(chi2z), omega_start, dt, modes)
+
+
+def pyseobnr_modes(approximant, q, chi1, chi2, omega_start, dt, modes, omega_ref=None):
+    """``pyseobnr.generate_waveform.generate_modes_opt`` at ``M = 1``, its modes in LAL's convention.
+
+    Parameters
+    ----------
+    approximant : {"SEOBNRv5HM", "SEOBNRv5PHM"}
+    q : float
+    chi1, chi2 : float or ndarray
+        z spins (aligned) or spin vectors (precessing).
+    omega_start, dt, modes
+        As in :func:`raw_modes`.
+    omega_ref : float, optional
+        Reference orbital frequency of a precessing model's spins.
+
+    Returns
+    -------
+    times, modes
+    """
     try:
         from pyseobnr.generate_waveform import generate_modes_opt
     except ImportError as error:  # pragma: no cover - depends on the install
         raise MissingDependencyError(
-            "SEOBNRv5HM needs pyseobnr; install it with `bash scripts/install_pyseobnr.sh` "
+            f"{approximant} needs pyseobnr; install it with `bash scripts/install_pyseobnr.sh` "
             "(it builds pygsl_lite, which PyPI ships only as a broken sdist)"
         ) from error
     # pyseobnr takes dt in seconds together with a total mass M in Msun; any M
     # gives the same geometric waveform, so use M = 1 and dt [s] = dt [M] * M_sun [s].
     import lal
 
-    settings = {"M": 1.0, "dt": float(dt) * lal.MTSUN_SI, "return_modes": list(modes)}
-    times, raw = generate_modes_opt(float(q), float(chi1z), float(chi2z), float(omega_start), settings=settings)
+    settings = {"M": 1.0, "dt": float(dt) * lal.MTSUN_SI}
+    if approximant == NAME:
+        settings["return_modes"] = list(modes)
+        times, raw = generate_modes_opt(float(q), chi1, chi2, float(omega_start), settings=settings)
+    else:
+        times, raw = generate_modes_opt(float(q), chi1, chi2, float(omega_start), float(omega_ref),
+                                        approximant=approximant, settings=settings)
     # the minus sign of GenerateWaveform.generate_td_modes (LAL convention)
     return np.asarray(times, dtype=float), {lm: -np.asarray(raw[f"{lm[0]},{lm[1]}"]) for lm in modes}
