@@ -1,8 +1,8 @@
 """Independent reference chains used to validate the fast physics core.
 
 Not a pipeline stage: these functions call the full time-domain LISA
-simulation chain (lisagwresponse link responses + pytdi TDI 2.0) and
-gwmemory, all from the ``[build]`` extra, so that tests and the scripts under
+simulation chain (lisagwresponse link responses + pytdi TDI 2.0),
+gwmemory (the ``[build]`` extra) and sxs's memory of any mode set (``pip install sxs``), so that tests and the scripts under
 ``scripts/`` compare memforecast against them in exactly the same way.
 """
 
@@ -31,6 +31,15 @@ def strain_time_series(signal, binary, include_memory=True, include_oscillatory=
     m_s = binary.mass_msun * MSUN_S
     scale = spectrum_scale(binary.mass_msun, binary.distance_mpc) / m_s  # strain per geometric unit
     times = signal.times * m_s
+    if signal.memory_modes is not None:  # every memory mode, each with its own -2Y_lm (physics.md §12)
+        h_plus, h_cross = (strain.polarizations(signal.modes, binary.inclination, binary.phase, 0.0)
+                           if include_oscillatory else (np.zeros(times.size), np.zeros(times.size)))
+        if include_memory:
+            rate = _memory_strain_rate(signal, binary)
+            memory = np.concatenate([[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * signal.dt)])
+            h_plus, h_cross = h_plus + memory.real, h_cross - memory.imag
+        h_plus, h_cross = strain.rotate_polarization(h_plus, h_cross, binary.psi)
+        return times, h_plus * scale, h_cross * scale
     memory = None
     if include_memory:
         rate = signal.memory_rate
@@ -94,6 +103,11 @@ def time_domain_tdi(signal, binary, constellation, include_memory=True, include_
     return t, channels
 
 
+def _memory_strain_rate(signal, binary):
+    """``d(h+ - i hx)_mem / dt`` of every memory mode together, ``sum_lm -2Y_lm dh^mem_lm/dt`` (physics.md §12)."""
+    return strain.complex_strain(signal.memory_modes, binary.inclination, binary.phase)
+
+
 def fast_tdi_spectra(signal, binary, constellation, f_hz, include_memory=True, include_oscillatory=True, tdi="2.0"):
     """Full (not reduced) A, E, T spectra of the fast response at ``f_hz``."""
     m_s = binary.mass_msun * MSUN_S
@@ -110,7 +124,11 @@ def fast_tdi_spectra(signal, binary, constellation, f_hz, include_memory=True, i
         hp_t, hc_t = strain.polarizations(signal.modes, binary.inclination, binary.phase, 0.0)
         h_plus += transform(hp_t) * scale
         h_cross += transform(hc_t) * scale
-    if include_memory:
+    if include_memory and signal.memory_modes is not None:
+        rate = _memory_strain_rate(signal, binary)
+        h_plus += transform(rate.real) / (2j * math.pi * mf) * scale
+        h_cross += transform(-rate.imag) / (2j * math.pi * mf) * scale
+    elif include_memory:
         memory = transform(signal.memory_rate) / (2j * math.pi * mf)
         h_plus += memory * scale * strain.memory_coefficient(binary.inclination)
     h_plus, h_cross = strain.rotate_polarization(h_plus, h_cross, binary.psi)
@@ -186,6 +204,48 @@ def gwmemory_h20(times, modes):
         full[(l, -m)] = (-1) ** l * np.conj(h)
     memory, _ = gwmemory.time_domain_memory(h_lm=full, times=np.asarray(times))
     return np.real(memory[(2, 0)])
+
+
+def gwmemory_memory_modes(times, modes):
+    """Every memory mode (l <= 4) from ``gwmemory.time_domain_memory`` on a complete mode set (every m given,
+    none built by symmetry), set to 0 at ``times[0]``.  gwmemory differentiates with ``np.gradient``
+    (second order): give it finely sampled modes (dt = 0.1 M)."""
+    import gwmemory
+
+    memory, _ = gwmemory.time_domain_memory(h_lm={lm: np.asarray(h) for lm, h in modes.items()},
+                                            times=np.asarray(times))
+    return {lm: np.asarray(h) - np.asarray(h)[0] for lm, h in memory.items()}
+
+
+def sxs_memory_modes(times, modes, ell_max=4):
+    """Every memory mode from sxs's energy-flux term, ``sxs.waveforms.memory.J_E`` (Mitman et al. 2020, Eq. 17b).
+
+    The modes are given to sxs as they are (LAL's convention, every m; sxs's ``-2Y_lm`` is the same
+    function, ``tests/test_memory_modes.py``); modes up to ``ell_max`` that are not given are zero, so that
+    sxs's output (truncated at its input's largest l) reaches ``ell_max``.  The memory is set to 0 at
+    ``times[0]``, as memforecast's is.
+
+    Returns
+    -------
+    dict
+        ``{(l, m): complex ndarray}`` for ``2 <= l <= ell_max``.
+    """
+    import spherical
+    import sxs
+
+    t = np.asarray(times, dtype=float)
+    top = max(ell_max, max(l for l, _ in modes))
+    data = np.zeros((t.size, spherical.LM_total_size(2, top)), dtype=complex)
+    for (l, m), h in modes.items():
+        data[:, spherical.LM_index(l, m, 2)] = h
+    waveform = sxs.WaveformModes(data, time=t, time_axis=0, modes_axis=1, ell_min=2, ell_max=top, spin_weight=-2)
+    memory = sxs.waveforms.memory.J_E(waveform)
+    out = {}
+    for l in range(2, ell_max + 1):
+        for m in range(-l, l + 1):
+            h = np.asarray(memory.data[:, memory.index(l, m)])
+            out[(l, m)] = h - h[0]
+    return out
 
 
 def stochastic_background_tdi(strain_psd, constellation, duration_s, dt_s, nside=2, seed=None,
