@@ -70,6 +70,8 @@ _API = {
     "NoiseStudyResult": ("memforecast.commands", "NoiseStudyResult"),
     "run_precision": ("memforecast.commands", "run_precision"),
     "Precision": ("memforecast.commands", "Precision"),
+    "run_precession": ("memforecast.commands", "run_precession"),
+    "Precession": ("memforecast.commands", "Precession"),
     "run_fisher": ("memforecast.commands", "run_fisher"),
     "Fisher": ("memforecast.commands", "Fisher"),
     "run_thresholds": ("memforecast.commands", "run_thresholds"),
@@ -87,9 +89,9 @@ _API = {
 
 if TYPE_CHECKING:  # the names of _API as type checkers see them (imported on first use at run time)
     from .commands import (Accuracy, Compilation, Fisher, Forecast, GridBuild, GridChoice, GridList, GridSNR,
-                           NoiseStudyResult, Precision, Report, SyntheticCatalogs, Systematics, Thresholds, Waterfall,
+                           NoiseStudyResult, Precession, Precision, Report, SyntheticCatalogs, Systematics, Thresholds, Waterfall,
                            build_grid_file, build_named_grid, grid_config, list_grids, load_grid, register_grid,
-                           resolve_grid, run_compile, run_fisher, run_forecasts, run_noise_study, run_precision,
+                           resolve_grid, run_compile, run_fisher, run_forecasts, run_noise_study, run_precession, run_precision,
                            run_report, run_synth_catalogs, run_systematics, run_thresholds, run_waterfall,
                            snr_from_grid, validate_grid)
     from .errors import InputError

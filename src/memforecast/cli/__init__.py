@@ -34,6 +34,7 @@ from .common import (BINARY_FLAGS, BINARY_SKY_FLAGS, PARAMETER_FLAGS, PHYSICS_FL
 from .forecast import _add_forecast_parser
 from .grids import _add_build_grid_parser, _add_compile_parser, _add_grids_parser
 from .maps import _add_waterfall_parser
+from .precession import _add_precession_parser
 from .report import _add_report_parser
 from .snr import _add_snr_parser
 from .studies import _add_bf_noise_parser, _add_fisher_parser, _add_precision_parser, _add_thresholds_parser
@@ -63,6 +64,7 @@ def create_parser():
     _add_report_parser(subparsers)
     _add_fisher_parser(subparsers)
     _add_precision_parser(subparsers)
+    _add_precession_parser(subparsers)
     _add_grids_parser(subparsers)
     _add_compile_parser(subparsers)
     return parser

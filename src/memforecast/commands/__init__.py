@@ -19,6 +19,7 @@ function                        command                                     resu
 :func:`run_waterfall`           ``memforecast waterfall``                   :class:`Waterfall`
 :func:`run_noise_study`         ``memforecast bf-noise``                    :class:`NoiseStudyResult`
 :func:`run_precision`           ``memforecast precision``                   :class:`Precision`
+:func:`run_precession`          ``memforecast precession``                  :class:`Precession`
 :func:`run_fisher`              ``memforecast fisher``                      :class:`Fisher`
 :func:`run_thresholds`          ``memforecast thresholds``                  :class:`Thresholds`
 :func:`run_synth_catalogs`      ``memforecast synth-catalogs``              :class:`SyntheticCatalogs`
@@ -39,13 +40,14 @@ from .fisher import Fisher, run_fisher
 from .forecast import Forecast, Systematics, check_run_bounds, check_run_size, run_forecasts, run_systematics
 from .grids import (Accuracy, GridBuild, GridChoice, GridList, build_grid_file, build_named_grid, check_validation,
                     grid_config, list_grids, load_grid, register_grid, resolve_grid, validate_grid)
+from .precession import Precession, run_precession
 from .precision import Precision, run_precision
 from .report import Report, run_report
 from .snr import GridSNR, OutsideGridError, grid_contradictions, snr_from_grid
 from .thresholds import Thresholds, run_thresholds
 from .waterfall import Waterfall, run_waterfall
 
-__all__ = ["Precision", "run_precision", "NoiseStudyResult", "run_noise_study", "Forecast", "GridChoice", "GridSNR", "OutsideGridError", "Systematics", "grid_contradictions", "load_grid",
+__all__ = ["Precession", "run_precession", "Precision", "run_precision", "NoiseStudyResult", "run_noise_study", "Forecast", "GridChoice", "GridSNR", "OutsideGridError", "Systematics", "grid_contradictions", "load_grid",
            "resolve_grid", "Report", "run_report", "run_forecasts", "run_systematics", "check_run_bounds", "check_run_size", "run_waterfall", "snr_from_grid", "Waterfall",
            "Fisher", "run_fisher", "Thresholds", "run_thresholds", "SyntheticCatalogs", "run_synth_catalogs",
            "Compilation", "run_compile",

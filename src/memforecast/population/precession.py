@@ -396,29 +396,30 @@ def precession_study(models, grid, waveform=DEFAULT_MODEL, tilts="isotropic", ye
     start = time.perf_counter()
     with as_progress(progress, total=len(todo), desc=f"precession {tilts}", unit="event",
                      where="memforecast.population.precession.precession_study") as bar:
-        if todo:  # the first event here, timed: the estimate
-            p, j = todo[0]
+        serial = todo[:2]  # here, timed: the first pays the imports, the second gives the estimate
+        for p, j in serial:
             plans[p][8][j] = event_precession(plans[p][6][j])
             plans[p][7].save(plans[p][6][j]["key"], plans[p][8][j])
             bar.update(1)
-            per_event = plans[p][8][j]["seconds"]
+        rest = todo[len(serial):]
+        if serial:
+            per_event = plans[serial[-1][0]][8][serial[-1][1]]["seconds"]
             workers = executor.workers or 1
             text = (f"precession study: {len(todo)} events to compute ({n_stored} stored) x {orientations} "
-                    f"orientations with {waveform}; the first took {per_event:.2f} s here, so about "
-                    f"{per_event * (len(todo) - 1) / min(workers, max(len(todo) - 1, 1)):.0f} s more on "
-                    f"{workers} worker(s)")
+                    f"orientations with {waveform}; {per_event:.2f} s per event measured here, so about "
+                    f"{per_event * len(rest) / min(workers, max(len(rest), 1)):.0f} s more on {workers} worker(s)")
             if notify is not None:
                 notify(text)
-            rest = todo[1:]
+            timings["seconds_per_event_measured"] = per_event
 
-            def arrived(number, result):
-                p, j = rest[number]
-                plans[p][8][j] = result
-                plans[p][7].save(plans[p][6][j]["key"], result)
-                bar.update(1)
+        def arrived(number, result):
+            p, j = rest[number]
+            plans[p][8][j] = result
+            plans[p][7].save(plans[p][6][j]["key"], result)
+            bar.update(1)
 
-            if rest:
-                executor.map(event_precession, [plans[p][6][j] for p, j in rest], on_result=arrived)
+        if rest:
+            executor.map(event_precession, [plans[p][6][j] for p, j in rest], on_result=arrived)
     timings["events_s"] = time.perf_counter() - start
     start = time.perf_counter()
     for model, flat, population, largest, aligned, picked, jobs, store, results in plans:

@@ -54,6 +54,7 @@ RUN_FILES = {
     "thresholds": ("thresholds_*.*", "amplitude_precision.*"),
     "bf-noise": ("bf_noise.*",),
     "precision": ("precision_*.*",),
+    "precession": ("precession.*", "precession_forecast.*"),
 }
 #: Signals that interrupt a command (the CLI turns them into :class:`memforecast.errors.Interrupted`).
 INTERRUPT_SIGNALS = (signal.SIGINT, signal.SIGTERM)
