@@ -33,7 +33,7 @@ def binary(**changes):
 #: The exported names that are results (built by the functions from their checked input, never from a user's
 #: numbers) or errors: not called here.
 RESULTS = {"SNRResult", "GridChoice", "GridList", "GridBuild", "Accuracy", "GridSNR", "Forecast", "Systematics",
-           "Waterfall", "NoiseStudyResult", "Precision", "Fisher", "Thresholds", "SyntheticCatalogs", "Compilation",
+           "Waterfall", "NoiseStudyResult", "Precision", "Precession", "Fisher", "Thresholds", "SyntheticCatalogs", "Compilation",
            "Report", "FisherResult", "InputError"}
 
 # (function name, the parameter the message must name, keywords)
@@ -133,6 +133,14 @@ CASES = [
     ("run_precision", "years", dict(model=None, years="4")),
     ("run_precision", "universes", dict(model=None, universes=[[10]])),
     ("run_precision", "model", dict(model="no-such-model")),
+    ("run_precession", "tilts", dict(models=None, tilts={"x": 1})),
+    ("run_precession", "tilts", dict(models=None, model="SEOBNRv5HM", tilts="isotropic")),
+    ("run_precession", "model", dict(models=None, model="no-such-model")),
+    ("run_precession", "years", dict(models=None, tilts="aligned", model="SEOBNRv5HM", years="4")),
+    ("run_precession", "universes", dict(models=None, tilts="aligned", model="SEOBNRv5HM", universes=[[10]])),
+    ("run_precession", "threshold", dict(models=None, tilts="aligned", model="SEOBNRv5HM", threshold=NAN)),
+    ("run_precession", "orientations", dict(models=None, tilts="aligned", model="SEOBNRv5HM", orientations=INF)),
+    ("run_precession", "models", dict(models="heavy-short-sn", tilts="aligned", model="SEOBNRv5HM")),
     ("run_synth_catalogs", "years", dict(years=NAN)),
     ("run_synth_catalogs", "years", dict(years="3")),
     ("run_synth_catalogs", "seed", dict(seed=NAN)),

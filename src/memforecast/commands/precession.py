@@ -136,12 +136,6 @@ def run_precession(models: Sequence[PopulationModel], model: str = DEFAULT_MODEL
 
     check_tilts(tilts)
     check_waveform(model, tilts)
-    if isinstance(models, PopulationModel):
-        models = [models]
-    if isinstance(models, (str, bytes)) or not isinstance(models, Sequence) or not models \
-            or not all(isinstance(m, PopulationModel) for m in models):
-        raise InputError(f"`models` must be a non-empty list of PopulationModel (from mf.load_models()), got "
-                         f"{type(models).__name__} {models!r:.80}", parameter="models")
     if isinstance(years, (int, float)):
         years = [years]
     if isinstance(years, (str, bytes)) or not isinstance(years, Sequence) or not years:
@@ -153,6 +147,12 @@ def run_precession(models: Sequence[PopulationModel], model: str = DEFAULT_MODEL
     check_seed(seed)
     check_number(threshold, "threshold", above=0)
     check_count(orientations, "orientations")
+    if isinstance(models, PopulationModel):
+        models = [models]
+    if isinstance(models, (str, bytes)) or not isinstance(models, Sequence) or not models \
+            or not all(isinstance(m, PopulationModel) for m in models):
+        raise InputError(f"`models` must be a non-empty list of PopulationModel (from mf.load_models()), got "
+                         f"{type(models).__name__} {models!r:.80}", parameter="models")
     check_grid_spec(grid, "grid")
     study = precession_study(list(models), load_grid(grid), model, tilts, [int(y) for y in years],
                              DEFAULT_UNIVERSES if universes is None else int(universes), seed, threshold=float(threshold),
