@@ -164,10 +164,10 @@ def test_scaling_a_ratio_moves_the_counts_it_should(model, grid):
     population = precession.prepare_population(flat, grid)
     n = population.mass_msun.size
     args = (population, grid, 4, 20, 1, "mean", 50)
-    base = precession._forecast(*args)
-    same = precession._forecast(*args, ratios=(np.ones(n), np.ones(n)))
+    base = precession._forecast(*args).summary
+    same = precession._forecast(*args, ratios=(np.ones(n), np.ones(n))).summary
     assert base == same
-    louder = precession._forecast(*args, ratios=(np.ones(n), np.full(n, 2.0)))
+    louder = precession._forecast(*args, ratios=(np.ones(n), np.full(n, 2.0))).summary
     assert louder["n_detected_median"] == base["n_detected_median"]
     assert louder["n_snr_mem_gt_5_median"] >= base["n_snr_mem_gt_5_median"]
     assert louder["p_max_snr_mem_gt_40"] >= base["p_max_snr_mem_gt_20"] - 1e-12  # max doubled: P(2 max > 40) = P(max > 20)
@@ -224,9 +224,12 @@ def test_the_command_writes_its_tables_and_removes_its_parts(tmp_path, capsys):
                  "--workers", "1", "--out", str(out), "--no-progress"]) == 0
     captured = capsys.readouterr()
     assert "s per event measured here" in captured.err
-    assert sorted(os.listdir(out)) == sorted(PRECESSION_FILES)
     import pandas as pd
 
+    files = set(os.listdir(out))
+    assert set(PRECESSION_FILES) <= files and {"systematics.csv", "systematics.md", "systematics.json"} <= files
+    systematics = pd.read_csv(out / "systematics.csv")
+    assert (systematics["detected[default]"] == systematics["detected[default+precessing:aligned:SEOBNRv5HM]"]).all()
     events = pd.read_csv(out / "precession.csv")
     assert (events["ratio_mem"] == 1.0).all()
     table = pd.read_csv(out / "precession_forecast.csv")
@@ -262,3 +265,76 @@ def test_a_tiny_tilted_study_runs(model, grid, name):
     m = study.summary["models"][model.name]
     assert m["threshold_safe"] == (m["ratio_mem"]["max"] * 40.0 < precession.MEMORY_CUT)
     assert math.isfinite(m["ratio_mem"]["median"])
+
+
+# --- spin vectors from catalogues (item 3) ----------------------------------------------------------------------
+
+def _write(path, header, rows):
+    path.write_text(" ".join(header) + "\n" + "\n".join(" ".join(f"{v:.9g}" for v in row) for row in rows) + "\n")
+    return str(path)
+
+
+def test_ldc_columns_keep_the_in_plane_spin_and_flatten_as_before(tmp_path):
+    from memforecast.population.catalogs import read_catalogue
+
+    rows = [(1.0, 6e5, 4e5, 0.9, 0.5, 0.3, 2.0, 0.4, 1.0), (2.0, 1e5, 3e5, 0.2, 0.7, 1.2, 0.1, 2.9, 5.0)]
+    path = _write(tmp_path / "ldc.txt", ["z", "m1", "m2", "a1", "a2", "thS1", "thS2", "thL", "phL"], rows)
+    cat = read_catalogue(path)
+    a1, a2, t1, t2 = (np.array([r[i] for r in rows]) for i in (3, 4, 5, 6))
+    # the z spins as before (chi = a cos thS), the second event swapped (m1 < m2)
+    assert np.allclose(cat.chi1z, [a1[0] * np.cos(t1[0]), a2[1] * np.cos(t2[1])], rtol=1e-8)
+    assert np.allclose(cat.spins["perp1"], [a1[0] * np.sin(t1[0]), a2[1] * np.sin(t2[1])], rtol=1e-8)
+    assert np.allclose(cat.spins["magnitude2"], [a2[0], a1[1]], rtol=1e-8)
+    assert np.isnan(cat.spins["azimuth1"]).all()  # no azimuth column: the study draws it (stated assumption)
+    v1, v2 = tilts.file_spin_vectors(0, "m", "catalogue", 0, cat.chi1z, cat.chi2z, cat.spins)
+    assert np.allclose(np.linalg.norm(v1, axis=1), cat.spins["magnitude1"], rtol=1e-12)
+    assert np.array_equal(v1[:, 2], cat.chi1z) and np.array_equal(v2[:, 2], cat.chi2z)
+    again = tilts.file_spin_vectors(0, "m", "catalogue", 0, cat.chi1z, cat.chi2z, cat.spins)
+    assert np.array_equal(v1, again[0])
+
+
+def test_vector_spins_keep_their_azimuth_and_z_spins_read_as_before(tmp_path):
+    from memforecast.population.catalogs import read_catalogue
+
+    path = _write(tmp_path / "vec.txt", ["z", "m1", "m2", "chi1x", "chi1y", "chi1z", "chi2z", "a1"],
+                  [(1.0, 6e5, 4e5, 0.3, -0.4, 0.5, 0.2, math.sqrt(0.5))])
+    cat = read_catalogue(path)
+    assert cat.spins["azimuth1"][0] == pytest.approx(math.atan2(-0.4, 0.3))
+    assert cat.spins["perp1"][0] == pytest.approx(0.5) and cat.spins["perp2"][0] == 0.0
+    v1, _ = tilts.file_spin_vectors(0, "m", "catalogue", 0, cat.chi1z, cat.chi2z, cat.spins)
+    assert np.allclose(v1[0], [0.3, -0.4, 0.5])
+    plain = read_catalogue(_write(tmp_path / "z.txt", ["z", "m1", "m2", "chi1z", "chi2z"], [(1.0, 6e5, 4e5, 0.5, 0.2)]))
+    assert plain.spins is None and plain.chi1z[0] == 0.5
+
+
+@pytest.mark.parametrize("header, row, columns", [
+    (["z", "m1", "m2", "chi1x", "chi1y", "chi1z", "chi2z", "a1"], (1.0, 6e5, 4e5, 0.3, 0.4, 0.5, 0.2, 0.9), "'a1'"),
+    (["z", "m1", "m2", "chi1z", "chi2z", "a1", "thS1"], (1.0, 6e5, 4e5, 0.5, 0.2, 0.9, 0.1), "'chi1z'"),
+])
+def test_a_spin_given_twice_must_agree(tmp_path, header, row, columns):
+    from memforecast.errors import CatalogueError
+    from memforecast.population.catalogs import read_catalogue
+
+    path = _write(tmp_path / "bad.txt", header, [row])
+    with pytest.raises(CatalogueError, match="disagree for 1 of 1 events") as caught:
+        read_catalogue(path)
+    assert path in str(caught.value) and columns in str(caught.value) and "line 2" in str(caught.value)
+
+
+def test_the_direction_of_l_is_known_but_not_read(tmp_path):
+    from memforecast.population.catalogs import parse_column_map, read_catalogue
+
+    path = _write(tmp_path / "l.txt", ["z", "m1", "m2", "chi1z", "chi2z", "thL", "phL"],
+                  [(1.0, 6e5, 4e5, 0.5, 0.2, 95.0, 300.0)])
+    assert read_catalogue(path).chi1z[0] == 0.5  # universes draw orientations: the file's own is not used
+    assert parse_column_map("thL=5,phL=6") == {"thL": 5, "phL": 6}
+
+
+def test_catalogue_tilts_with_an_aligned_model_refuse_in_plane_spins(tmp_path, grid):
+    from memforecast.population.catalogs import read_model
+
+    d = tmp_path / "tilted"
+    d.mkdir()
+    _write(d / "year_0.txt", ["z", "m1", "m2", "a1", "a2", "thS1", "thS2"], [(1.0, 6e5, 4e5, 0.9, 0.5, 0.3, 2.0)])
+    with pytest.raises(InputError, match="aligned-spin model, but .*year_0.txt gives 1 spins chi1 with in-plane"):
+        precession.precession_study([read_model(str(d))], grid, "SEOBNRv5HM", "catalogue", **SMALL)

@@ -15,7 +15,7 @@ from ..population.precession import (DEFAULT_MODEL, DEFAULT_ORIENTATIONS, DEFAUL
 from ..population.tilts import check_tilts
 from ..population.universes import DEFAULT_UNIVERSES
 from ..report.precession_outputs import precession_figure, write_precession
-from .grids import check_grid_spec, load_grid
+from .grids import check_grid_spec, resolve_grid
 
 if TYPE_CHECKING:
     from collections.abc import Callable
@@ -23,8 +23,10 @@ if TYPE_CHECKING:
     import pandas as pd
     from matplotlib.figure import Figure
 
+    from ..grid.registry import GridChoice
     from ..population.catalogs import PopulationModel
     from ..population.precession import PrecessionStudy
+    from ..population.systematics import SystematicsRun
     from ..runtime.executors import Executor
     from .grids import GridSpec
 
@@ -36,9 +38,31 @@ class Precession:
     Attributes
     ----------
     study : memforecast.population.precession.PrecessionStudy
+    grid : memforecast.commands.GridChoice
+        The grid of the aligned forecasts, its label and provenance.
     """
 
     study: PrecessionStudy
+    grid: GridChoice
+
+    def systematics(self) -> SystematicsRun:
+        """The study as columns of the systematics table (docs/systematics.md): the grid's forecast of the
+        catalogue, the flattened population's (``<grid>+flattened:<tilts>``, for ``wet`` and ``isotropic``) and
+        the corrected one (``<grid>+precessing:<tilts>:<waveform>``), on the same universes."""
+        from ..population.forecast import ForecastRun
+        from ..population.systematics import SystematicsRun
+
+        s, label = self.study.summary, self.grid.label
+        labels, runs = [label], [self.study.results["catalogue"]]
+        if s["tilts"] in ("wet", "isotropic"):
+            labels.append(f"{label}+flattened:{s['tilts']}")
+            runs.append(self.study.results["aligned"])
+        labels.append(f"{label}+precessing:{s['tilts']}:{s['waveform']}")
+        runs.append(self.study.results["precessing"])
+        record = {k: s[k] for k in ("tilts", "waveform", "threshold", "orientations")}
+        provenance = [self.grid.provenance] + [{**self.grid.provenance, "precession": record}] * (len(labels) - 1)
+        return SystematicsRun(labels=labels, provenance=provenance,
+                              runs=[ForecastRun(results=r, grid=self.grid.grid) for r in runs])
 
     @property
     def events(self) -> pd.DataFrame:
@@ -59,8 +83,15 @@ class Precession:
         return precession_figure(self.study)
 
     def write(self, out_dir: str | os.PathLike[str]) -> list[str]:
-        """Write ``precession.csv``, ``precession_forecast.csv``, ``precession.json``, ``.png`` and ``.pdf``; return the paths."""
-        return write_precession(self.study, os.fspath(out_dir))
+        """Write ``precession.csv``, ``precession_forecast.csv``, ``precession.json``, ``.png`` and ``.pdf``, and the
+        systematics table (:meth:`systematics`: ``systematics.csv``, ``.md``, ``.tex``, ``.txt``, ``.json``, its
+        figure); return the paths."""
+        from ..report.systematics_outputs import write_systematics
+
+        paths = write_precession(self.study, os.fspath(out_dir))
+        options = {k: self.study.summary[k] for k in ("tilts", "waveform", "threshold", "orientations", "years",
+                                                      "universes", "seed")}
+        return paths + write_systematics(self.systematics(), os.fspath(out_dir), options)[0]
 
     def text(self) -> str:
         """The corrected Table I beside the aligned one, and the ratios, as text."""
@@ -74,8 +105,7 @@ class Precession:
                          f"({m['n_failed']} refused by the waveform, kept aligned); SNR_mem ratio median "
                          f"{r['median']:.4g} [2.5 %, 97.5 %: {r['q2_5']:.4g}, {r['q97_5']:.4g}], max {r['max']:.4g} "
                          f"(threshold {safe})")
-        f = self.study.forecast
-        for _, row in f.iterrows():
+        for _, row in self.forecast.iterrows():
             lines.append(f"  {row['population']} {row['years']} yr {row['spins']:>10s}: detected "
                          f"{row['n_detected_median']:g} [{row['n_detected_lo']:g}, {row['n_detected_hi']:g}], "
                          f"SNR_mem > 3 {row['n_snr_mem_gt_3_median']:g} [{row['n_snr_mem_gt_3_lo']:g}, "
@@ -100,8 +130,8 @@ def run_precession(models: Sequence[PopulationModel], model: str = DEFAULT_MODEL
     model : str
         The waveform model of the direct SNRs: a precessing one (``"SEOBNRv5PHM"``, ``"IMRPhenomTPHM"``), or an
         aligned one with ``tilts="aligned"`` only.
-    tilts : {"aligned", "wet", "isotropic"}
-        The spin directions (:mod:`memforecast.population.tilts`).
+    tilts : {"aligned", "wet", "isotropic", "catalogue"}
+        The spin directions (:mod:`memforecast.population.tilts`; ``catalogue``: the files' own vectors).
     grid : str, os.PathLike or SNRGrid
         The grid of the aligned forecast (:func:`memforecast.commands.load_grid`).
     years : sequence of int
@@ -154,9 +184,10 @@ def run_precession(models: Sequence[PopulationModel], model: str = DEFAULT_MODEL
         raise InputError(f"`models` must be a non-empty list of PopulationModel (from mf.load_models()), got "
                          f"{type(models).__name__} {models!r:.80}", parameter="models")
     check_grid_spec(grid, "grid")
-    study = precession_study(list(models), load_grid(grid), model, tilts, [int(y) for y in years],
+    choice = resolve_grid(grid)
+    study = precession_study(list(models), choice.grid, model, tilts, [int(y) for y in years],
                              DEFAULT_UNIVERSES if universes is None else int(universes), seed, threshold=float(threshold),
                              orientations=int(orientations), progress=progress, executor=executor,
                              parts_dir=None if parts_dir is None else os.fspath(parts_dir), notify=notify)
-    return Precession(study)
+    return Precession(study, choice)
 

@@ -40,6 +40,7 @@ from ..errors import InputError
 from ..runtime.executors import as_executor, make_executor
 from ..runtime.progress import as_progress
 from .tilts import chi_p, check_tilts, file_spin_vectors, tilt_angles
+from .forecast import ForecastResult
 from .universes import DEFAULT_UNIVERSES, draw_extrinsic, prepare_population, simulate
 
 #: The precessing waveform models (taking full spin vectors); the aligned ones take z spins only.
@@ -67,7 +68,8 @@ def check_waveform(model, tilts):
     """Refuse a waveform model the study cannot run with ``tilts``.
 
     An aligned model (:func:`memforecast.physics.waveforms.available_models`) takes z spins only, so
-    only ``tilts="aligned"``; a precessing model (:data:`PRECESSING_MODELS`) needs its backend.
+    only ``tilts="aligned"`` (or ``"catalogue"`` for files of z spins: :func:`check_in_plane` refuses the
+    others); a precessing model (:data:`PRECESSING_MODELS`) needs its backend.
 
     Raises
     ------
@@ -85,11 +87,25 @@ def check_waveform(model, tilts):
         raise InputError(f"`model={model!r}`: its precessing backend is not in this memforecast (the waveform models "
                          f"here are {', '.join(known)}); run with an aligned model and tilts='aligned', or update",
                          parameter="model")
-    if model not in PRECESSING_MODELS and tilts != "aligned":
+    if model not in PRECESSING_MODELS and tilts not in ("aligned", "catalogue"):
         raise InputError(f"`model={model!r}` is an aligned-spin model: it takes z spins only, so it cannot compute "
                          f"tilts={tilts!r}; give a precessing model ({', '.join(PRECESSING_MODELS)}) or "
                          "tilts='aligned'", parameter=("model", "tilts"))
     return model
+
+
+def check_in_plane(model, waveform, vectors):
+    """Refuse an aligned ``waveform`` for a model whose spin ``vectors`` (per file) have in-plane parts."""
+    if waveform in PRECESSING_MODELS:
+        return
+    for f, pair in enumerate(vectors):
+        for k, v in enumerate(pair, start=1):
+            bad = np.flatnonzero(np.any(v[:, :2] != 0.0, axis=1))
+            if bad.size:
+                raise InputError(f"`model={waveform!r}` is an aligned-spin model, but {model.years[f].path} gives "
+                                 f"{bad.size} spins chi{k} with in-plane parts (the first at event {int(bad[0])}); "
+                                 f"give a precessing model ({', '.join(PRECESSING_MODELS)}) or tilts='aligned'",
+                                 parameter=("model", "tilts"))
 
 
 def direct_snrs(mass_msun, q, chi1, chi2, distance_mpc, angles, model):
@@ -228,12 +244,10 @@ def settings_record(model_name, tilts, waveform, threshold, orientations, seed, 
 def flattened_model(model, tilts, seed):
     """The model with each event's spin vectors (:func:`~memforecast.population.tilts.file_spin_vectors`) and, as
     its catalogues' ``chi1z``, ``chi2z``, their z components: ``(flat_model, [(chi1, chi2) per file])``.
-    Under ``aligned`` the model itself is returned (its forecast is today's, bit for bit)."""
-    vectors = []
-    for f, cat in enumerate(model.years):
-        mags = getattr(cat, "spin_magnitudes", None) or (None, None)
-        vectors.append(file_spin_vectors(seed, model.name, tilts, f, cat.chi1z, cat.chi2z, *mags))
-    if tilts == "aligned":
+    Under ``aligned`` and ``catalogue`` the model itself is returned (its forecast is today's, bit for bit)."""
+    vectors = [file_spin_vectors(seed, model.name, tilts, f, cat.chi1z, cat.chi2z, getattr(cat, "spins", None))
+               for f, cat in enumerate(model.years)]
+    if tilts in ("aligned", "catalogue"):  # the catalogue's own chi_z: today's population
         return model, vectors
     years = [dataclasses.replace(cat, chi1z=v1[:, 2].copy(), chi2z=v2[:, 2].copy())
              for cat, (v1, v2) in zip(model.years, vectors)]
@@ -253,7 +267,7 @@ def population_rows(model, grid):
 
 
 def _forecast(population, grid, years, universes, seed, bf_noise, orderings, ratios=None, on_batch=None):
-    """Over-universe statistics of one duration (:func:`memforecast.population.stats.summarise`), every draw's
+    """The forecast of one duration (as :func:`memforecast.population.forecast.forecast_model`), every draw's
     SNRs scaled by its event's ``ratios`` ``(ratio_tot, ratio_mem)`` arrays when given; ``on_batch(batch)`` sees
     each batch before the scaling."""
     summaries = []
@@ -264,7 +278,9 @@ def _forecast(population, grid, years, universes, seed, bf_noise, orderings, rat
             batch = dataclasses.replace(batch, snr_tot=batch.snr_tot * ratios[0][batch.event],
                                         snr_mem=batch.snr_mem * ratios[1][batch.event])
         summaries.append(stats.summarise_batch(batch, population.mass_msun, bf_noise, orderings))
-    return stats.summarise(stats.concatenate_batches(summaries))
+    per_universe = stats.concatenate_batches(summaries)
+    return ForecastResult(population=population, years=int(years), n_universes=int(universes), seed=int(seed),
+                          bf_noise=bf_noise, per_universe=per_universe, summary=stats.summarise(per_universe))
 
 
 @dataclasses.dataclass
@@ -281,11 +297,17 @@ class PrecessionStudy:
         and Table V (P(max SNR_mem > x)): ``precession_forecast.csv``.
     summary : dict
         Settings, the ratios' quantiles, the threshold's check, counts and timings.
+    results : dict
+        ``{"catalogue", "aligned", "precessing"}`` -> list of
+        :class:`~memforecast.population.forecast.ForecastResult` (per model and duration): the catalogue's own
+        forecast (z spins as the files give them), the flattened population's (the same under ``aligned``
+        and ``catalogue`` tilts) and the corrected one; the columns of the systematics table.
     """
 
     events: object
     forecast: object
     summary: dict
+    results: dict = dataclasses.field(default_factory=dict)
 
 
 def event_jobs(model_name, vectors, population, rows, picked, waveform, orientations, seed):
@@ -338,7 +360,8 @@ def precession_study(models, grid, waveform=DEFAULT_MODEL, tilts="isotropic", ye
     grid : memforecast.grid.SNRGrid
     waveform : str
         The waveform model of the direct SNRs (:func:`check_waveform`).
-    tilts : {"aligned", "wet", "isotropic"}
+    tilts : {"aligned", "wet", "isotropic", "catalogue"}
+        :data:`memforecast.population.tilts.TILT_DISTRIBUTIONS`.
     years : sequence of int
     universes, seed : int
     threshold : float
@@ -376,9 +399,13 @@ def precession_study(models, grid, waveform=DEFAULT_MODEL, tilts="isotropic", ye
     for model in models:
         start = time.perf_counter()
         flat, vectors = flattened_model(model, tilts, seed)
+        check_in_plane(model, waveform, vectors)
         population = prepare_population(flat, grid)
         largest = np.zeros(population.mass_msun.size)
-        aligned = {}
+        aligned, own = {}, {}
+        if flat is not model:  # the catalogue's own forecast, beside the flattened population's
+            own_population = prepare_population(model, grid)
+            own = {y: _forecast(own_population, grid, y, universes, seed, bf_noise, orderings) for y in years}
         for y in years:
             aligned[y] = _forecast(population, grid, y, universes, seed, bf_noise, orderings,
                                    on_batch=lambda b: np.maximum.at(largest, b.event, b.snr_mem))
@@ -390,7 +417,7 @@ def precession_study(models, grid, waveform=DEFAULT_MODEL, tilts="isotropic", ye
                                            universes, grid.checksum))
         results = [store.load(job["key"]) for job in jobs]
         timings["grid_forecasts_s"] += time.perf_counter() - start
-        plans.append((model, flat, population, largest, aligned, picked, jobs, store, results))
+        plans.append((model, flat, population, largest, aligned, picked, jobs, store, results, own))
     todo = [(p, j) for p, plan in enumerate(plans) for j, r in enumerate(plan[8]) if r is None]
     n_stored = sum(len(plan[6]) for plan in plans) - len(todo)
     start = time.perf_counter()
@@ -422,7 +449,8 @@ def precession_study(models, grid, waveform=DEFAULT_MODEL, tilts="isotropic", ye
             executor.map(event_precession, [plans[p][6][j] for p, j in rest], on_result=arrived)
     timings["events_s"] = time.perf_counter() - start
     start = time.perf_counter()
-    for model, flat, population, largest, aligned, picked, jobs, store, results in plans:
+    runs = {"catalogue": [], "aligned": [], "precessing": []}
+    for model, flat, population, largest, aligned, picked, jobs, store, results, own in plans:
         ratio_tot, ratio_mem = np.ones(population.mass_msun.size), np.ones(population.mass_msun.size)
         failed = 0
         for i, job, result in zip(picked, jobs, results):
@@ -463,9 +491,12 @@ def precession_study(models, grid, waveform=DEFAULT_MODEL, tilts="isotropic", ye
             corrected = _forecast(population, grid, y, universes, seed, bf_noise, orderings, (ratio_tot, ratio_mem),
                                   on_batch=count)
             detected[y] = counts[1] / counts[0] if counts[0] else math.nan
-            for spins, summary in (("aligned", aligned[y]), ("precessing", corrected)):
-                forecast_rows.append(_summary_rows(model, y, spins, summary,
+            for spins, result in (("aligned", aligned[y]), ("precessing", corrected)):
+                forecast_rows.append(_summary_rows(model, y, spins, result.summary,
                                                    {**extra, "detected_draws_corrected_fraction": detected[y]}))
+            runs["catalogue"].append(own.get(y, aligned[y]))
+            runs["aligned"].append(aligned[y])
+            runs["precessing"].append(corrected)
         per_model[model.name] = {
             "n_events_in_grid": int(population.mass_msun.size), "n_events_computed": len(jobs), "n_failed": failed,
             "ratio_mem": mem, "ratio_tot": tot, "detected_draws_corrected_fraction": detected,
@@ -478,7 +509,7 @@ def precession_study(models, grid, waveform=DEFAULT_MODEL, tilts="isotropic", ye
                "years": years, "universes": int(universes), "seed": int(seed), "grid_checksum": grid.checksum,
                "memory_cut": MEMORY_CUT, "n_events_stored_before": n_stored, "models": per_model, "timings": timings,
                "executor": repr(executor)}
-    return PrecessionStudy(events=events, forecast=forecast, summary=summary)
+    return PrecessionStudy(events=events, forecast=forecast, summary=summary, results=runs)
 
 
 def _safe_name(name):

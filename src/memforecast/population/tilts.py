@@ -20,6 +20,9 @@ name          spin of each black hole (magnitude ``a``, polar angle ``theta`` to
 ``isotropic`` ``a`` from the catalogue, ``cos theta`` uniform in ``[-1, 1]``, ``phi`` uniform: gas-poor
               ("dry") mergers, where nothing aligns the spins (Bogdanović et al. 2007; the
               spin models of Barausse 2012, MNRAS 423, 2533, and Berti & Volonteri 2008, ApJ 684, 822)
+``catalogue`` the catalogue's own vectors (:mod:`memforecast.population.catalogs.spins`): ``chi1x, y, z``,
+              or ``a, thS, phS``; where a file gives ``a, thS`` without an azimuth, ``phi`` uniform
+              (the stated assumption); z spins only: as ``aligned``
 ============  ======================================================================================
 
 The magnitude ``a`` is the catalogue's spin magnitude where it has one (``a1 a2``, or the norm
@@ -45,7 +48,7 @@ import numpy as np
 from ..errors import InputError
 
 #: Names of the tilt distributions, in the order of the table above.
-TILT_DISTRIBUTIONS = ("aligned", "wet", "isotropic")
+TILT_DISTRIBUTIONS = ("aligned", "wet", "isotropic", "catalogue")
 #: Largest polar angle of a spin to ``L`` [deg] under ``wet`` (Bogdanović et al. 2007; Dotti et al. 2010, cold discs).
 WET_MAX_TILT_DEG = 10.0
 #: What each distribution is, in words (for tables, figures and messages).
@@ -54,6 +57,7 @@ TILT_DESCRIPTIONS = {
     "wet": f"gas-rich mergers: spins uniform within {WET_MAX_TILT_DEG:g} deg of L, azimuth uniform "
            "(Bogdanovic et al. 2007; Dotti et al. 2010)",
     "isotropic": "gas-poor (dry) mergers: spin directions isotropic (Bogdanovic et al. 2007)",
+    "catalogue": "the catalogue's own spin vectors (azimuths uniform where it gives none)",
 }
 
 
@@ -109,7 +113,7 @@ def spin_vectors(chi_z, magnitude, tilts, u_cos, u_phi):
     """
     chi_z = np.asarray(chi_z, dtype=float)
     out = np.zeros(chi_z.shape + (3,))
-    if check_tilts(tilts) == "aligned":
+    if check_tilts(tilts) in ("aligned", "catalogue"):  # catalogue: file_spin_vectors gives the file's own
         out[..., 2] = chi_z
         return out
     a = np.asarray(magnitude, dtype=float)
@@ -120,17 +124,23 @@ def spin_vectors(chi_z, magnitude, tilts, u_cos, u_phi):
     return out
 
 
-def file_spin_vectors(seed, model_name, tilts, file_index, chi1z, chi2z, magnitude1=None, magnitude2=None):
+def file_spin_vectors(seed, model_name, tilts, file_index, chi1z, chi2z, spins=None):
     """Both spin vectors of every event of one file, ``(chi1, chi2)`` each ``(n, 3)``, drawn from :func:`tilt_stream`.
 
-    ``magnitude1, magnitude2`` default to ``|chi1z|, |chi2z|`` (a catalogue of z spins).
+    ``spins`` is the file's :func:`~memforecast.population.catalogs.spins.in_plane_spins` (``Catalogue.spins``;
+    None for z spins): it gives the magnitudes (else ``|chi1z|, |chi2z|``) and, under ``catalogue``, the
+    directions.
     """
+    from .catalogs.spins import spin_vectors as catalogue_vectors
+
     chi1z, chi2z = np.asarray(chi1z, dtype=float), np.asarray(chi2z, dtype=float)
-    m1 = np.abs(chi1z) if magnitude1 is None else magnitude1
-    m2 = np.abs(chi2z) if magnitude2 is None else magnitude2
+    m1, m2 = (np.abs(chi1z), np.abs(chi2z)) if spins is None else (spins["magnitude1"], spins["magnitude2"])
     if check_tilts(tilts) == "aligned":
         return spin_vectors(chi1z, m1, tilts, None, None), spin_vectors(chi2z, m2, tilts, None, None)
     u = tilt_stream(seed, model_name, tilts, file_index).random((4, chi1z.size))
+    if tilts == "catalogue":
+        return (catalogue_vectors(chi1z, spins, "1", 2.0 * np.pi * u[1]),
+                catalogue_vectors(chi2z, spins, "2", 2.0 * np.pi * u[3]))
     return spin_vectors(chi1z, m1, tilts, u[0], u[1]), spin_vectors(chi2z, m2, tilts, u[2], u[3])
 
 

@@ -54,7 +54,7 @@ RUN_FILES = {
     "thresholds": ("thresholds_*.*", "amplitude_precision.*"),
     "bf-noise": ("bf_noise.*",),
     "precision": ("precision_*.*",),
-    "precession": ("precession.*", "precession_forecast.*"),
+    "precession": ("precession.*", "precession_forecast.*", "systematics*"),
 }
 #: Signals that interrupt a command (the CLI turns them into :class:`memforecast.errors.Interrupted`).
 INTERRUPT_SIGNALS = (signal.SIGINT, signal.SIGTERM)

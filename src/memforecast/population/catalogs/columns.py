@@ -8,8 +8,10 @@ converted by :mod:`~memforecast.population.catalogs.units`).  :func:`column_sour
 :func:`used_columns` resolve a file's own column names (or indices) with it, for every format.
 
 Spins may be given as ``chi1z`` / ``chi2z``, as ``a1 a2 thS1 thS2`` (magnitude and polar
-angle [rad], ``chi_z = a cos thS``), or as vectors ``chi1x chi1y chi1z`` (flattened to z,
-paper Sec. V; the vector's norm is checked).
+angle [rad], ``chi_z = a cos thS``; azimuths ``phS1 phS2`` where the file has them), or as vectors
+``chi1x chi1y chi1z`` (flattened to z for the forecast, paper Sec. V; the vector's norm is checked).  The
+precession study keeps their directions (:mod:`~memforecast.population.catalogs.spins`); a spin given
+twice must agree with itself.
 """
 
 from __future__ import annotations
@@ -19,9 +21,13 @@ from memforecast.errors import CatalogueError
 #: Column names a catalogue (or a column map) can give: redshift, component masses, spins.
 EVENT_COLUMNS = ("z", "m1", "m2")
 SPIN_COLUMNS = ("chi1x", "chi1y", "chi1z", "chi2x", "chi2y", "chi2z", "a1", "a2", "thS1", "thS2")
-#: Spin azimuths: never used (spins are flattened to z) but read, when a file has them, to check their unit.
+#: Spin azimuths around L: read, when a file has them, to check their unit and for the precession study's spin
+#: vectors (:mod:`~memforecast.population.catalogs.spins`; the forecast flattens spins to z).
 AZIMUTH_COLUMNS = ("phS1", "phS2")
-KNOWN_COLUMNS = EVENT_COLUMNS + SPIN_COLUMNS + AZIMUTH_COLUMNS
+#: The direction of L on the sky (LDC files): known names (a column map may name them), never read: the universes
+#: draw every event's orientation afresh, so a file's own is not used (and not checked).
+ORIENTATION_COLUMNS = ("thL", "phL")
+KNOWN_COLUMNS = EVENT_COLUMNS + SPIN_COLUMNS + AZIMUTH_COLUMNS + ORIENTATION_COLUMNS
 #: Frames the component masses of a file can be in (the column map's ``frame=`` entry).
 MASS_FRAMES = ("source", "detector")
 #: Units a column map can declare (``angles=deg``, ``masses=log10``, ``redshift=Mpc``), the first the default.
@@ -177,7 +183,8 @@ def used_columns(sources, path, available):
     -------
     list of str
         ``z, m1, m2``, the spin columns of each hole (vector, ``chi_z``, or ``a, thS``, in this order of
-        preference) and the azimuths the file has.
+        preference), the other spin columns the file has (checked against them) and the azimuths the
+        file has.
     """
     missing = [name for name in EVENT_COLUMNS if name not in sources]
     if missing:
@@ -194,6 +201,7 @@ def used_columns(sources, path, available):
             raise CatalogueError(
                 f"{path}: no spin columns for black hole {k}: need chi{k}z, or a{k} and thS{k} "
                 f"(chi = a cos thS), or chi{k}x chi{k}y chi{k}z; the file has {available}")
+    used += [name for name in SPIN_COLUMNS if name in sources and name not in used]
     return used + [name for name in AZIMUTH_COLUMNS if name in sources]
 
 

@@ -10,6 +10,7 @@ NaN / inf in a used column     dropped, counted as ``non_finite``
 ``z <= 0``                     dropped, counted as ``non_positive_redshift``
 spin magnitude > 1             dropped, counted as ``spin_above_1``
 ``m1 < m2``                    masses and spins swapped, counted as ``swapped``
+a spin given twice disagrees   :class:`CatalogueError` naming file, columns, first line
 =============================  =========================================================
 
 With ``strict=True`` every fault except the swap raises :class:`CatalogueError` instead,
@@ -26,6 +27,7 @@ from memforecast.errors import CatalogueError
 from memforecast.physics.params import in_range
 
 from .columns import EVENT_COLUMNS, MASS_FRAMES
+from .spins import check_spin_consistency, in_plane_spins
 from .units import check_units
 
 #: Reasons an event is dropped by :func:`~memforecast.population.catalogs.events.validate_events`, in the order they are checked.
@@ -87,7 +89,9 @@ def validate_events(raw, path="", strict=False, lines=None, frame="source", unit
     Returns
     -------
     columns : dict of ndarray
-        ``z, m1, m2, chi1z, chi2z`` of the kept events, source-frame ``m1 >= m2``.
+        ``z, m1, m2, chi1z, chi2z`` of the kept events, source-frame ``m1 >= m2``; and ``spins``
+        (:func:`~memforecast.population.catalogs.spins.in_plane_spins` of the kept events) when the file says
+        more than the z spins.
     dropped : dict
         ``{reason: count}``, only reasons that occurred.
     swapped : int
@@ -99,6 +103,8 @@ def validate_events(raw, path="", strict=False, lines=None, frame="source", unit
     if frame not in MASS_FRAMES:
         raise CatalogueError(f"{path}: mass frame {frame!r} is neither 'source' nor 'detector'")
     raw = check_units(raw, path, units, lines)
+    check_spin_consistency(raw, path, lines)
+    plane = in_plane_spins(raw)
     z, m1, m2 = (np.asarray(raw[n], dtype=float) for n in EVENT_COLUMNS)
     chi1, chi2, mag1, mag2 = aligned_spins(raw, path)
     with np.errstate(invalid="ignore"):
@@ -135,5 +141,10 @@ def validate_events(raw, path="", strict=False, lines=None, frame="source", unit
     swapped = int(np.count_nonzero(swap))
     m1, m2 = np.where(swap, m2, m1), np.where(swap, m1, m2)
     chi1, chi2 = np.where(swap, chi2, chi1), np.where(swap, chi1, chi2)
-    return dict(z=z, m1=m1, m2=m2, chi1z=chi1, chi2z=chi2), dropped, swapped
+    kept = dict(z=z, m1=m1, m2=m2, chi1z=chi1, chi2z=chi2)
+    if plane is not None:  # directions for the precession study (catalogs/spins.py), swapped with their holes
+        plane = {key: value[keep] for key, value in plane.items()}
+        kept["spins"] = {key: np.where(swap, plane[key[:-1] + ("2" if key.endswith("1") else "1")], value)
+                         for key, value in plane.items()}
+    return kept, dropped, swapped
 

@@ -54,6 +54,10 @@ class Catalogue:
         Generator metadata (Parquet files written by :mod:`memforecast.population.catalogs.synthetic`).
     checksum : str
         SHA-256 of the file's bytes.
+    spins : dict, optional
+        The spins' in-plane magnitudes and azimuths and their magnitudes
+        (:func:`~memforecast.population.catalogs.spins.in_plane_spins`), for files that say more than the z
+        spins; None for z spins (the precession study's ``tilts="catalogue"``).
     """
 
     path: str
@@ -67,6 +71,7 @@ class Catalogue:
     swapped: int = 0
     meta: dict = field(default_factory=dict)
     checksum: str = ""
+    spins: dict | None = None
 
     def __len__(self):
         return int(self.z.size)
