@@ -178,10 +178,11 @@ def event_precession(job):
         out["seconds"] = time.perf_counter() - start
         return out
     rms = np.sqrt(np.mean(values ** 2, axis=0))
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(invalid="ignore", divide="ignore"):  # a flattened SNR of 0: a NaN or inf ratio, counted as failed
         per_orientation = values[:, 3] / values[:, 1]
+        ratio_tot, ratio_mem = rms[2] / rms[0], rms[3] / rms[1]
     out.update(snr_tot_aligned=float(rms[0]), snr_mem_aligned=float(rms[1]), snr_tot_precessing=float(rms[2]),
-               snr_mem_precessing=float(rms[3]), ratio_tot=float(rms[2] / rms[0]), ratio_mem=float(rms[3] / rms[1]),
+               snr_mem_precessing=float(rms[3]), ratio_tot=float(ratio_tot), ratio_mem=float(ratio_mem),
                ratio_mem_min=float(np.min(per_orientation)), ratio_mem_max=float(np.max(per_orientation)))
     out["seconds"] = time.perf_counter() - start
     return out
