@@ -148,6 +148,10 @@ def test_aligned_study_gives_ratio_one_and_the_forecast_itself(aligned_study, mo
     assert m["n_events_computed"] == len(events) and m["n_failed"] == 0
     assert m["largest_unstudied_snr_mem"] <= SMALL["threshold"]
     assert m["threshold_safe"] is False  # 1 x 25 is not below the cut of 3: said, not hidden
+    bins = m["ratio_dependence"]
+    for column in ("q", "chi_p", "tilt1_deg"):  # every event in one bin of each; aligned: ratio 1 in each
+        assert sum(b["n"] for b in bins[column]) == len(events)
+        assert all(b["ratio_mem_median"] == 1.0 for b in bins[column] if b["n"])
 
 
 def test_direct_snr_of_a_study_is_compute_snr(aligned_study):

@@ -38,7 +38,7 @@ class Precession:
     Attributes
     ----------
     study : memforecast.population.precession.PrecessionStudy
-    grid : memforecast.commands.GridChoice
+    grid : memforecast.grid.registry.GridChoice
         The grid of the aligned forecasts, its label and provenance.
     """
 

@@ -122,7 +122,8 @@ def direct_snrs(mass_msun, q, chi1, chi2, distance_mpc, angles, model):
     chi1, chi2 : sequence of 3 float
         Spin vectors in the ``L0`` frame (:mod:`memforecast.population.tilts`).
     angles : dict
-        ``inclination, phase, psi, ecliptic_longitude, ecliptic_latitude, t_c`` of :func:`compute_snr`.
+        ``inclination, phase, psi, ecliptic_longitude, ecliptic_latitude, t_c`` of
+        :func:`memforecast.physics.snr.compute_snr`.
     model : str
 
     Returns
@@ -349,6 +350,25 @@ def ratio_quantiles(values):
             "n": int(values.size)}
 
 
+#: Bins of the ratio's dependence in ``precession.json``: (column, edges).
+RATIO_BINS = (("q", (1.0, 2.0, 4.0, 10.0)), ("chi_p", (0.0, 0.2, 0.5, 1.0)), ("tilt1_deg", (0.0, 10.0, 45.0, 90.0, 180.0)))
+
+
+def ratio_dependence(events):
+    """Median and count of ``ratio_mem`` and ``ratio_tot`` in the bins of :data:`RATIO_BINS` (``precession.json``)."""
+    ok = events[events["error"] == ""]
+    out = {}
+    for column, edges in RATIO_BINS:
+        rows = []
+        for lo, hi in zip(edges[:-1], edges[1:]):
+            inside = ok[(ok[column] >= lo) & ((ok[column] < hi) | ((hi == edges[-1]) & (ok[column] <= hi)))]
+            rows.append({"low": lo, "high": hi, "n": int(len(inside)),
+                         "ratio_mem_median": float(inside["ratio_mem"].median()) if len(inside) else math.nan,
+                         "ratio_tot_median": float(inside["ratio_tot"].median()) if len(inside) else math.nan})
+        out[column] = rows
+    return out
+
+
 def precession_study(models, grid, waveform=DEFAULT_MODEL, tilts="isotropic", years=DEFAULT_YEARS,
                      universes=DEFAULT_UNIVERSES, seed=0, *, threshold=DEFAULT_THRESHOLD,
                      orientations=DEFAULT_ORIENTATIONS, bf_noise="mean", orderings=stats.N_ORDERINGS, progress=None,
@@ -506,6 +526,8 @@ def precession_study(models, grid, waveform=DEFAULT_MODEL, tilts="isotropic", ye
     timings["corrected_forecasts_s"] = time.perf_counter() - start
     events = pd.DataFrame(event_rows, columns=list(EVENT_COLUMNS))
     forecast = pd.DataFrame(forecast_rows)
+    for name in per_model:
+        per_model[name]["ratio_dependence"] = ratio_dependence(events[events["population"] == name])
     summary = {"tilts": tilts, "waveform": waveform, "threshold": float(threshold), "orientations": int(orientations),
                "years": years, "universes": int(universes), "seed": int(seed), "grid_checksum": grid.checksum,
                "memory_cut": MEMORY_CUT, "n_events_stored_before": n_stored, "models": per_model, "timings": timings,
