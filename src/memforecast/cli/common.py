@@ -226,7 +226,7 @@ def _interrupted_state(args):
 
     note = getattr(args, "interrupted_note", None)
     if note is not None:
-        return note
+        return note() if callable(note) else note
     stage = getattr(args, "stage", None)
     if stage is not None:
         return f"--out {stage.out}: {stage.state()}"

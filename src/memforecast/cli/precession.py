@@ -66,6 +66,7 @@ def _run_precession(args):
     if len(inputs.grids) > 1:
         raise CliError("precession takes one --grid")
     parts = os.path.abspath(args.out).rstrip(os.sep) + ".parts"
+    args.interrupted_note = lambda: _interrupted_note(args, parts)
     result = run_precession(models, args.waveform, args.tilts, inputs.grids[0][1], args.years, args.universes,
                             args.seed, threshold=args.threshold, orientations=args.orientations,
                             progress=_progress(args), executor=_executor_from_args(args), parts_dir=parts,
@@ -77,6 +78,15 @@ def _run_precession(args):
     print(result.text())
     print(f"wrote {', '.join(paths)}")
     return 0
+
+
+def _interrupted_note(args, parts):
+    """What an interruption leaves: ``--out`` as it was, and the events computed, kept for the same command."""
+    done = sum(name.startswith("event-") and name.endswith(".json")
+               for _, _, names in os.walk(parts) for name in names) if os.path.isdir(parts) else 0
+    kept = (f"; {done} computed event(s) kept in {parts}: the same command continues the study" if done
+            else "; no event computed yet")
+    return f"--out {args.stage.out}: {args.stage.state()}{kept}"
 
 
 def _remove_parts(parts):
