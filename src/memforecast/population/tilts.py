@@ -14,9 +14,9 @@ name          spin of each black hole (magnitude ``a``, polar angle ``theta`` to
 ``wet``       ``a`` from the catalogue, ``cos theta`` uniform in ``[cos 10°, 1]`` (uniform on the cap
               within :data:`WET_MAX_TILT_DEG` of ``L``), ``phi`` uniform: gas-rich ("wet") mergers, whose
               circumbinary disc aligns both spins with the orbit before the merger to within about
-              10° for a cold disc (Bogdanović, Reynolds & Miller 2007, ApJ 661, L147; Dotti et al.
-              2010, MNRAS 402, 682, who find residual misalignments below ~10° for cold and
-              ~30° for hot discs)
+              10° for a cold disc (Bogdanović, Reynolds & Miller 2007, ApJ 661, L147,
+              arXiv:astro-ph/0703054; Dotti et al. 2010, MNRAS 402, 682, arXiv:0910.5729: residual
+              misalignments below ~10° in a cold and ~30° in a warmer disc)
 ``isotropic`` ``a`` from the catalogue, ``cos theta`` uniform in ``[-1, 1]``, ``phi`` uniform: gas-poor
               ("dry") mergers, where nothing aligns the spins (Bogdanović et al. 2007; the
               spin models of Barausse 2012, MNRAS 423, 2533, and Berti & Volonteri 2008, ApJ 684, 822)
