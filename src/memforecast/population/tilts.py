@@ -6,24 +6,24 @@ The forecast flattens every spin to ``chi_z`` (the paper's "simplifying assumpti
 the precession study (:mod:`memforecast.population.precession`) needs the vectors.  A tilt
 distribution says where they come from:
 
-============  ======================================================================================
-name          spin of each black hole (magnitude ``a``, polar angle ``theta`` to ``L``, azimuth ``phi``)
-============  ======================================================================================
-``aligned``   ``(0, 0, chi_z)``: the catalogue's z spin, nothing in the plane (today's forecast, the
-              paper's convention)
-``wet``       ``a`` from the catalogue, ``cos theta`` uniform in ``[cos 10°, 1]`` (uniform on the cap
-              within :data:`WET_MAX_TILT_DEG` of ``L``), ``phi`` uniform: gas-rich ("wet") mergers, whose
-              circumbinary disc aligns both spins with the orbit before the merger to within about
-              10° for a cold disc (Bogdanović, Reynolds & Miller 2007, ApJ 661, L147,
-              arXiv:astro-ph/0703054; Dotti et al. 2010, MNRAS 402, 682, arXiv:0910.5729: residual
-              misalignments below ~10° in a cold and ~30° in a warmer disc)
-``isotropic`` ``a`` from the catalogue, ``cos theta`` uniform in ``[-1, 1]``, ``phi`` uniform: gas-poor
-              ("dry") mergers, where nothing aligns the spins (Bogdanović et al. 2007; the
-              spin models of Barausse 2012, MNRAS 423, 2533, and Berti & Volonteri 2008, ApJ 684, 822)
-``catalogue`` the catalogue's own vectors (:mod:`memforecast.population.catalogs.spins`): ``chi1x, y, z``,
-              or ``a, thS, phS``; where a file gives ``a, thS`` without an azimuth, ``phi`` uniform
-              (the stated assumption); z spins only: as ``aligned``
-============  ======================================================================================
+==============  ======================================================================================
+name            spin of each black hole (magnitude ``a``, polar angle ``theta`` to ``L``, azimuth ``phi``)
+==============  ======================================================================================
+``aligned``     ``(0, 0, chi_z)``: the catalogue's z spin, nothing in the plane (today's forecast, the
+                paper's convention)
+``wet``         ``a`` from the catalogue, ``cos theta`` uniform in ``[cos 10°, 1]`` (uniform on the cap
+                within :data:`WET_MAX_TILT_DEG` of ``L``), ``phi`` uniform: gas-rich ("wet") mergers, whose
+                circumbinary disc aligns both spins with the orbit before the merger to within about
+                10° for a cold disc (Bogdanović, Reynolds & Miller 2007, ApJ 661, L147,
+                arXiv:astro-ph/0703054; Dotti et al. 2010, MNRAS 402, 682, arXiv:0910.5729: residual
+                misalignments below ~10° in a cold and ~30° in a warmer disc)
+``isotropic``   ``a`` from the catalogue, ``cos theta`` uniform in ``[-1, 1]``, ``phi`` uniform: gas-poor
+                ("dry") mergers, where nothing aligns the spins (Bogdanović et al. 2007; the
+                spin models of Barausse 2012, MNRAS 423, 2533, and Berti & Volonteri 2008, ApJ 684, 822)
+``catalogue``   the catalogue's own vectors (:mod:`memforecast.population.catalogs.spins`): ``chi1x, y, z``,
+                or ``a, thS, phS``; where a file gives ``a, thS`` without an azimuth, ``phi`` uniform
+                (the stated assumption); z spins only: as ``aligned``
+==============  ======================================================================================
 
 The magnitude ``a`` is the catalogue's spin magnitude where it has one (``a1 a2``, or the norm
 of a vector) and ``|chi_z|`` where it gives only z spins (the synthetic presets): a stated
@@ -35,8 +35,8 @@ The angles are not drawn into any catalogue file: they come, on demand, from a s
 own, ``SeedSequence(seed, spawn_key=(crc32("tilts"), crc32(model name), crc32(tilts), file))``
 (:func:`tilt_stream`), four uniforms per event of a file in file order, so a preset's files and
 every other random stream stay bit-identical (docs/reproducibility.md).  The in-plane directions
-are in the frame of ``L`` at the reference frequency, ``x`` toward the smaller black hole
-(LAL's ``L0`` frame convention, as the precessing waveforms take them).
+are in the frame of ``L`` at the reference frequency, ``x`` along the line of separation of the two
+black holes (LAL's ``L0`` frame, as the precessing waveforms take them).
 """
 
 from __future__ import annotations
