@@ -219,6 +219,17 @@ def test_processes_give_the_serial_numbers(model, grid, aligned_study):
     assert on_processes.forecast.equals(aligned_study.forecast)
 
 
+def test_a_dask_client_gives_the_serial_numbers(model, grid, aligned_study):
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        on_dask = precession.precession_study([model], grid, "SEOBNRv5HM", "aligned", executor=client, **SMALL)
+    cols = [c for c in precession.EVENT_COLUMNS if c != "seconds"]
+    assert on_dask.events[cols].equals(aligned_study.events[cols])
+    assert on_dask.forecast.equals(aligned_study.forecast)
+    assert "DaskExecutor" in on_dask.summary["executor"]
+
+
 def test_the_command_writes_its_tables_and_removes_its_parts(tmp_path, capsys):
     from memforecast.cli import main
 
