@@ -39,12 +39,11 @@ from . import stats
 from ..errors import InputError
 from ..runtime.executors import as_executor, make_executor
 from ..runtime.progress import as_progress
+from ..physics.waveforms import PRECESSING_MODELS
 from .tilts import chi_p, check_tilts, file_spin_vectors, tilt_angles
 from .forecast import ForecastResult
 from .universes import DEFAULT_UNIVERSES, draw_extrinsic, prepare_population, simulate
 
-#: The precessing waveform models (taking full spin vectors); the aligned ones take z spins only.
-PRECESSING_MODELS = ("SEOBNRv5PHM", "IMRPhenomTPHM")
 #: Default waveform model of the study.
 DEFAULT_MODEL = "SEOBNRv5PHM"
 #: Default threshold on an event's largest grid SNR_mem: safe for ratios up to 2 (docs/precession.md §3).

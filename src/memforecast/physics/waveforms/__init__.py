@@ -26,6 +26,8 @@ from ..params import check_parameters, check_spin_vector
 BACKENDS = {seobnr.NAME: seobnr, phenom.NAME: phenom, surrogate.NAME: surrogate, seobnr_phm.NAME: seobnr_phm,
             phenom_tphm.NAME: phenom_tphm}
 DEFAULT_MODEL = seobnr.NAME
+#: The precessing models (full spin vectors, modes of every m in the L0 frame); the others take z spins only.
+PRECESSING_MODELS = tuple(name for name, module in BACKENDS.items() if getattr(module, "PRECESSING", False))
 MODE_SELECTIONS = ("all", "22")
 
 #: Default sampling step [M]; fine enough for 4th-order spline derivatives of the (4,4) ringdown.
