@@ -9,6 +9,13 @@ With the shipped heavy-short-sn preset this is the large model of the performanc
     python scripts/make_large_catalogue.py --out /tmp/large-catalogue
     memforecast forecast --catalog /tmp/large-catalogue --universes 1000 --years 4
 
+With ``--events N`` each output file holds exactly ``N`` events instead: the input files one after
+the other, cycled from file ``k`` until ``N`` rows (so events repeat when ``N`` exceeds the
+preset's).  The one-file catalogue year of issue 34 (2 million events, 1 year, 20 universes)::
+
+    python scripts/make_large_catalogue.py --out /tmp/year-2m --files 1 --events 2000000
+    memforecast forecast --catalog /tmp/year-2m --universes 20 --years 1
+
 Each output file's Parquet metadata records this command and its inputs.
 """
 
@@ -31,6 +38,8 @@ def main(argv=None):
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--files", type=int, default=200)
     parser.add_argument("--per-file", type=int, default=10)
+    parser.add_argument("--events", type=int, default=None,
+                        help="events per output file (the inputs cycled until this many rows; replaces --per-file)")
     args = parser.parse_args(argv)
     inputs = sorted(p for p in args.preset.iterdir() if p.suffix == ".parquet")
     if not inputs:
@@ -39,8 +48,16 @@ def main(argv=None):
     args.out.mkdir(parents=True, exist_ok=True)
     total = 0
     for k in range(args.files):
-        used = [(k + j) % len(inputs) for j in range(args.per_file)]
+        if args.events is None:
+            used = [(k + j) % len(inputs) for j in range(args.per_file)]
+        else:
+            used, rows = [], 0
+            while rows < args.events:
+                used.append((k + len(used)) % len(inputs))
+                rows += tables[used[-1]].num_rows
         table = pa.concat_tables([tables[i].replace_schema_metadata(None) for i in used])
+        if args.events is not None:
+            table = table.slice(0, args.events).combine_chunks()
         record = {"command": "python scripts/make_large_catalogue.py " + " ".join(argv or sys.argv[1:]),
                   "source": str(args.preset), "inputs": [inputs[i].name for i in used]}
         table = table.replace_schema_metadata({CATALOGUE_META_KEY: json.dumps(record)})

@@ -12,7 +12,7 @@ import warnings
 from dataclasses import dataclass, field, replace
 
 from . import stats
-from .universes import DEFAULT_UNIVERSES, prepare_population, simulate
+from .universes import DEFAULT_UNIVERSES, DrawChunk, prepare_population, simulate, simulate_streamed
 from ..errors import InputError, MemforecastWarning, whole_number
 from ..runtime.moved import renamed
 from ..physics.params import check_seed, distance_from_redshift_table
@@ -133,11 +133,23 @@ def forecast_model(population, grid, years, universes=DEFAULT_UNIVERSES, seed=0,
     summaries = []
     with as_progress(progress, total=universes, desc=f"{population.model.name} {years} yr", unit="universe",
                      legacy="n", where="memforecast.population.forecast.forecast_model") as bar:
-        for batch in simulate(population, grid, years, universes, seed, timings=timings, gaps=gaps):
-            start = time.perf_counter()
-            summaries.append(stats.summarise_batch(batch, population.mass_msun, bf_noise, orderings))
-            timings["stats"] = timings.get("stats", 0.0) + time.perf_counter() - start
-            bar.update(batch.n_universes)
+        if gaps is None:  # streamed: no batch's draws are held beyond the chunk they are evaluated in
+            counter = stats.StreamedStatistics(universes, population.mass_msun, bf_noise, orderings)
+            for item in simulate_streamed(population, grid, years, universes, seed, timings=timings):
+                start = time.perf_counter()
+                if isinstance(item, DrawChunk):
+                    counter.add(item)
+                else:
+                    for b, first, n, stats_seed in item:
+                        summaries.append(counter.finish(b, first, n, stats_seed))
+                        bar.update(n)
+                timings["stats"] = timings.get("stats", 0.0) + time.perf_counter() - start
+        else:
+            for batch in simulate(population, grid, years, universes, seed, timings=timings, gaps=gaps):
+                start = time.perf_counter()
+                summaries.append(stats.summarise_batch(batch, population.mass_msun, bf_noise, orderings))
+                timings["stats"] = timings.get("stats", 0.0) + time.perf_counter() - start
+                bar.update(batch.n_universes)
     start = time.perf_counter()
     per_universe = stats.concatenate_batches(summaries)
     summary = stats.summarise(per_universe)

@@ -260,6 +260,70 @@ def per_universe_counts(universe, mask, universes):
     return np.bincount(universe[mask], minlength=universes).astype(np.int64)
 
 
+def empty_draw_counts(universes):
+    """Zeroed per-universe draw statistics (:func:`add_draw_counts`), in the order of
+    ``STATISTICS.per_universe_keys``: ``n_events``, each count, ``max_snr_mem``."""
+    out = {"n_events": np.zeros(universes, dtype=np.int64)}
+    out.update({count.key: np.zeros(universes, dtype=np.int64) for count in STATISTICS.counts})
+    out["max_snr_mem"] = np.zeros(universes)
+    return out
+
+
+def add_draw_counts(into, universe, draws):
+    """Add draws to per-universe statistics (:func:`empty_draw_counts`): their number, each count of
+    :data:`STATISTICS`, the largest SNR_mem.
+
+    Integer sums and a maximum: adding a universe's draws in any pieces gives the same values, bit for
+    bit, as adding them at once (what a streamed forecast relies on).
+
+    Parameters
+    ----------
+    into : dict of ndarray
+        Per-universe values, updated in place.
+    universe : ndarray of int
+        Universe of each draw (an index into ``into``'s arrays).
+    draws : object with ``snr_tot``, ``snr_mem``
+    """
+    n = into["n_events"].size
+    into["n_events"] += np.bincount(universe, minlength=n)
+    for count in STATISTICS.counts:
+        into[count.key] += np.bincount(universe[count.mask(draws)], minlength=n)
+    np.maximum.at(into["max_snr_mem"], universe, draws.snr_mem)
+
+
+def bayes_factor_columns(universe, snr_mem, mass_msun, universes, stats_seed, bf_noise="mean",
+                         orderings=N_ORDERINGS):
+    """The cumulative-Bayes-factor values of a batch of universes from its detected draws (paper Sec. V).
+
+    Parameters
+    ----------
+    universe, snr_mem, mass_msun : ndarray
+        Universe (within the batch), SNR_mem and detector-frame mass of each detected draw, in the
+        batch's order of draws.
+    universes : int
+        Universes of the batch.
+    stats_seed : numpy.random.SeedSequence
+        The batch's statistics stream (log10 B draws, then one orderings seed per universe).
+    bf_noise, orderings
+        As :func:`summarise_batch`.
+
+    Returns
+    -------
+    dict of ndarray
+        ``bf_events`` (the key of ``STATISTICS.bayes_factor``) and ``n_bf_spread_held``.
+    """
+    table = STATISTICS
+    rng = np.random.default_rng(stats_seed)
+    log10_b, held = dispersion_model(bf_noise).draw(snr_mem, mass_msun, rng)
+    order = np.argsort(universe, kind="stable")
+    values = np.ascontiguousarray(log10_b[order], dtype=np.float64)
+    offsets = np.concatenate([[0], np.cumsum(np.bincount(universe, minlength=universes))]).astype(np.int64)
+    seeds = rng.integers(0, 2**63, size=universes, dtype=np.uint64)
+    bf_events = np.empty(universes)
+    cumulative_bayes_factor_events(offsets, values, seeds, int(orderings), table.bayes_factor.target, bf_events)
+    return {table.bayes_factor.key: bf_events, "n_bf_spread_held": per_universe_counts(universe, held, universes)}
+
+
 def summarise_batch(batch, mass_msun, bf_noise="mean", orderings=N_ORDERINGS):
     """Per-universe statistics of one :class:`memforecast.population.universes.UniverseBatch`.
 
@@ -280,32 +344,68 @@ def summarise_batch(batch, mass_msun, bf_noise="mean", orderings=N_ORDERINGS):
         ``STATISTICS.per_universe_keys``: ``universe, n_events``, each count of
         :data:`STATISTICS`, ``max_snr_mem``, ``bf_events``, ``n_bf_spread_held``.
     """
-    table = STATISTICS
-    model = dispersion_model(bf_noise)
     n = batch.n_universes
-    u, mem = batch.universe, batch.snr_mem
-    out = {"universe": np.arange(batch.first, batch.first + n, dtype=np.int64),
-           "n_events": np.bincount(u, minlength=n).astype(np.int64)}
-    for count in table.counts:
-        out[count.key] = per_universe_counts(u, count.mask(batch), n)
-    max_mem = np.zeros(n)
-    np.maximum.at(max_mem, u, mem)
-    out["max_snr_mem"] = max_mem
-    # cumulative Bayes factor over the detected events, universe by universe
-    rng = np.random.default_rng(batch.stats_seed)
-    sel = np.flatnonzero(table.detection.mask(batch))
-    log10_b, held = model.draw(mem[sel], np.asarray(mass_msun)[batch.event[sel]], rng)
-    order = np.argsort(u[sel], kind="stable")
-    values = np.ascontiguousarray(log10_b[order], dtype=np.float64)
-    offsets = np.concatenate([[0], np.cumsum(np.bincount(u[sel], minlength=n))]).astype(np.int64)
-    seeds = rng.integers(0, 2**63, size=n, dtype=np.uint64)
-    bf_events = np.empty(n)
-    cumulative_bayes_factor_events(offsets, values, seeds, int(orderings), table.bayes_factor.target, bf_events)
-    out[table.bayes_factor.key] = bf_events
-    out["n_bf_spread_held"] = per_universe_counts(u[sel], held, n)
+    u = batch.universe
+    out = {"universe": np.arange(batch.first, batch.first + n, dtype=np.int64)}
+    out.update(empty_draw_counts(n))
+    add_draw_counts(out, u, batch)
+    sel = np.flatnonzero(STATISTICS.detection.mask(batch))
+    out.update(bayes_factor_columns(u[sel], batch.snr_mem[sel], np.asarray(mass_msun)[batch.event[sel]], n,
+                                    batch.stats_seed, bf_noise, orderings))
     if batch.gaps is not None:
         out.update(gap_counts(batch))
     return out
+
+
+class StreamedStatistics:
+    """:func:`summarise_batch` of batches whose draws come in pieces (a streamed forecast), bit for bit.
+
+    The draw counts and maxima are added as the pieces come (:func:`add_draw_counts`); of each batch only
+    its detected draws are held (universe, SNR_mem, mass: 18 bytes each, :data:`DETECTED_BYTES`), for its
+    cumulative Bayes factor once its last piece is in (:meth:`finish`).
+
+    Parameters
+    ----------
+    universes : int
+        Universes of the forecast (the pieces' ``universe`` indexes them).
+    mass_msun : ndarray
+        Detector-frame total mass of each population event.
+    bf_noise, orderings
+        As :func:`summarise_batch`.
+    """
+
+    def __init__(self, universes, mass_msun, bf_noise="mean", orderings=N_ORDERINGS):
+        self.counts = empty_draw_counts(universes)
+        self.mass_msun = np.asarray(mass_msun)
+        self.bf_noise, self.orderings = bf_noise, orderings
+        self.detected = {}
+
+    def add(self, chunk):
+        """Add a chunk of draws: ``chunk.universe`` (forecast-wide), ``event``, ``snr_tot``, ``snr_mem`` and
+        ``pieces``, ``(b, first, start, stop)``: batch ``b`` (first universe ``first``) owns draws
+        ``start .. stop - 1`` of the chunk, the next of its draws in its own order."""
+        add_draw_counts(self.counts, chunk.universe, chunk)
+        sel = np.flatnonzero(STATISTICS.detection.mask(chunk))
+        for b, first, start, stop in chunk.pieces:
+            lo, hi = np.searchsorted(sel, (start, stop))
+            s = sel[lo:hi]
+            self.detected.setdefault(b, []).append(((chunk.universe[s] - first).astype(np.int16),
+                                                    chunk.snr_mem[s], self.mass_msun[chunk.event[s]]))
+
+    def finish(self, b, first, universes, stats_seed):
+        """The per-universe values of batch ``b`` (universes ``first .. first + universes - 1``), as
+        :func:`summarise_batch` gives them; its held draws are dropped."""
+        parts = self.detected.pop(b, [])
+        u, mem, mass = (np.concatenate([np.empty(0, dtype=dtype)] + [p[i] for p in parts])
+                        for i, dtype in enumerate((np.int16, float, float)))
+        out = {"universe": np.arange(first, first + universes, dtype=np.int64)}
+        out.update({key: values[first:first + universes] for key, values in self.counts.items()})
+        out.update(bayes_factor_columns(u, mem, mass, universes, stats_seed, self.bf_noise, self.orderings))
+        return out
+
+
+#: Bytes a streamed forecast holds per detected draw until its batch is finished (:class:`StreamedStatistics`).
+DETECTED_BYTES = 2 + 8 + 8
 
 
 #: SNR_mem levels whose loud memories lost to gaps are counted (docs/gaps.md §5).

@@ -337,13 +337,8 @@ def simulate(population, grid, years, universes=DEFAULT_UNIVERSES, seed=0, timin
     ------
     UniverseBatch
     """
-    if universes < 1:
-        raise InputError(f"`universes` must be >= 1, got {universes}", parameter="universes")
-    root = model_seed_sequence(seed, population.model.name, years)
-    n_batches = -(-universes // UNIVERSE_BATCH)
-    children = root.spawn(n_batches + 1)
-    n_files = population.model.n_files
-    file_sets = draw_file_sets(np.random.default_rng(children[0]), n_files, years, universes)
+    children, file_sets, users, events_per_file = _file_major_setup(population, years, universes, seed)
+    n_batches = users.shape[0]
     timings = {} if timings is None else timings
     segment = None
     if gaps is not None:
@@ -366,11 +361,6 @@ def simulate(population, grid, years, universes=DEFAULT_UNIVERSES, seed=0, timin
                 batch = _apply_gaps(batch, gaps, population, segment, years, angles["t_c"], children[b + 1])
             yield batch
         return
-    events_per_file = np.array([ev.size for ev in population.events_by_file], dtype=np.int64)
-    users = np.zeros((n_batches, n_files), dtype=np.int64)   # universes of each batch that use each file
-    for b in range(n_batches):
-        files = file_sets[b * UNIVERSE_BATCH:(b + 1) * UNIVERSE_BATCH]
-        users[b] = np.bincount(files.ravel(), minlength=n_files)  # a universe's files are distinct
     for group in _batch_groups(users @ events_per_file, DRAW_BUDGET):
         for batch, t_c, b in _simulate_file_major(population, grid, years, file_sets, children, group, users,
                                                   events_per_file, timings, keep_t_c=gaps is not None):
@@ -393,31 +383,74 @@ def _batch_groups(draws_per_batch, budget):
     return groups + [current] if current else groups
 
 
-def _simulate_file_major(population, grid, years, file_sets, children, group, users, events_per_file, timings,
-                         keep_t_c=False):
-    """The batches of one group, evaluated file by file (each file prepared once for the group).
-
-    Yields ``(batch, t_c, b)``: ``t_c`` of every draw when ``keep_t_c`` (else None), ``b`` the batch's index.
-    """
-    start = time.perf_counter()
+def _group_layouts(population, file_sets, children, group, users, events_per_file, whole):
+    """Each batch of a group: its universes, files, streams and draw offsets per file (draws of file ``f`` are
+    ``offsets[f] .. offsets[f + 1] - 1``, event by event, each event's draws one per universe using ``f``);
+    with ``whole``, also its whole draw layout (:func:`grouped_draws`) and result arrays."""
     layouts = []
     for b in group:
         first = b * UNIVERSE_BATCH
         files = file_sets[first:first + UNIVERSE_BATCH]
         extrinsic_seed, stats_seed = children[b + 1].spawn(2)
-        universe, event = grouped_draws(files, population.events_by_file)
         offsets = np.concatenate([[0], np.cumsum(users[b] * events_per_file)])
-        layouts.append(dict(b=b, first=first, files=files, seed=extrinsic_seed, stats_seed=stats_seed,
-                            universe=universe, event=event, offsets=offsets,
-                            snr_tot=np.empty(event.size), snr_mem=np.empty(event.size),
-                            t_c=np.empty(event.size) if keep_t_c else None))
-    _add_time(timings, "draws", time.perf_counter() - start)
+        lay = dict(b=b, first=first, files=files, seed=extrinsic_seed, stats_seed=stats_seed, offsets=offsets,
+                   n_draws=int(offsets[-1]))
+        if whole:
+            lay["universe"], lay["event"] = grouped_draws(files, population.events_by_file)
+            lay["snr_tot"], lay["snr_mem"] = np.empty(lay["n_draws"]), np.empty(lay["n_draws"])
+        layouts.append(lay)
+    return layouts
+
+
+@dataclass
+class DrawChunk:
+    """Evaluated draws of some events of one file, for every batch of a group that uses the file.
+
+    Attributes
+    ----------
+    universe : ndarray of int
+        Universe of each draw (forecast-wide index).
+    event : ndarray of int
+        Event of each draw (index into the :class:`PopulationEvents` arrays).
+    snr_tot, snr_mem, t_c : ndarray
+    pieces : list of tuple
+        ``(b, first, start, stop)``: draws ``start .. stop - 1`` of the chunk are the next draws of batch
+        ``b`` (first universe ``first``), in the batch's own order (:func:`grouped_draws`).
+    cuts : list of tuple
+        ``(layout, a, c)``: the same draws are ``a .. c - 1`` of the batch's whole layout.
+    """
+
+    universe: np.ndarray
+    event: np.ndarray
+    snr_tot: np.ndarray
+    snr_mem: np.ndarray
+    t_c: np.ndarray
+    pieces: list
+    cuts: list
+
+
+#: Draws evaluated at once (one :class:`DrawChunk`: about 200 bytes each while it is evaluated and counted).
+CHUNK_DRAWS = 2 ** 20
+
+
+def _file_chunks(population, grid, years, layouts, users, events_per_file, timings):
+    """The draws of a group of batches (:func:`_group_layouts`), file by file, a file's events in chunks of
+    at most :data:`PREPARE_CHUNK` events and :data:`CHUNK_DRAWS` draws: yields :class:`DrawChunk`.
+
+    Event ``k`` of file ``f`` holds draws ``offsets[f] + k u .. offsets[f] + (k + 1) u`` of a batch with ``u``
+    universes using ``f``; each chunk's extrinsic draws are cut out of the batches' streams
+    (:func:`draw_extrinsic_slice`), so the chunk sizes change no number.
+    """
     for f in range(len(events_per_file)):
-        using = [lay for lay in layouts if users[lay["b"], f] and events_per_file[f]]
-        # a file's events in chunks of PREPARE_CHUNK, so that one huge file is bounded too: event k
-        # of file f holds draws offsets[f] + k u .. offsets[f] + (k + 1) u of a batch with u users of f
-        for k0 in range(0, events_per_file[f] if using else 0, PREPARE_CHUNK):
-            k1 = min(k0 + PREPARE_CHUNK, int(events_per_file[f]))
+        n_f = int(events_per_file[f])
+        using = [lay for lay in layouts if users[lay["b"], f] and n_f]
+        if not using:
+            continue
+        step = max(1, min(PREPARE_CHUNK, CHUNK_DRAWS // int(sum(users[lay["b"], f] for lay in using))))
+        file_events = population.events_by_file[f]
+        who = [np.flatnonzero((lay["files"] == f).any(axis=1)) for lay in using]  # as grouped_draws
+        for k0 in range(0, n_f, step):
+            k1 = min(k0 + step, n_f)
             start = time.perf_counter()
             prepared, first_event = population.prepared_events(grid, f, k0, k1)
             _add_time(timings, "prepare", time.perf_counter() - start)
@@ -425,25 +458,84 @@ def _simulate_file_major(population, grid, years, file_sets, children, group, us
             # an event's draws from every batch fill its 16-draw blocks (per-draw results do not depend
             # on how draws are blocked or ordered)
             start = time.perf_counter()
-            cuts = []
+            cuts, pieces, done = [], [], 0
             for lay in using:
                 base, u = int(lay["offsets"][f]), int(users[lay["b"], f])
                 cuts.append((lay, base + k0 * u, base + k1 * u))
-            parts = [draw_extrinsic_slice(lay["seed"], lay["event"].size, a, c, years) for lay, a, c in cuts]
+                pieces.append((lay["b"], lay["first"], done, done + (k1 - k0) * u))
+                done += (k1 - k0) * u
+            parts = [draw_extrinsic_slice(lay["seed"], lay["n_draws"], a, c, years) for lay, a, c in cuts]
             angles = {key: np.concatenate([part[key] for part in parts]) for key in parts[0]}
-            event = np.concatenate([lay["event"][a:c] for lay, a, c in cuts])
+            del parts
+            ev = file_events[k0:k1]
+            event = np.concatenate([np.repeat(ev, us.size) for us in who])
+            universe = np.concatenate([np.tile(us + lay["first"], k1 - k0) for lay, us in zip(using, who)])
             middle = time.perf_counter()
             snr_tot, snr_mem = grid.evaluate(prepared, event - first_event, population.distance_mpc[event], **angles)
-            done = 0
-            for lay, a, c in cuts:
-                lay["snr_tot"][a:c], lay["snr_mem"][a:c] = snr_tot[done:done + c - a], snr_mem[done:done + c - a]
-                if keep_t_c:
-                    lay["t_c"][a:c] = angles["t_c"][done:done + c - a]
-                done += c - a
             _add_time(timings, "draws", middle - start)
             _add_time(timings, "evaluate", time.perf_counter() - middle)
             del prepared
+            yield DrawChunk(universe=universe, event=event, snr_tot=snr_tot, snr_mem=snr_mem, t_c=angles["t_c"],
+                            pieces=pieces, cuts=cuts)
+
+
+def _simulate_file_major(population, grid, years, file_sets, children, group, users, events_per_file, timings,
+                         keep_t_c=False):
+    """The batches of one group, evaluated file by file (each file prepared once for the group).
+
+    Yields ``(batch, t_c, b)``: ``t_c`` of every draw when ``keep_t_c`` (else None), ``b`` the batch's index.
+    """
+    start = time.perf_counter()
+    layouts = _group_layouts(population, file_sets, children, group, users, events_per_file, whole=True)
+    for lay in layouts:
+        lay["t_c"] = np.empty(lay["n_draws"]) if keep_t_c else None
+    _add_time(timings, "draws", time.perf_counter() - start)
+    for chunk in _file_chunks(population, grid, years, layouts, users, events_per_file, timings):
+        for (lay, a, c), (_, _, i, j) in zip(chunk.cuts, chunk.pieces):
+            lay["snr_tot"][a:c], lay["snr_mem"][a:c] = chunk.snr_tot[i:j], chunk.snr_mem[i:j]
+            if keep_t_c:
+                lay["t_c"][a:c] = chunk.t_c[i:j]
     for lay in layouts:
         yield (UniverseBatch(first=lay["first"], files=lay["files"], universe=lay["universe"], event=lay["event"],
                              snr_tot=lay["snr_tot"], snr_mem=lay["snr_mem"], stats_seed=lay["stats_seed"]),
                lay["t_c"], lay["b"])
+
+
+def _file_major_setup(population, years, universes, seed):
+    """What every file-major simulation starts from: the batches' streams, the universes' file sets, the
+    universes of each batch using each file, the events per file."""
+    if universes < 1:
+        raise InputError(f"`universes` must be >= 1, got {universes}", parameter="universes")
+    root = model_seed_sequence(seed, population.model.name, years)
+    n_batches = -(-universes // UNIVERSE_BATCH)
+    children = root.spawn(n_batches + 1)
+    n_files = population.model.n_files
+    file_sets = draw_file_sets(np.random.default_rng(children[0]), n_files, years, universes)
+    events_per_file = np.array([ev.size for ev in population.events_by_file], dtype=np.int64)
+    users = np.zeros((n_batches, n_files), dtype=np.int64)   # universes of each batch that use each file
+    for b in range(n_batches):
+        files = file_sets[b * UNIVERSE_BATCH:(b + 1) * UNIVERSE_BATCH]
+        users[b] = np.bincount(files.ravel(), minlength=n_files)  # a universe's files are distinct
+    return children, file_sets, users, events_per_file
+
+
+def simulate_streamed(population, grid, years, universes=DEFAULT_UNIVERSES, seed=0, timings=None):
+    """The draws of :func:`simulate` (without gaps) in chunks, none of a batch's draws held beyond its chunk.
+
+    What a forecast runs (:func:`memforecast.population.forecast.forecast_model`): memory then holds
+    one chunk's draws (:data:`CHUNK_DRAWS`) and one chunk's prepared events (:data:`PREPARE_CHUNK`),
+    whatever the catalogue's size; the statistics add each chunk up
+    (:class:`memforecast.population.stats.StreamedStatistics`).
+
+    Yields
+    ------
+    DrawChunk, or list of tuple
+        Chunks of draws; after the last chunk of each group of batches (at most :data:`DRAW_BUDGET`
+        draws, or one batch), the list of its finished batches, ``(b, first, n_universes, stats_seed)``.
+    """
+    timings = {} if timings is None else timings
+    children, file_sets, users, events_per_file = _file_major_setup(population, years, universes, seed)
+    for group in _batch_groups(users @ events_per_file, DRAW_BUDGET):
+        layouts = _group_layouts(population, file_sets, children, group, users, events_per_file, whole=False)
+        yield from _file_chunks(population, grid, years, layouts, users, events_per_file, timings)
+        yield [(lay["b"], lay["first"], lay["files"].shape[0], lay["stats_seed"]) for lay in layouts]
