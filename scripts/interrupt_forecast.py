@@ -157,7 +157,7 @@ def _group_memory(pgid):
 
 def measure(universes_list=(1000, 5000, 20000), years=4):
     """Wall time and peak memory of the default forecast at several ``--universes``, and the costs per
-    event draw and per universe they give (what :data:`memforecast.population.forecast.DRAW_COST` holds)."""
+    event draw and per universe they give (beside what :func:`memforecast.population.estimate.forecast_cost` gives)."""
     import numpy as np
 
     from memforecast.population.catalogs import load_models

@@ -326,11 +326,10 @@ def test_a_huge_run_is_refused_for_memory_with_its_estimate_and_the_fix(capsys, 
     assert not os.path.exists(tmp_path / "out")
     # the suggested count fits: the estimate is linear in the universes
     suggested = int(err.split("(about ")[1].split(")")[0])
-    from memforecast.population.catalogs import load_models
-    from memforecast.population.forecast import run_cost
+    import memforecast as mf
 
-    assert run_cost(load_models(), [4], suggested)["memory_bytes"] < available_memory_bytes()
-    assert run_cost(load_models(), [4], 2 * suggested)["memory_bytes"] > 0.8 * available_memory_bytes()
+    assert mf.estimate_forecast(years=[4], universes=suggested)["memory_bytes"] < available_memory_bytes()
+    assert mf.estimate_forecast(years=[4], universes=2 * suggested)["memory_bytes"] > 0.8 * available_memory_bytes()
 
 
 def test_a_long_run_is_announced_with_its_estimate(capsys, tmp_path, monkeypatch):

@@ -61,6 +61,7 @@ _API = {
     "load_models": ("memforecast.population.catalogs", "load_models"),
     "PopulationModel": ("memforecast.population.catalogs", "PopulationModel"),
     "run_forecasts": ("memforecast.commands", "run_forecasts"),
+    "estimate_forecast": ("memforecast.commands", "estimate_forecast"),
     "Forecast": ("memforecast.commands", "Forecast"),
     "run_systematics": ("memforecast.commands", "run_systematics"),
     "Systematics": ("memforecast.commands", "Systematics"),
@@ -88,7 +89,8 @@ _API = {
 if TYPE_CHECKING:  # the names of _API as type checkers see them (imported on first use at run time)
     from .commands import (Accuracy, Compilation, Fisher, Forecast, GridBuild, GridChoice, GridList, GridSNR,
                            NoiseStudyResult, Precision, Report, SyntheticCatalogs, Systematics, Thresholds, Waterfall,
-                           build_grid_file, build_named_grid, grid_config, list_grids, load_grid, register_grid,
+                           build_grid_file, build_named_grid, estimate_forecast, grid_config, list_grids, load_grid,
+                           register_grid,
                            resolve_grid, run_compile, run_fisher, run_forecasts, run_noise_study, run_precision,
                            run_report, run_synth_catalogs, run_systematics, run_thresholds, run_waterfall,
                            snr_from_grid, validate_grid)

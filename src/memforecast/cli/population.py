@@ -101,7 +101,7 @@ def _check_population_values(args):
 def _check_run_size(args, models, years, n_grids=1):
     """Say up front what a run will cost (:func:`memforecast.commands.forecast.check_run_size`): refuse it when
     its memory estimate passes the available memory, warn when its time estimate passes a minute."""
-    cost, size = check_run_size(models, years, args.universes, n_grids)
+    cost, size = check_run_size(models, args.grids[0][1], years, args.universes, n_grids)
     if cost["seconds"] > LONG_RUN_SECONDS:
         _print_warning(args.command, f"{size}: expect about {cost['seconds']:.0f} s and "
                        f"{cost['memory_bytes'] / 1e9:.1f} GB of memory on this machine")

@@ -36,7 +36,7 @@ from .bfnoise import NoiseStudyResult, run_noise_study
 from .catalogs import SyntheticCatalogs, run_synth_catalogs
 from .compile import Compilation, run_compile
 from .fisher import Fisher, run_fisher
-from .forecast import Forecast, Systematics, check_run_bounds, check_run_size, run_forecasts, run_systematics
+from .forecast import Forecast, Systematics, check_run_bounds, check_run_size, estimate_forecast, run_forecasts, run_systematics
 from .grids import (Accuracy, GridBuild, GridChoice, GridList, build_grid_file, build_named_grid, check_validation,
                     grid_config, list_grids, load_grid, register_grid, resolve_grid, validate_grid)
 from .precision import Precision, run_precision
@@ -46,7 +46,7 @@ from .thresholds import Thresholds, run_thresholds
 from .waterfall import Waterfall, run_waterfall
 
 __all__ = ["Precision", "run_precision", "NoiseStudyResult", "run_noise_study", "Forecast", "GridChoice", "GridSNR", "OutsideGridError", "Systematics", "grid_contradictions", "load_grid",
-           "resolve_grid", "Report", "run_report", "run_forecasts", "run_systematics", "check_run_bounds", "check_run_size", "run_waterfall", "snr_from_grid", "Waterfall",
+           "resolve_grid", "Report", "run_report", "run_forecasts", "estimate_forecast", "run_systematics", "check_run_bounds", "check_run_size", "run_waterfall", "snr_from_grid", "Waterfall",
            "Fisher", "run_fisher", "Thresholds", "run_thresholds", "SyntheticCatalogs", "run_synth_catalogs",
            "Compilation", "run_compile",
            "Accuracy", "GridBuild", "GridList", "build_grid_file", "build_named_grid", "check_validation", "grid_config", "list_grids", "register_grid", "validate_grid"]

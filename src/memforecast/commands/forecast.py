@@ -19,7 +19,9 @@ from ..population.universes import DEFAULT_UNIVERSES
 from .grids import check_grid_spec, resolve_grid
 from ..errors import InputError
 from ..physics.gaps import GapSetting, gap_setting
-from ..population.forecast import DRAW_COST, available_memory_bytes, check_durations, check_run_values, run_cost, run_forecasts as forecast_models
+from ..physics.params import check_name
+from ..population.estimate import forecast_cost, model_events
+from ..population.forecast import available_memory_bytes, check_durations, check_run_values, run_forecasts as forecast_models
 from ..population.systematics import run_systematics as systematics_run
 from ..report import figures, tables
 from ..report.outputs import write_forecast
@@ -76,14 +78,16 @@ def check_run_bounds(universes, years):
                          parameter="years")
 
 
-def check_run_size(models, years, universes, n_grids=1):
-    """What a run will cost (:func:`memforecast.population.forecast.run_cost`), refused when its memory estimate passes
-    the available memory.
+def check_run_size(models, grid, years, universes, n_grids=1):
+    """What a run will cost (:func:`memforecast.population.estimate.forecast_cost`), refused when its memory
+    estimate passes the available memory.
 
     Parameters
     ----------
-    models : sequence of memforecast.population.catalogs.Model
+    models : sequence of memforecast.population.catalogs.PopulationModel
         The models the run forecasts.
+    grid : memforecast.grid.SNRGrid
+        The (first) grid it runs on.
     years : sequence of int
         Its durations.
     universes : int
@@ -94,7 +98,7 @@ def check_run_size(models, years, universes, n_grids=1):
     Returns
     -------
     cost : dict
-        :func:`memforecast.population.forecast.run_cost` (``draws``, ``memory_bytes``, ``seconds``).
+        :func:`memforecast.population.estimate.forecast_cost` (``draws``, ``memory_bytes``, ``seconds``, ...).
     size : str
         The run's size in words (``"3.1e+06 event draws over 8 model(s) x 1 duration(s) x 1000 universes"``).
 
@@ -103,22 +107,76 @@ def check_run_size(models, years, universes, n_grids=1):
     memforecast.errors.InputError
         The memory estimate passes the available memory; the message says how many ``universes`` fit.
     """
-    cost = run_cost(models, years, universes, n_grids)
+    in_grid = [model_events(m, grid) for m in models]
+    cost = forecast_cost(models, grid, years, universes, n_grids, in_grid=in_grid)
     available = available_memory_bytes()
-    size = (f"{cost['draws']:.3g} event draws over {len(models)} model(s) x {len(years)} duration(s) x "
-            f"{universes} universes" + (f" x {n_grids} grids" if n_grids > 1 else ""))
+    size = (f"{cost['draws']:.3g} event draws of {cost['events']:,} events over {len(models)} model(s) x "
+            f"{len(years)} duration(s) x {universes} universes" + (f" x {n_grids} grids" if n_grids > 1 else ""))
     if available is not None and cost["memory_bytes"] > available:
+        fit = _universes_within(models, grid, years, n_grids, in_grid, 0.8 * available)
+        way_out = (f"give fewer `universes` (about {fit}), fewer models or fewer `years`" if fit else
+                   "even 1 universe does not fit: split the catalogue's files into smaller ones or fewer models")
         raise InputError(f"`universes={universes}`: {size} need about {cost['memory_bytes'] / 1e9:.1f} GB of memory "
-                         f"and {available / 1e9:.1f} GB are available; give fewer `universes` (about "
-                         f"{_universes_within(universes, cost['memory_bytes'], 0.8 * available)}), fewer models or "
-                         "fewer `years`", parameter=("universes", "years"))
+                         f"and {available / 1e9:.1f} GB are available; {way_out}, or run on a machine with more "
+                         "memory", parameter=("universes", "years"))
     return cost, size
 
 
-def _universes_within(universes, memory_bytes, budget_bytes):
-    """The universes whose memory estimate fits ``budget_bytes`` (the estimate is linear in them)."""
-    base = DRAW_COST["base_bytes"]
-    return max(1, int(universes * (budget_bytes - base) / (memory_bytes - base)))
+def _universes_within(models, grid, years, n_grids, in_grid, budget_bytes):
+    """The most universes whose memory estimate fits ``budget_bytes`` (0: not even one)."""
+    def fits(n):
+        return forecast_cost(models, grid, years, n, n_grids, in_grid=in_grid)["memory_bytes"] <= budget_bytes
+
+    if not fits(1):
+        return 0
+    low, high = 1, 2
+    while fits(high) and high < UNIVERSES_RANGE[1]:
+        low, high = high, 2 * high
+    while high - low > 1:
+        middle = (low + high) // 2
+        low, high = (middle, high) if fits(middle) else (low, middle)
+    return low
+
+
+def estimate_forecast(years: Sequence[float] = (4,), universes: int = DEFAULT_UNIVERSES,
+                      catalog: str | os.PathLike[str] | None = None, grid: GridSpec = "default",
+                      models: ModelsSpec = None, names: Sequence[str] | None = None,
+                      columns: str | Mapping[str, Any] | None = None, strict: bool = False) -> dict[str, Any]:
+    """What :func:`run_forecasts` with these arguments will cost, before any of its work.
+
+    The estimate the command line prints and refuses too-large runs with
+    (:func:`memforecast.population.estimate.forecast_cost`; docs/usage.md, "The estimate"): the
+    event draws, the peak memory of the largest process and the wall time on this machine's cores.
+
+    >>> mf.estimate_forecast(years=[4, 10], universes=5000)["memory_bytes"] / 1e9   # GB
+
+    Parameters
+    ----------
+    years : sequence of int
+        Mission durations [yr] (a single number is one duration).
+    universes : int
+        Universes per model and duration.
+    catalog : str or os.PathLike, optional
+        A model directory or a directory of model directories (default: the shipped presets); read,
+        as a forecast reads it, to count its events on the grid.
+    grid : str, os.PathLike or SNRGrid
+        The grid (:func:`memforecast.commands.load_grid`).
+    models, names, columns, strict
+        As :func:`run_forecasts`.
+
+    Returns
+    -------
+    dict
+        ``draws`` (event draws), ``memory_bytes`` (peak resident memory [bytes]), ``seconds`` (wall
+        time [s]), ``events`` (events read), ``events_in_grid``, ``stage_seconds`` (per stage, the
+        names of ``memforecast forecast``'s "time per stage"), ``memory_parts``, ``processes``, ``threads``.
+    """
+    years_list = check_run_values(years, universes, 0, "mean", N_ORDERINGS)
+    check_run_bounds(universes, list(years_list))
+    check_grid_spec(grid, "grid")
+    check_name(catalog, "catalog", path=True, optional=True)
+    models, _, years_list, _ = _population(models, catalog, names, columns, strict, list(years_list), None, None)
+    return forecast_cost(models, resolve_grid(grid).grid, years_list, universes)
 
 
 def forecast_options(models, root, columns, strict, years, universes, seed, bf_noise, orderings, grid_provenance,

@@ -121,7 +121,7 @@ def data_checksum(columns, aux_blob):
     digest = hashlib.sha256()
     for name in DATA_COLUMNS:
         digest.update(name.encode())
-        digest.update(np.ascontiguousarray(columns[name]).tobytes())
+        digest.update(memoryview(np.ascontiguousarray(columns[name])).cast("B"))  # the bytes, not a copy
     digest.update(aux_blob)
     return digest.hexdigest()
 
@@ -137,6 +137,34 @@ def to_arrow(columns):
         values = np.ascontiguousarray(columns[name], dtype=dtype)
         fields.append(pa.FixedSizeListArray.from_arrays(pa.array(values.ravel()), values.shape[1]))
     return pa.Table.from_arrays(fields, names=list(DATA_COLUMNS))
+
+
+#: Rows of a grid file decoded at once by :func:`read_grid` (each batch's Arrow buffers are dropped before the next).
+READ_BATCH_ROWS = 4096
+
+
+def _read_columns(parquet_file):
+    """The data columns of a grid file, as :func:`from_arrow` gives them, decoded a batch of rows at a time into
+    their arrays: peak memory is the arrays and one batch, not the whole Arrow table beside them."""
+    import pyarrow as pa
+
+    n = parquet_file.metadata.num_rows
+    schema = parquet_file.schema_arrow
+    out = {}
+    for name in ("q", "chi1z", "chi2z", "log10_mass"):
+        out[name] = parquet_file.read(columns=[name]).column(name).combine_chunks().to_numpy().astype(np.float64)
+    for name, dtype in (("log_norm", np.float64), ("gram_ae", np.float32), ("gram_t", np.float32)):
+        width = schema.field(name).type.list_size
+        values, row = np.empty((n, width), dtype=dtype), 0
+        for batch in parquet_file.iter_batches(batch_size=READ_BATCH_ROWS, columns=[name], use_threads=False):
+            rows = batch.num_rows
+            values[row:row + rows] = batch.column(0).flatten().to_numpy().reshape(rows, width)
+            row += rows
+        if row != n:
+            raise ValueError(f"column {name} has {row} rows, the file {n}")
+        out[name] = values
+    pa.default_memory_pool().release_unused()  # the batches' buffers back to the system
+    return out
 
 
 def from_arrow(table):
@@ -269,13 +297,14 @@ def read_grid(path):
     if not os.path.isfile(path):
         raise GridFileError(f"no grid file at {path!r}")
     try:
-        table = pq.ParquetFile(path, pre_buffer=True).read()  # (read_table would import pandas)
+        parquet_file = pq.ParquetFile(path)  # (read_table would import pandas)
+        schema = parquet_file.schema_arrow
     except Exception as error:  # pyarrow raises several types for broken files
         raise GridFileError(
             f"{path!r} is not a readable Parquet file ({error}); it may be truncated or corrupt: rebuild it with "
             "`memforecast build-grid` or restore it from the repository"
         ) from error
-    metadata = table.schema.metadata or {}
+    metadata = schema.metadata or {}
     if META_KEY not in metadata or AUX_KEY not in metadata:
         raise GridFileError(f"{path!r} is a Parquet file but not a memforecast SNR grid (no memforecast metadata)")
     meta = json.loads(metadata[META_KEY])
@@ -289,7 +318,7 @@ def read_grid(path):
         )
     aux_blob = metadata[AUX_KEY]
     try:
-        columns = from_arrow(table)
+        columns = _read_columns(parquet_file)
         aux = decode_arrays(aux_blob)
     except Exception as error:
         raise GridFileError(f"{path!r}: grid columns or tables cannot be decoded ({error})") from error

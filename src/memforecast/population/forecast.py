@@ -342,14 +342,6 @@ def shared_file_warnings(models, years):
     return messages
 
 
-#: Costs of a forecast as a whole command, measured on the development machine (2 cores, shared;
-#: ``python scripts/interrupt_forecast.py --measure``: 1000, 5000 and 20000 universes of the eight
-#: presets, 4 years): a fixed part (start-up, reading, figures) plus core-seconds per event draw, and
-#: memory (proportional set size of all processes) per universe of each model and duration.
-DRAW_COST = {"base_seconds": 11.5, "core_seconds_per_draw": 2.1e-6, "base_bytes": 720e6,
-             "bytes_per_universe": 8.4e3}
-
-
 def available_memory_bytes():
     """Memory available to a new run [bytes] (Linux ``MemAvailable``), or None where unknown."""
     try:
@@ -360,18 +352,3 @@ def available_memory_bytes():
     except OSError:
         pass
     return None
-
-
-def run_cost(models, years, universes, n_grids=1):
-    """Estimate, before any work, of a forecast's event draws, memory [bytes] and wall time [s].
-
-    Draws are ``n_grids x`` the sum over models and durations of ``universes x T x`` the model's
-    events per 1-year file; time is :data:`DRAW_COST`'s fixed part plus its cost per draw shared
-    by the lookup threads; memory its fixed part plus its cost per universe of each model,
-    duration and grid (the per-universe values every forecast keeps).
-    """
-    draws = n_grids * sum(universes * int(y) * m.n_read / max(m.n_files, 1) for m in models for y in years)
-    c = DRAW_COST
-    seconds = c["base_seconds"] + c["core_seconds_per_draw"] * draws / max(1, threads.get_threads())
-    memory = c["base_bytes"] + c["bytes_per_universe"] * universes * len(models) * len(years) * n_grids
-    return {"draws": draws, "memory_bytes": memory, "seconds": seconds}

@@ -114,6 +114,27 @@ class PopulationEvents:
         return sum(self.drop_summary().values()) / n_read if n_read else 0.0
 
 
+def detector_frame(model):
+    """A model's events as the grid takes them: detector-frame total mass ``(m1 + m2)(1 + z)``, ``q = m1/m2``,
+    the spins, z and each event's file (all files' events one after the other).
+
+    Returns
+    -------
+    mass_msun, q, chi1z, chi2z, redshift : ndarray
+    file_index : ndarray of int
+    """
+    cats = model.years
+    z, m1, m2, chi1, chi2 = (np.concatenate([np.empty(0)] + [getattr(c, name) for c in cats])
+                             for name in ("z", "m1", "m2", "chi1z", "chi2z"))
+    file_index = np.repeat(np.arange(len(cats)), [len(c) for c in cats])
+    return (m1 + m2) * (1.0 + z), m1 / m2, chi1, chi2, z, file_index
+
+
+def prepared_bytes_per_event(grid):
+    """Bytes of one event's prepared Gram data on ``grid`` (float32 rows of stage 1, and its status byte)."""
+    return 4 * (grid.gram_ae.shape[-1] + grid.gram_t.shape[-1]) + 1
+
+
 def prepare_population(model, grid, prepared_budget=PREPARED_BUDGET):
     """Detector-frame parameters of a model's events, the grid-range cut, and the grid's stage 1.
 
@@ -130,19 +151,15 @@ def prepare_population(model, grid, prepared_budget=PREPARED_BUDGET):
     PopulationEvents
     """
     cats = model.years
-    z, m1, m2, chi1, chi2 = (np.concatenate([np.empty(0)] + [getattr(c, name) for c in cats])
-                             for name in ("z", "m1", "m2", "chi1z", "chi2z"))
-    file_index = np.repeat(np.arange(len(cats)), [len(c) for c in cats])
-    mass = (m1 + m2) * (1.0 + z)
-    q = m1 / m2
+    mass, q, chi1, chi2, z, file_index = detector_frame(model)
     # the grid-range cut first, so that only in-grid events are interpolated and stored
     status = grid.locate(mass, q, chi1, chi2)
     keep = np.flatnonzero(status == 0)
     outside = {AXES[i]: int(np.count_nonzero(status == i + 1)) for i in range(len(AXES))
                if np.any(status == i + 1)}
     mass, q, chi1, chi2, z, file_in = (a[keep] for a in (mass, q, chi1, chi2, z, file_index))
-    bytes_per_event = 4 * (grid.gram_ae.shape[-1] + grid.gram_t.shape[-1]) + 1
-    prepared = grid.prepare(mass, q, chi1, chi2, warn=False) if keep.size * bytes_per_event <= prepared_budget else None
+    whole = keep.size * prepared_bytes_per_event(grid) <= prepared_budget
+    prepared = grid.prepare(mass, q, chi1, chi2, warn=False) if whole else None
     bounds = np.searchsorted(file_in, np.arange(len(cats) + 1))
     events_by_file = [np.arange(bounds[f], bounds[f + 1]) for f in range(len(cats))]
     return PopulationEvents(model=model, events_by_file=events_by_file, mass_msun=mass, q=q, chi1z=chi1, chi2z=chi2,
