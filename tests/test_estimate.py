@@ -54,7 +54,8 @@ def test_chunked_forecast_equals_the_unchunked_one_bit_for_bit(grid, monkeypatch
     whole = prepare_population(model, grid)
     chunked = prepare_population(model, grid, prepared_budget=0)
     assert chunked.prepared is None and whole.prepared is not None
-    assert chunked.drop_summary() == whole.drop_summary() == {"outside_grid_q": 5 * 4}
+    assert chunked.drop_summary() == whole.drop_summary()
+    assert sum(whole.drop_summary().values()) == 5 * 4  # the q = 40 events (outside in mass or in q)
     n, years, seed = 2 * UNIVERSE_BATCH + 3, 2, 11
     reference = unchunked(whole, grid, years, n, seed, bf_noise)
     monkeypatch.setattr(universes, "CHUNK_DRAWS", chunk_draws)
@@ -108,7 +109,7 @@ def test_chunk_bytes_per_draw_bound_what_a_chunk_allocates(grid, monkeypatch):
     draws_small, draws_large = 2 ** 14 // 30 * 30, 4000 * 30
     per_draw = (peaks[2 ** 17] - peaks[2 ** 14]) / (draws_large - draws_small)
     expected = estimate.COSTS["chunk_bytes_per_draw"]
-    assert 0.6 * expected <= per_draw <= 1.1 * expected, per_draw
+    assert 0.6 * expected <= per_draw <= expected, per_draw
 
 
 def test_detected_draws_held_are_the_stated_bytes(grid):

@@ -291,19 +291,24 @@ def add_draw_counts(into, universe, draws):
     np.maximum.at(into["max_snr_mem"], universe, draws.snr_mem)
 
 
-def bayes_factor_columns(universe, snr_mem, mass_msun, universes, stats_seed, bf_noise="mean",
-                         orderings=N_ORDERINGS):
+#: Detected draws whose log10 B are drawn and placed at once (:func:`bayes_factor_columns`).
+BAYES_FACTOR_SLICE = 2 ** 16
+
+
+def bayes_factor_columns(parts, universes, stats_seed, bf_noise="mean", orderings=N_ORDERINGS):
     """The cumulative-Bayes-factor values of a batch of universes from its detected draws (paper Sec. V).
 
     Parameters
     ----------
-    universe, snr_mem, mass_msun : ndarray
-        Universe (within the batch), SNR_mem and detector-frame mass of each detected draw, in the
-        batch's order of draws.
+    parts : list of tuple
+        ``(universe, snr_mem, mass_msun)`` arrays of the detected draws (universe within the batch,
+        SNR_mem, detector-frame mass), the parts one after the other in the batch's order of draws; the
+        list is emptied as the parts are used (each part's memory is freed once its values are placed).
     universes : int
         Universes of the batch.
     stats_seed : numpy.random.SeedSequence
-        The batch's statistics stream (log10 B draws, then one orderings seed per universe).
+        The batch's statistics stream (the log10 B draws in the order of the draws, then one orderings
+        seed per universe).
     bf_noise, orderings
         As :func:`summarise_batch`.
 
@@ -311,17 +316,40 @@ def bayes_factor_columns(universe, snr_mem, mass_msun, universes, stats_seed, bf
     -------
     dict of ndarray
         ``bf_events`` (the key of ``STATISTICS.bayes_factor``) and ``n_bf_spread_held``.
+
+    Notes
+    -----
+    The log10 B of each part are drawn in turn from one stream (numpy fills a Normal sample value by
+    value, so parts give the values of one draw over all of them) and placed universe by universe in
+    the draws' order: the layout a stable sort by universe gives.
     """
-    table = STATISTICS
+    table, model = STATISTICS, dispersion_model(bf_noise)
     rng = np.random.default_rng(stats_seed)
-    log10_b, held = dispersion_model(bf_noise).draw(snr_mem, mass_msun, rng)
-    order = np.argsort(universe, kind="stable")
-    values = np.ascontiguousarray(log10_b[order], dtype=np.float64)
-    offsets = np.concatenate([[0], np.cumsum(np.bincount(universe, minlength=universes))]).astype(np.int64)
+    per_universe = sum((np.bincount(p[0], minlength=universes) for p in parts), np.zeros(universes, dtype=np.int64))
+    offsets = np.concatenate([[0], np.cumsum(per_universe)]).astype(np.int64)
+    values, fill = np.empty(int(offsets[-1])), offsets[:-1].copy()
+    held_count = np.zeros(universes, dtype=np.int64)
+    while parts:
+        whole = parts.pop(0)
+        if whole[0].size > BAYES_FACTOR_SLICE:  # a slice at a time: the work arrays stay small
+            parts[:0] = [tuple(a[i:i + BAYES_FACTOR_SLICE] for a in whole)
+                         for i in range(0, whole[0].size, BAYES_FACTOR_SLICE)]
+            continue
+        universe, snr_mem, mass_msun = whole
+        del whole
+        log10_b, held = model.draw(snr_mem, mass_msun, rng)
+        held_count += np.bincount(universe[held], minlength=universes)
+        order = np.argsort(universe, kind="stable")
+        ordered, counts, start = log10_b[order], np.bincount(universe, minlength=universes), 0
+        for u in np.flatnonzero(counts):
+            values[fill[u]:fill[u] + counts[u]] = ordered[start:start + counts[u]]
+            fill[u] += counts[u]
+            start += counts[u]
+        del universe, snr_mem, mass_msun, log10_b, held, order, ordered
     seeds = rng.integers(0, 2**63, size=universes, dtype=np.uint64)
     bf_events = np.empty(universes)
     cumulative_bayes_factor_events(offsets, values, seeds, int(orderings), table.bayes_factor.target, bf_events)
-    return {table.bayes_factor.key: bf_events, "n_bf_spread_held": per_universe_counts(universe, held, universes)}
+    return {table.bayes_factor.key: bf_events, "n_bf_spread_held": held_count}
 
 
 def summarise_batch(batch, mass_msun, bf_noise="mean", orderings=N_ORDERINGS):
@@ -350,7 +378,7 @@ def summarise_batch(batch, mass_msun, bf_noise="mean", orderings=N_ORDERINGS):
     out.update(empty_draw_counts(n))
     add_draw_counts(out, u, batch)
     sel = np.flatnonzero(STATISTICS.detection.mask(batch))
-    out.update(bayes_factor_columns(u[sel], batch.snr_mem[sel], np.asarray(mass_msun)[batch.event[sel]], n,
+    out.update(bayes_factor_columns([(u[sel], batch.snr_mem[sel], np.asarray(mass_msun)[batch.event[sel]])], n,
                                     batch.stats_seed, bf_noise, orderings))
     if batch.gaps is not None:
         out.update(gap_counts(batch))
@@ -395,12 +423,10 @@ class StreamedStatistics:
     def finish(self, b, first, universes, stats_seed):
         """The per-universe values of batch ``b`` (universes ``first .. first + universes - 1``), as
         :func:`summarise_batch` gives them; its held draws are dropped."""
-        parts = self.detected.pop(b, [])
-        u, mem, mass = (np.concatenate([np.empty(0, dtype=dtype)] + [p[i] for p in parts])
-                        for i, dtype in enumerate((np.int16, float, float)))
         out = {"universe": np.arange(first, first + universes, dtype=np.int64)}
         out.update({key: values[first:first + universes] for key, values in self.counts.items()})
-        out.update(bayes_factor_columns(u, mem, mass, universes, stats_seed, self.bf_noise, self.orderings))
+        out.update(bayes_factor_columns(self.detected.pop(b, []), universes, stats_seed, self.bf_noise,
+                                        self.orderings))
         return out
 
 

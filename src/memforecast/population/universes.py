@@ -446,7 +446,7 @@ class DrawChunk:
     cuts: list
 
 
-#: Draws evaluated at once (one :class:`DrawChunk`: about 200 bytes each while it is evaluated and counted).
+#: Draws evaluated at once (one :class:`DrawChunk`: about 160 bytes each while it is evaluated and counted).
 CHUNK_DRAWS = 2 ** 20
 
 

@@ -109,13 +109,14 @@ def write_forecast(run, out_dir, options):
     summary = tables.summary_frame(run.results)
     p_max = tables.p_max_frame(run.results)
     per_universe = tables.universes_frame(run.results)
-    files.write_bytes("forecast.csv", tables.to_csv_bytes(summary))
+    summary_csv, p_max_csv = tables.to_csv_bytes(summary), tables.to_csv_bytes(p_max)
+    files.write_bytes("forecast.csv", summary_csv)
     tables.write_parquet(summary, files.path("forecast.parquet"))
     files.write_text("forecast.tex", tables.latex_table(summary))
-    files.write_bytes("p_max_snr_mem.csv", tables.to_csv_bytes(p_max))
+    files.write_bytes("p_max_snr_mem.csv", p_max_csv)
     tables.write_parquet(per_universe, files.path("universes.parquet"))
     record = run_record(run, options)
-    record["data_checksum"] = tables.data_checksum([summary, p_max, per_universe])
+    record["data_checksum"] = tables.data_checksum([summary_csv, p_max_csv, per_universe])  # the files' bytes, once
     paths.extend(figure_paths())  # the figure processes are done: every output is complete
     record["outputs"] = {os.path.basename(p): file_checksum(p) for p in paths}
     files.write_text("forecast.json", json.dumps(record, indent=1, sort_keys=True, default=_json_default) + "\n")

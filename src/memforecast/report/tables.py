@@ -114,10 +114,13 @@ def write_parquet(frame, path):
 
 
 def data_checksum(frames):
-    """SHA-256 of the frames' CSV renderings, in the given order (what "identical output" compares)."""
+    """SHA-256 of the frames' CSV renderings, in the given order (what "identical output" compares).
+
+    A frame already rendered (:func:`to_csv_bytes`, e.g. for its file) may be given as its bytes.
+    """
     digest = hashlib.sha256()
     for frame in frames:
-        digest.update(to_csv_bytes(frame))
+        digest.update(frame if isinstance(frame, bytes) else to_csv_bytes(frame))
     return digest.hexdigest()
 
 
