@@ -47,7 +47,7 @@ COSTS = {"start_seconds": 3.0, "read_seconds_per_event": 1.5e-6, "draws_seconds_
          "write_seconds_per_forecast": 0.25,
          "base_bytes": 420e6, "read_bytes_per_event": 120.0, "population_bytes_per_event": 120.0,
          "chunk_bytes_per_draw": 160.0, "bytes_per_universe": 600.0, "detected_share": 1.0,
-         "detected_transient": 2.5}
+         "detected_transient": 1.2}
 
 
 def model_events(model, grid):

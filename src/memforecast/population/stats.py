@@ -291,65 +291,67 @@ def add_draw_counts(into, universe, draws):
     np.maximum.at(into["max_snr_mem"], universe, draws.snr_mem)
 
 
-#: Detected draws whose log10 B are drawn and placed at once (:func:`bayes_factor_columns`).
+#: Detected draws whose log10 B are drawn at once (:class:`BayesFactorDraws`).
 BAYES_FACTOR_SLICE = 2 ** 16
 
 
-def bayes_factor_columns(parts, universes, stats_seed, bf_noise="mean", orderings=N_ORDERINGS):
-    """The cumulative-Bayes-factor values of a batch of universes from its detected draws (paper Sec. V).
+class BayesFactorDraws:
+    """The cumulative Bayes factors of a batch of universes (paper Sec. V), from its detected draws given in
+    parts, in the batch's order of draws.
+
+    Each part's ``log10 B`` are drawn as it comes (:meth:`add`), from the batch's statistics stream: numpy
+    fills a Normal sample value by value, so parts give the values of one draw over all of them. Only
+    they and the draws' universes are held (:data:`DETECTED_BYTES` per draw) until :meth:`finish` places
+    them universe by universe in the draws' order (the layout a stable sort by universe gives) and counts
+    the events needed over random orderings.
 
     Parameters
     ----------
-    parts : list of tuple
-        ``(universe, snr_mem, mass_msun)`` arrays of the detected draws (universe within the batch,
-        SNR_mem, detector-frame mass), the parts one after the other in the batch's order of draws; the
-        list is emptied as the parts are used (each part's memory is freed once its values are placed).
     universes : int
-        Universes of the batch.
+        Universes of the batch (at most :data:`memforecast.population.universes.UNIVERSE_BATCH`).
     stats_seed : numpy.random.SeedSequence
-        The batch's statistics stream (the log10 B draws in the order of the draws, then one orderings
-        seed per universe).
-    bf_noise, orderings
+        The batch's statistics stream (the log10 B draws, then one orderings seed per universe).
+    bf_noise : str or memforecast.physics.dispersion.DispersionModel
         As :func:`summarise_batch`.
-
-    Returns
-    -------
-    dict of ndarray
-        ``bf_events`` (the key of ``STATISTICS.bayes_factor``) and ``n_bf_spread_held``.
-
-    Notes
-    -----
-    The log10 B of each part are drawn in turn from one stream (numpy fills a Normal sample value by
-    value, so parts give the values of one draw over all of them) and placed universe by universe in
-    the draws' order: the layout a stable sort by universe gives.
     """
-    table, model = STATISTICS, dispersion_model(bf_noise)
-    rng = np.random.default_rng(stats_seed)
-    per_universe = sum((np.bincount(p[0], minlength=universes) for p in parts), np.zeros(universes, dtype=np.int64))
-    offsets = np.concatenate([[0], np.cumsum(per_universe)]).astype(np.int64)
-    values, fill = np.empty(int(offsets[-1])), offsets[:-1].copy()
-    held_count = np.zeros(universes, dtype=np.int64)
-    while parts:
-        whole = parts.pop(0)
-        if whole[0].size > BAYES_FACTOR_SLICE:  # a slice at a time: the work arrays stay small
-            parts[:0] = [tuple(a[i:i + BAYES_FACTOR_SLICE] for a in whole)
-                         for i in range(0, whole[0].size, BAYES_FACTOR_SLICE)]
-            continue
-        universe, snr_mem, mass_msun = whole
-        del whole
-        log10_b, held = model.draw(snr_mem, mass_msun, rng)
-        held_count += np.bincount(universe[held], minlength=universes)
-        order = np.argsort(universe, kind="stable")
-        ordered, counts, start = log10_b[order], np.bincount(universe, minlength=universes), 0
-        for u in np.flatnonzero(counts):
-            values[fill[u]:fill[u] + counts[u]] = ordered[start:start + counts[u]]
-            fill[u] += counts[u]
-            start += counts[u]
-        del universe, snr_mem, mass_msun, log10_b, held, order, ordered
-    seeds = rng.integers(0, 2**63, size=universes, dtype=np.uint64)
-    bf_events = np.empty(universes)
-    cumulative_bayes_factor_events(offsets, values, seeds, int(orderings), table.bayes_factor.target, bf_events)
-    return {table.bayes_factor.key: bf_events, "n_bf_spread_held": held_count}
+
+    def __init__(self, universes, stats_seed, bf_noise="mean"):
+        self.universes = universes
+        self.rng = np.random.default_rng(stats_seed)
+        self.model = dispersion_model(bf_noise)
+        self.parts = []
+        self.held = np.zeros(universes, dtype=np.int64)
+
+    def add(self, universe, snr_mem, mass_msun):
+        """Add detected draws: universe (within the batch), SNR_mem and detector-frame mass of each."""
+        for i in range(0, universe.size, BAYES_FACTOR_SLICE):  # a slice at a time: the work arrays stay small
+            u = universe[i:i + BAYES_FACTOR_SLICE]
+            log10_b, held = self.model.draw(snr_mem[i:i + BAYES_FACTOR_SLICE], mass_msun[i:i + BAYES_FACTOR_SLICE],
+                                            self.rng)
+            self.held += np.bincount(u[held], minlength=self.universes)
+            self.parts.append((u.astype(np.uint8), np.asarray(log10_b, dtype=np.float64)))
+
+    def finish(self, orderings=N_ORDERINGS):
+        """``bf_events`` (the key of ``STATISTICS.bayes_factor``) and ``n_bf_spread_held`` of each universe;
+        the parts are dropped as they are placed."""
+        n, parts = self.universes, self.parts
+        per_universe = sum((np.bincount(u, minlength=n) for u, _ in parts), np.zeros(n, dtype=np.int64))
+        offsets = np.concatenate([[0], np.cumsum(per_universe)]).astype(np.int64)
+        values, fill = np.empty(int(offsets[-1])), offsets[:-1].copy()
+        while parts:
+            universe, log10_b = parts.pop(0)
+            order = np.argsort(universe, kind="stable")
+            ordered, counts, start = log10_b[order], np.bincount(universe, minlength=n), 0
+            for u in np.flatnonzero(counts):
+                values[fill[u]:fill[u] + counts[u]] = ordered[start:start + counts[u]]
+                fill[u] += counts[u]
+                start += counts[u]
+            del universe, log10_b, order, ordered
+        seeds = self.rng.integers(0, 2**63, size=n, dtype=np.uint64)
+        bf_events = np.empty(n)
+        cumulative_bayes_factor_events(offsets, values, seeds, int(orderings), STATISTICS.bayes_factor.target,
+                                       bf_events)
+        return {STATISTICS.bayes_factor.key: bf_events, "n_bf_spread_held": self.held}
 
 
 def summarise_batch(batch, mass_msun, bf_noise="mean", orderings=N_ORDERINGS):
@@ -378,24 +380,25 @@ def summarise_batch(batch, mass_msun, bf_noise="mean", orderings=N_ORDERINGS):
     out.update(empty_draw_counts(n))
     add_draw_counts(out, u, batch)
     sel = np.flatnonzero(STATISTICS.detection.mask(batch))
-    out.update(bayes_factor_columns([(u[sel], batch.snr_mem[sel], np.asarray(mass_msun)[batch.event[sel]])], n,
-                                    batch.stats_seed, bf_noise, orderings))
+    bayes = BayesFactorDraws(n, batch.stats_seed, bf_noise)
+    bayes.add(u[sel], batch.snr_mem[sel], np.asarray(mass_msun)[batch.event[sel]])
+    out.update(bayes.finish(orderings))
     if batch.gaps is not None:
         out.update(gap_counts(batch))
     return out
 
 
 class StreamedStatistics:
-    """:func:`summarise_batch` of batches whose draws come in pieces (a streamed forecast), bit for bit.
+    """:func:`summarise_batch` of batches whose draws come in chunks (a streamed forecast), bit for bit.
 
-    The draw counts and maxima are added as the pieces come (:func:`add_draw_counts`); of each batch only
-    its detected draws are held (universe, SNR_mem, mass: 18 bytes each, :data:`DETECTED_BYTES`), for its
-    cumulative Bayes factor once its last piece is in (:meth:`finish`).
+    The draw counts and maxima are added as the chunks come (:func:`add_draw_counts`); of each batch
+    only its detected draws' log10 B are held (:class:`BayesFactorDraws`) until its last chunk is in
+    (:meth:`finish`).
 
     Parameters
     ----------
     universes : int
-        Universes of the forecast (the pieces' ``universe`` indexes them).
+        Universes of the forecast (the chunks' ``universe`` indexes them).
     mass_msun : ndarray
         Detector-frame total mass of each population event.
     bf_noise, orderings
@@ -406,32 +409,39 @@ class StreamedStatistics:
         self.counts = empty_draw_counts(universes)
         self.mass_msun = np.asarray(mass_msun)
         self.bf_noise, self.orderings = bf_noise, orderings
-        self.detected = {}
+        self.batches = {}
+
+    def _batch(self, b, universes, stats_seed):
+        if b not in self.batches:
+            self.batches[b] = BayesFactorDraws(universes, stats_seed, self.bf_noise)
+        return self.batches[b]
 
     def add(self, chunk):
         """Add a chunk of draws: ``chunk.universe`` (forecast-wide), ``event``, ``snr_tot``, ``snr_mem`` and
-        ``pieces``, ``(b, first, start, stop)``: batch ``b`` (first universe ``first``) owns draws
-        ``start .. stop - 1`` of the chunk, the next of its draws in its own order."""
+        ``pieces``, ``(b, first, universes, stats_seed, start, stop)``: batch ``b`` (universes ``first ..
+        first + universes - 1``, statistics stream ``stats_seed``) owns draws ``start .. stop - 1`` of the
+        chunk, the next of its draws in its own order."""
         add_draw_counts(self.counts, chunk.universe, chunk)
         sel = np.flatnonzero(STATISTICS.detection.mask(chunk))
-        for b, first, start, stop in chunk.pieces:
+        for b, first, universes, stats_seed, start, stop in chunk.pieces:
             lo, hi = np.searchsorted(sel, (start, stop))
             s = sel[lo:hi]
-            self.detected.setdefault(b, []).append(((chunk.universe[s] - first).astype(np.int16),
-                                                    chunk.snr_mem[s], self.mass_msun[chunk.event[s]]))
+            self._batch(b, universes, stats_seed).add(chunk.universe[s] - first, chunk.snr_mem[s],
+                                                      self.mass_msun[chunk.event[s]])
 
     def finish(self, b, first, universes, stats_seed):
         """The per-universe values of batch ``b`` (universes ``first .. first + universes - 1``), as
         :func:`summarise_batch` gives them; its held draws are dropped."""
         out = {"universe": np.arange(first, first + universes, dtype=np.int64)}
         out.update({key: values[first:first + universes] for key, values in self.counts.items()})
-        out.update(bayes_factor_columns(self.detected.pop(b, []), universes, stats_seed, self.bf_noise,
-                                        self.orderings))
+        out.update(self._batch(b, universes, stats_seed).finish(self.orderings))
+        del self.batches[b]
         return out
 
 
-#: Bytes a streamed forecast holds per detected draw until its batch is finished (:class:`StreamedStatistics`).
-DETECTED_BYTES = 2 + 8 + 8
+#: Bytes a streamed forecast holds per detected draw until its batch is finished (:class:`BayesFactorDraws`:
+#: its universe in the batch and its log10 B).
+DETECTED_BYTES = 1 + 8
 
 
 #: SNR_mem levels whose loud memories lost to gaps are counted (docs/gaps.md §5).

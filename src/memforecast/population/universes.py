@@ -431,8 +431,9 @@ class DrawChunk:
         Event of each draw (index into the :class:`PopulationEvents` arrays).
     snr_tot, snr_mem, t_c : ndarray
     pieces : list of tuple
-        ``(b, first, start, stop)``: draws ``start .. stop - 1`` of the chunk are the next draws of batch
-        ``b`` (first universe ``first``), in the batch's own order (:func:`grouped_draws`).
+        ``(b, first, universes, stats_seed, start, stop)``: draws ``start .. stop - 1`` of the chunk are the
+        next draws of batch ``b`` (its first universe, number of universes and statistics stream), in the
+        batch's own order (:func:`grouped_draws`).
     cuts : list of tuple
         ``(layout, a, c)``: the same draws are ``a .. c - 1`` of the batch's whole layout.
     """
@@ -479,7 +480,8 @@ def _file_chunks(population, grid, years, layouts, users, events_per_file, timin
             for lay in using:
                 base, u = int(lay["offsets"][f]), int(users[lay["b"], f])
                 cuts.append((lay, base + k0 * u, base + k1 * u))
-                pieces.append((lay["b"], lay["first"], done, done + (k1 - k0) * u))
+                pieces.append((lay["b"], lay["first"], lay["files"].shape[0], lay["stats_seed"], done,
+                               done + (k1 - k0) * u))
                 done += (k1 - k0) * u
             parts = [draw_extrinsic_slice(lay["seed"], lay["n_draws"], a, c, years) for lay, a, c in cuts]
             angles = {key: np.concatenate([part[key] for part in parts]) for key in parts[0]}
@@ -508,7 +510,7 @@ def _simulate_file_major(population, grid, years, file_sets, children, group, us
         lay["t_c"] = np.empty(lay["n_draws"]) if keep_t_c else None
     _add_time(timings, "draws", time.perf_counter() - start)
     for chunk in _file_chunks(population, grid, years, layouts, users, events_per_file, timings):
-        for (lay, a, c), (_, _, i, j) in zip(chunk.cuts, chunk.pieces):
+        for (lay, a, c), (*_, i, j) in zip(chunk.cuts, chunk.pieces):
             lay["snr_tot"][a:c], lay["snr_mem"][a:c] = chunk.snr_tot[i:j], chunk.snr_mem[i:j]
             if keep_t_c:
                 lay["t_c"][a:c] = chunk.t_c[i:j]
