@@ -339,7 +339,7 @@ def test_a_long_run_is_announced_with_its_estimate(capsys, tmp_path, monkeypatch
     assert main(["forecast", "--model", "heavy-short-sn", "--universes", "5", "--out", str(tmp_path / "o"),
                  "--no-progress"]) == 0
     err = capsys.readouterr().err
-    assert "memforecast forecast: warning: " in err and "event draws over 1 model(s) x 1 duration(s) x 5 universes: " \
+    assert "memforecast forecast: warning: " in err and "event draws over 1 model(s) x 1 duration(s) x 5 universes (31,435 catalogue events): " \
         "expect about" in err, err
 
 

@@ -100,7 +100,8 @@ def check_run_size(models, grid, years, universes, n_grids=1):
     cost : dict
         :func:`memforecast.population.estimate.forecast_cost` (``draws``, ``memory_bytes``, ``seconds``, ...).
     size : str
-        The run's size in words (``"3.1e+06 event draws over 8 model(s) x 1 duration(s) x 1000 universes"``).
+        The run's size in words (``"2.3e+06 event draws over 8 model(s) x 1 duration(s) x 1000 universes
+        (76,900 catalogue events)"``).
 
     Raises
     ------
@@ -110,8 +111,9 @@ def check_run_size(models, grid, years, universes, n_grids=1):
     in_grid = [model_events(m, grid) for m in models]
     cost = forecast_cost(models, grid, years, universes, n_grids, in_grid=in_grid)
     available = available_memory_bytes()
-    size = (f"{cost['draws']:.3g} event draws of {cost['events']:,} events over {len(models)} model(s) x "
-            f"{len(years)} duration(s) x {universes} universes" + (f" x {n_grids} grids" if n_grids > 1 else ""))
+    size = (f"{cost['draws']:.3g} event draws over {len(models)} model(s) x {len(years)} duration(s) x "
+            f"{universes} universes" + (f" x {n_grids} grids" if n_grids > 1 else "")
+            + f" ({cost['events']:,} catalogue events)")
     if available is not None and cost["memory_bytes"] > available:
         fit = _universes_within(models, grid, years, n_grids, in_grid, 0.8 * available)
         way_out = (f"give fewer `universes` (about {fit}), fewer models or fewer `years`" if fit else

@@ -31,7 +31,7 @@ from ..runtime import threads
 #: shared): stage 1 (:meth:`memforecast.grid.SNRGrid.prepare`) in events per second and stage 2
 #: (:meth:`memforecast.grid.SNRGrid.evaluate`, draws grouped by event) in draws per second, as a
 #: forecast runs them (``memforecast forecast``'s "time per stage" over its events and draws).
-KERNEL_RATES = {"prepare_events_per_second": 2.0e4, "evaluate_draws_per_second": 1.2e6}
+KERNEL_RATES = {"prepare_events_per_second": 1.5e4, "evaluate_draws_per_second": 1.0e6}
 
 #: The other costs of a forecast, measured as :data:`KERNEL_RATES` (docs/performance.md, "The estimate").
 #: Seconds: ``start_seconds`` (interpreter, imports, the grid's read, the figures' set-up), per catalogue
@@ -42,10 +42,10 @@ KERNEL_RATES = {"prepare_events_per_second": 2.0e4, "evaluate_draws_per_second":
 #: counted, per universe of each model and duration (its values, its tables), and the share of draws
 #: detected (held until their batch's Bayes factor, :data:`memforecast.population.stats.DETECTED_BYTES`
 #: each; at most all of them, the bound used).
-COSTS = {"start_seconds": 3.0, "read_seconds_per_event": 1.5e-6, "draws_seconds_per_draw": 2.0e-7,
-         "stats_seconds_per_draw": 2.0e-7, "write_seconds_per_universe": 1.0e-5,
+COSTS = {"start_seconds": 3.0, "read_seconds_per_event": 1.5e-6, "draws_seconds_per_draw": 5.0e-7,
+         "stats_seconds_per_draw": 5.0e-7, "write_seconds_per_universe": 1.0e-5,
          "write_seconds_per_forecast": 0.25,
-         "base_bytes": 420e6, "read_bytes_per_event": 120.0, "population_bytes_per_event": 120.0,
+         "base_bytes": 264e6, "read_bytes_per_event": 120.0, "population_bytes_per_event": 120.0,
          "chunk_bytes_per_draw": 160.0, "bytes_per_universe": 600.0, "detected_share": 1.0,
          "detected_transient": 1.2}
 
