@@ -42,9 +42,9 @@ KERNEL_RATES = {"prepare_events_per_second": 1.5e4, "evaluate_draws_per_second":
 #: counted, per universe of each model and duration (its values, its tables), and the share of draws
 #: detected (held until their batch's Bayes factor, :data:`memforecast.population.stats.DETECTED_BYTES`
 #: each; at most all of them, the bound used).
-COSTS = {"start_seconds": 3.0, "read_seconds_per_event": 1.5e-6, "draws_seconds_per_draw": 5.0e-7,
-         "stats_seconds_per_draw": 5.0e-7, "write_seconds_per_universe": 1.0e-5,
-         "write_seconds_per_forecast": 0.25,
+COSTS = {"start_seconds": 5.0, "read_seconds_per_event": 1.5e-6, "draws_seconds_per_draw": 3.0e-7,
+         "stats_seconds_per_draw": 3.0e-7, "write_seconds_per_universe": 1.0e-5,
+         "write_seconds_per_forecast": 0.5,
          "base_bytes": 264e6, "read_bytes_per_event": 120.0, "population_bytes_per_event": 120.0,
          "chunk_bytes_per_draw": 160.0, "bytes_per_universe": 600.0, "detected_share": 1.0,
          "detected_transient": 1.2}
