@@ -13,22 +13,14 @@ import pytest
 import memforecast as mf
 from memforecast.grid import load_grid
 from memforecast.population import estimate, stats, universes
-from memforecast.population.catalogs.readers import Catalogue, PopulationModel
 from memforecast.population.forecast import forecast_model
 from memforecast.population.universes import UNIVERSE_BATCH, prepare_population, simulate
+from test_universes import hand_model
 
 
 def loud_model(n_files=5, events_per_file=60, name="loud"):
-    """Loud heavy binaries at z = 1..3 (most detected, some loud memories), a few outside the grid in q."""
-    rng = np.random.default_rng(3)
-    years = []
-    for f in range(n_files):
-        n = events_per_file
-        m2 = 10 ** rng.uniform(5, 6, n)
-        q = np.where(np.arange(n) % 17 == 0, 40.0, rng.uniform(1, 4, n))  # q = 40: outside every grid
-        years.append(Catalogue(path=f"{f}", z=rng.uniform(1, 3, n), m1=q * m2, m2=m2,
-                               chi1z=rng.uniform(-0.5, 0.5, n), chi2z=rng.uniform(-0.5, 0.5, n), n_read=n))
-    return PopulationModel(name=name, directory="", years=years)
+    """Loud heavy binaries at z = 1..3 (most detected, some loud memories), every 17th outside the grid in q."""
+    return hand_model(n_files, events_per_file, name, outside_every=17)
 
 
 @pytest.fixture(scope="module")
@@ -169,3 +161,26 @@ def test_estimate_holds_for_a_whole_process(tmp_path):
     peak = json.loads(run.stdout.strip().splitlines()[-1])
     cost = mf.estimate_forecast(years=[4, 10], universes=2000, names=["heavy-short-sn"])
     assert cost["memory_bytes"] == pytest.approx(peak, rel=0.25), (cost["memory_parts"], peak)
+
+
+def test_a_run_that_does_not_fit_is_refused_with_the_way_out(grid, monkeypatch):
+    """Refused before any lookup: with the universes that fit (the largest whose estimate is within 80 % of
+    the available memory), or, when not even one fits, the other ways out."""
+    from memforecast.commands import forecast as commands_forecast
+    from memforecast.errors import InputError
+
+    model = loud_model()
+    one = estimate.forecast_cost([model], grid, [1], 1)["memory_bytes"]
+    monkeypatch.setattr(commands_forecast, "available_memory_bytes", lambda: 0.5 * one)
+    with pytest.raises(InputError, match="even 1 universe does not fit") as caught:
+        commands_forecast.check_run_size([model], grid, [1], 20)
+    assert "more memory" in str(caught.value) and "universes" in caught.value.parameters
+    # a budget that fits some universes: the count suggested fits, twice as many do not
+    huge = 10 ** 6
+    available = 1.5 * one + 0.5 * (estimate.forecast_cost([model], grid, [1], huge)["memory_bytes"] - one)
+    monkeypatch.setattr(commands_forecast, "available_memory_bytes", lambda: available)
+    with pytest.raises(InputError, match=r"give fewer `universes` \(about \d+\)") as caught:
+        commands_forecast.check_run_size([model], grid, [1], huge)
+    fit = int(str(caught.value).split("(about ")[1].split(")")[0])
+    assert estimate.forecast_cost([model], grid, [1], fit)["memory_bytes"] <= 0.8 * available
+    assert estimate.forecast_cost([model], grid, [1], fit + 1)["memory_bytes"] > 0.8 * available

@@ -14,14 +14,17 @@ from memforecast.population.universes import (UNIVERSE_BATCH, draw_extrinsic, dr
                                               draw_file_sets, grouped_draws, prepare_population, simulate)
 
 
-def hand_model(n_files=6, events_per_file=4, name="hand"):
-    """Small catalogue: every file the same kind of loud heavy binaries at z = 1..3."""
+def hand_model(n_files=6, events_per_file=4, name="hand", outside_every=None):
+    """Small catalogue: every file the same kind of loud heavy binaries at z = 1..3 (with ``outside_every=k``,
+    every k-th event of a file at q = 40, outside every grid)."""
     rng = np.random.default_rng(7)
     years = []
     for f in range(n_files):
         n = events_per_file
         m2 = 10 ** rng.uniform(5, 6, n)
         q = rng.uniform(1, 4, n)
+        if outside_every:
+            q = np.where(np.arange(n) % outside_every == 0, 40.0, q)
         years.append(Catalogue(path=f"{f}", z=rng.uniform(1, 3, n), m1=q * m2, m2=m2,
                                chi1z=rng.uniform(-0.5, 0.5, n), chi2z=rng.uniform(-0.5, 0.5, n), n_read=n))
     return PopulationModel(name=name, directory="", years=years)

@@ -144,9 +144,9 @@ def estimate_forecast(years: Sequence[float] = (4,), universes: int = DEFAULT_UN
                       catalog: str | os.PathLike[str] | None = None, grid: GridSpec = "default",
                       models: ModelsSpec = None, names: Sequence[str] | None = None,
                       columns: str | Mapping[str, Any] | None = None, strict: bool = False) -> dict[str, Any]:
-    """What :func:`run_forecasts` with these arguments will cost, before any of its work.
+    """What a forecast with these arguments will cost, before any of its work.
 
-    The estimate the command line prints and refuses too-large runs with
+    What :func:`run_forecasts` with the same arguments will need. The estimate the command line prints and refuses too-large runs with
     (:func:`memforecast.population.estimate.forecast_cost`; docs/usage.md, "The estimate"): the
     event draws, the peak memory of the largest process and the wall time on this machine's cores.
 
