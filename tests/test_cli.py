@@ -326,11 +326,10 @@ def test_a_huge_run_is_refused_for_memory_with_its_estimate_and_the_fix(capsys, 
     assert not os.path.exists(tmp_path / "out")
     # the suggested count fits: the estimate is linear in the universes
     suggested = int(err.split("(about ")[1].split(")")[0])
-    from memforecast.population.catalogs import load_models
-    from memforecast.population.forecast import run_cost
+    import memforecast as mf
 
-    assert run_cost(load_models(), [4], suggested)["memory_bytes"] < available_memory_bytes()
-    assert run_cost(load_models(), [4], 2 * suggested)["memory_bytes"] > 0.8 * available_memory_bytes()
+    assert mf.estimate_forecast(years=[4], universes=suggested)["memory_bytes"] < available_memory_bytes()
+    assert mf.estimate_forecast(years=[4], universes=2 * suggested)["memory_bytes"] > 0.8 * available_memory_bytes()
 
 
 def test_a_long_run_is_announced_with_its_estimate(capsys, tmp_path, monkeypatch):
@@ -340,7 +339,7 @@ def test_a_long_run_is_announced_with_its_estimate(capsys, tmp_path, monkeypatch
     assert main(["forecast", "--model", "heavy-short-sn", "--universes", "5", "--out", str(tmp_path / "o"),
                  "--no-progress"]) == 0
     err = capsys.readouterr().err
-    assert "memforecast forecast: warning: " in err and "event draws over 1 model(s) x 1 duration(s) x 5 universes: " \
+    assert "memforecast forecast: warning: " in err and "event draws over 1 model(s) x 1 duration(s) x 5 universes (31,435 catalogue events): " \
         "expect about" in err, err
 
 

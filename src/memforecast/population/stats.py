@@ -260,6 +260,100 @@ def per_universe_counts(universe, mask, universes):
     return np.bincount(universe[mask], minlength=universes).astype(np.int64)
 
 
+def empty_draw_counts(universes):
+    """Zeroed per-universe draw statistics (:func:`add_draw_counts`), in the order of
+    ``STATISTICS.per_universe_keys``: ``n_events``, each count, ``max_snr_mem``."""
+    out = {"n_events": np.zeros(universes, dtype=np.int64)}
+    out.update({count.key: np.zeros(universes, dtype=np.int64) for count in STATISTICS.counts})
+    out["max_snr_mem"] = np.zeros(universes)
+    return out
+
+
+def add_draw_counts(into, universe, draws):
+    """Add draws to per-universe statistics (:func:`empty_draw_counts`): their number, each count of
+    :data:`STATISTICS`, the largest SNR_mem.
+
+    Integer sums and a maximum: adding a universe's draws in any pieces gives the same values, bit for
+    bit, as adding them at once (what a streamed forecast relies on).
+
+    Parameters
+    ----------
+    into : dict of ndarray
+        Per-universe values, updated in place.
+    universe : ndarray of int
+        Universe of each draw (an index into ``into``'s arrays).
+    draws : object with ``snr_tot``, ``snr_mem``
+    """
+    n = into["n_events"].size
+    into["n_events"] += np.bincount(universe, minlength=n)
+    for count in STATISTICS.counts:
+        into[count.key] += np.bincount(universe[count.mask(draws)], minlength=n)
+    np.maximum.at(into["max_snr_mem"], universe, draws.snr_mem)
+
+
+#: Detected draws whose log10 B are drawn at once (:class:`BayesFactorDraws`).
+BAYES_FACTOR_SLICE = 2 ** 16
+
+
+class BayesFactorDraws:
+    """The cumulative Bayes factors of a batch of universes (paper Sec. V), from its detected draws given in
+    parts, in the batch's order of draws.
+
+    Each part's ``log10 B`` are drawn as it comes (:meth:`add`), from the batch's statistics stream: numpy
+    fills a Normal sample value by value, so parts give the values of one draw over all of them. Only
+    they and the draws' universes are held (:data:`DETECTED_BYTES` per draw) until :meth:`finish` places
+    them universe by universe in the draws' order (the layout a stable sort by universe gives) and counts
+    the events needed over random orderings.
+
+    Parameters
+    ----------
+    universes : int
+        Universes of the batch (at most :data:`memforecast.population.universes.UNIVERSE_BATCH`).
+    stats_seed : numpy.random.SeedSequence
+        The batch's statistics stream (the log10 B draws, then one orderings seed per universe).
+    bf_noise : str or memforecast.physics.dispersion.DispersionModel
+        As :func:`summarise_batch`.
+    """
+
+    def __init__(self, universes, stats_seed, bf_noise="mean"):
+        self.universes = universes
+        self.rng = np.random.default_rng(stats_seed)
+        self.model = dispersion_model(bf_noise)
+        self.parts = []
+        self.held = np.zeros(universes, dtype=np.int64)
+
+    def add(self, universe, snr_mem, mass_msun):
+        """Add detected draws: universe (within the batch), SNR_mem and detector-frame mass of each."""
+        for i in range(0, universe.size, BAYES_FACTOR_SLICE):  # a slice at a time: the work arrays stay small
+            u = universe[i:i + BAYES_FACTOR_SLICE]
+            log10_b, held = self.model.draw(snr_mem[i:i + BAYES_FACTOR_SLICE], mass_msun[i:i + BAYES_FACTOR_SLICE],
+                                            self.rng)
+            self.held += np.bincount(u[held], minlength=self.universes)
+            self.parts.append((u.astype(np.uint8), np.asarray(log10_b, dtype=np.float64)))
+
+    def finish(self, orderings=N_ORDERINGS):
+        """``bf_events`` (the key of ``STATISTICS.bayes_factor``) and ``n_bf_spread_held`` of each universe;
+        the parts are dropped as they are placed."""
+        n, parts = self.universes, self.parts
+        per_universe = sum((np.bincount(u, minlength=n) for u, _ in parts), np.zeros(n, dtype=np.int64))
+        offsets = np.concatenate([[0], np.cumsum(per_universe)]).astype(np.int64)
+        values, fill = np.empty(int(offsets[-1])), offsets[:-1].copy()
+        while parts:
+            universe, log10_b = parts.pop(0)
+            order = np.argsort(universe, kind="stable")
+            ordered, counts, start = log10_b[order], np.bincount(universe, minlength=n), 0
+            for u in np.flatnonzero(counts):
+                values[fill[u]:fill[u] + counts[u]] = ordered[start:start + counts[u]]
+                fill[u] += counts[u]
+                start += counts[u]
+            del universe, log10_b, order, ordered
+        seeds = self.rng.integers(0, 2**63, size=n, dtype=np.uint64)
+        bf_events = np.empty(n)
+        cumulative_bayes_factor_events(offsets, values, seeds, int(orderings), STATISTICS.bayes_factor.target,
+                                       bf_events)
+        return {STATISTICS.bayes_factor.key: bf_events, "n_bf_spread_held": self.held}
+
+
 def summarise_batch(batch, mass_msun, bf_noise="mean", orderings=N_ORDERINGS):
     """Per-universe statistics of one :class:`memforecast.population.universes.UniverseBatch`.
 
@@ -280,32 +374,74 @@ def summarise_batch(batch, mass_msun, bf_noise="mean", orderings=N_ORDERINGS):
         ``STATISTICS.per_universe_keys``: ``universe, n_events``, each count of
         :data:`STATISTICS`, ``max_snr_mem``, ``bf_events``, ``n_bf_spread_held``.
     """
-    table = STATISTICS
-    model = dispersion_model(bf_noise)
     n = batch.n_universes
-    u, mem = batch.universe, batch.snr_mem
-    out = {"universe": np.arange(batch.first, batch.first + n, dtype=np.int64),
-           "n_events": np.bincount(u, minlength=n).astype(np.int64)}
-    for count in table.counts:
-        out[count.key] = per_universe_counts(u, count.mask(batch), n)
-    max_mem = np.zeros(n)
-    np.maximum.at(max_mem, u, mem)
-    out["max_snr_mem"] = max_mem
-    # cumulative Bayes factor over the detected events, universe by universe
-    rng = np.random.default_rng(batch.stats_seed)
-    sel = np.flatnonzero(table.detection.mask(batch))
-    log10_b, held = model.draw(mem[sel], np.asarray(mass_msun)[batch.event[sel]], rng)
-    order = np.argsort(u[sel], kind="stable")
-    values = np.ascontiguousarray(log10_b[order], dtype=np.float64)
-    offsets = np.concatenate([[0], np.cumsum(np.bincount(u[sel], minlength=n))]).astype(np.int64)
-    seeds = rng.integers(0, 2**63, size=n, dtype=np.uint64)
-    bf_events = np.empty(n)
-    cumulative_bayes_factor_events(offsets, values, seeds, int(orderings), table.bayes_factor.target, bf_events)
-    out[table.bayes_factor.key] = bf_events
-    out["n_bf_spread_held"] = per_universe_counts(u[sel], held, n)
+    u = batch.universe
+    out = {"universe": np.arange(batch.first, batch.first + n, dtype=np.int64)}
+    out.update(empty_draw_counts(n))
+    add_draw_counts(out, u, batch)
+    sel = np.flatnonzero(STATISTICS.detection.mask(batch))
+    bayes = BayesFactorDraws(n, batch.stats_seed, bf_noise)
+    bayes.add(u[sel], batch.snr_mem[sel], np.asarray(mass_msun)[batch.event[sel]])
+    out.update(bayes.finish(orderings))
     if batch.gaps is not None:
         out.update(gap_counts(batch))
     return out
+
+
+class StreamedStatistics:
+    """:func:`summarise_batch` of batches whose draws come in chunks (a streamed forecast), bit for bit.
+
+    The draw counts and maxima are added as the chunks come (:func:`add_draw_counts`); of each batch
+    only its detected draws' log10 B are held (:class:`BayesFactorDraws`) until its last chunk is in
+    (:meth:`finish`).
+
+    Parameters
+    ----------
+    universes : int
+        Universes of the forecast (the chunks' ``universe`` indexes them).
+    mass_msun : ndarray
+        Detector-frame total mass of each population event.
+    bf_noise, orderings
+        As :func:`summarise_batch`.
+    """
+
+    def __init__(self, universes, mass_msun, bf_noise="mean", orderings=N_ORDERINGS):
+        self.counts = empty_draw_counts(universes)
+        self.mass_msun = np.asarray(mass_msun)
+        self.bf_noise, self.orderings = bf_noise, orderings
+        self.batches = {}
+
+    def _batch(self, b, universes, stats_seed):
+        if b not in self.batches:
+            self.batches[b] = BayesFactorDraws(universes, stats_seed, self.bf_noise)
+        return self.batches[b]
+
+    def add(self, chunk):
+        """Add a chunk of draws: ``chunk.universe`` (forecast-wide), ``event``, ``snr_tot``, ``snr_mem`` and
+        ``pieces``, ``(b, first, universes, stats_seed, start, stop)``: batch ``b`` (universes ``first ..
+        first + universes - 1``, statistics stream ``stats_seed``) owns draws ``start .. stop - 1`` of the
+        chunk, the next of its draws in its own order."""
+        add_draw_counts(self.counts, chunk.universe, chunk)
+        sel = np.flatnonzero(STATISTICS.detection.mask(chunk))
+        for b, first, universes, stats_seed, start, stop in chunk.pieces:
+            lo, hi = np.searchsorted(sel, (start, stop))
+            s = sel[lo:hi]
+            self._batch(b, universes, stats_seed).add(chunk.universe[s] - first, chunk.snr_mem[s],
+                                                      self.mass_msun[chunk.event[s]])
+
+    def finish(self, b, first, universes, stats_seed):
+        """The per-universe values of batch ``b`` (universes ``first .. first + universes - 1``), as
+        :func:`summarise_batch` gives them; its held draws are dropped."""
+        out = {"universe": np.arange(first, first + universes, dtype=np.int64)}
+        out.update({key: values[first:first + universes] for key, values in self.counts.items()})
+        out.update(self._batch(b, universes, stats_seed).finish(self.orderings))
+        del self.batches[b]
+        return out
+
+
+#: Bytes a streamed forecast holds per detected draw until its batch is finished (:class:`BayesFactorDraws`:
+#: its universe in the batch and its log10 B).
+DETECTED_BYTES = 1 + 8
 
 
 #: SNR_mem levels whose loud memories lost to gaps are counted (docs/gaps.md §5).
