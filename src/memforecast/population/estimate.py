@@ -30,8 +30,10 @@ from ..runtime import threads
 #: Rates of the grid's lookup kernels on one core of the development machine (AMD EPYC, AVX2, 2 cores,
 #: shared): stage 1 (:meth:`memforecast.grid.SNRGrid.prepare`) in events per second and stage 2
 #: (:meth:`memforecast.grid.SNRGrid.evaluate`, draws grouped by event) in draws per second, as a
-#: forecast runs them (``memforecast forecast``'s "time per stage" over its events and draws).
-KERNEL_RATES = {"prepare_events_per_second": 1.5e4, "evaluate_draws_per_second": 1.0e6}
+#: forecast runs them (``memforecast forecast``'s "time per stage" over its events and draws).  Stage 1's
+#: rate is the cell-ordered kernel's on an idle machine: 1.7 million in-grid events of a 2-million-event
+#: year prepared in 22.7 s on 2 threads (3.7e4 per core; 1.5e4 before the cell order).
+KERNEL_RATES = {"prepare_events_per_second": 3.7e4, "evaluate_draws_per_second": 1.0e6}
 
 #: The other costs of a forecast, measured as :data:`KERNEL_RATES` (docs/performance.md, "The estimate").
 #: Seconds: ``start_seconds`` (interpreter, imports, the grid's read, the figures' set-up), per catalogue
@@ -41,12 +43,14 @@ KERNEL_RATES = {"prepare_events_per_second": 1.5e4, "evaluate_draws_per_second":
 #: per event on the grid (a model's detector-frame arrays), per draw of a chunk being evaluated and
 #: counted, per universe of each model and duration (its values, its tables), and the share of draws
 #: detected (held until their batch's Bayes factor, :data:`memforecast.population.stats.DETECTED_BYTES`
-#: each; at most all of them, the bound used).
+#: each; at most all of them, the bound used).  ``write_seconds_per_forecast`` and ``bytes_per_universe``
+#: were refitted on an idle AMD EPYC (AVX2, 2 cores) after the cell-ordered stage 1, from whole-process
+#: runs of ``forecast --years 4 10`` at 1k, 5k and 20k universes (docs/performance.md, "The estimate").
 COSTS = {"start_seconds": 5.0, "read_seconds_per_event": 1.5e-6, "draws_seconds_per_draw": 3.0e-7,
          "stats_seconds_per_draw": 3.0e-7, "write_seconds_per_universe": 1.0e-5,
-         "write_seconds_per_forecast": 0.5,
+         "write_seconds_per_forecast": 0.25,
          "base_bytes": 264e6, "read_bytes_per_event": 120.0, "population_bytes_per_event": 120.0,
-         "chunk_bytes_per_draw": 160.0, "bytes_per_universe": 600.0, "detected_share": 1.0,
+         "chunk_bytes_per_draw": 160.0, "bytes_per_universe": 300.0, "detected_share": 1.0,
          "detected_transient": 1.2}
 
 
