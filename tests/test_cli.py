@@ -329,7 +329,10 @@ def test_a_huge_run_is_refused_for_memory_with_its_estimate_and_the_fix(capsys, 
     import memforecast as mf
 
     assert mf.estimate_forecast(years=[4], universes=suggested)["memory_bytes"] < available_memory_bytes()
-    assert mf.estimate_forecast(years=[4], universes=2 * suggested)["memory_bytes"] > 0.8 * available_memory_bytes()
+    from memforecast.commands.forecast import UNIVERSES_RANGE
+
+    larger = min(2 * suggested, UNIVERSES_RANGE[1])  # twice as many, or the most the range allows (refused above)
+    assert mf.estimate_forecast(years=[4], universes=larger)["memory_bytes"] > 0.8 * available_memory_bytes()
 
 
 def test_a_long_run_is_announced_with_its_estimate(capsys, tmp_path, monkeypatch):

@@ -243,3 +243,32 @@ def test_a_signal_while_the_program_starts_ends_it_with_one_line(tmp_path, sig, 
     assert done.returncode == status, done.stderr
     assert done.stderr.strip() == f"memforecast forecast: interrupted; --out {out}: nothing written"
     assert os.listdir(tmp_path) == []
+
+
+def test_an_interrupt_wrapped_by_python_in_a_runtime_error_is_still_an_interruption(monkeypatch, capsys):
+    """An interruption inside a class body's ``__set_name__`` (as when SIGINT lands while matplotlib's axes
+    module is imported: seen in the random-moment test above) reaches the command wrapped in a RuntimeError
+    (Python 3.11) whose cause is the KeyboardInterrupt; it must still give one line and status 130, and any
+    other RuntimeError keeps its traceback."""
+    from memforecast import cli
+    from memforecast.cli import snr as cli_snr
+
+    class Interrupting:
+        def __set_name__(self, owner, name):
+            raise Interrupted(signal.SIGINT)
+
+    def interrupted_while_importing(args):
+        class Axes:  # noqa: F841 - defining it runs __set_name__
+            method = Interrupting()
+
+    monkeypatch.setattr(cli_snr, "_run_snr", interrupted_while_importing)
+    assert cli.main(["snr"]) == cli.INTERRUPTED_STATUS
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "interrupted" in err[0], err
+
+    def broken(args):
+        raise RuntimeError("a bug, not an interruption")
+
+    monkeypatch.setattr(cli_snr, "_run_snr", broken)
+    with pytest.raises(RuntimeError, match="a bug"):
+        cli.main(["snr"])

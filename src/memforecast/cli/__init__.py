@@ -103,11 +103,13 @@ def main(argv=None):
             finally:
                 _command_exits.pop()
     except KeyboardInterrupt:  # SIGINT or SIGTERM: children stopped, one line, status 130
-        parallel.stop_children()
-        if not staging.claim_interrupt():  # the watchdog is reporting it and ending the process
-            threading.Event().wait(10)
-        report_interrupt()
-        return INTERRUPTED_STATUS
+        return _interrupted(report_interrupt)
+    except RuntimeError as error:
+        # an interruption inside a class body's __set_name__ (e.g. while matplotlib is imported) reaches us
+        # wrapped in a RuntimeError whose cause is the KeyboardInterrupt: it is still an interruption
+        if not _caused_by_interrupt(error):
+            raise
+        return _interrupted(report_interrupt)
     except InputError as error:  # bad input: one line; anything else is a bug and keeps its traceback
         return _report_error(args, error)
     except OSError as error:  # a full disk, a quota, a permission: one line, the path and the fix
@@ -117,6 +119,26 @@ def main(argv=None):
     finally:
         warnings.showwarning = show_warning
 
+
+
+def _caused_by_interrupt(error):
+    """Whether ``error``'s chain of causes and contexts holds a ``KeyboardInterrupt`` (SIGINT or SIGTERM)."""
+    seen = set()
+    while error is not None and id(error) not in seen:
+        if isinstance(error, KeyboardInterrupt):
+            return True
+        seen.add(id(error))
+        error = error.__cause__ or error.__context__
+    return False
+
+
+def _interrupted(report_interrupt):
+    """Stop the children and report the interruption in one line; exit status 130."""
+    parallel.stop_children()
+    if not staging.claim_interrupt():  # the watchdog is reporting it and ending the process
+        threading.Event().wait(10)
+    report_interrupt()
+    return INTERRUPTED_STATUS
 
 
 def _report_error(args, error):
