@@ -12,6 +12,7 @@ import pytest
 
 from memforecast.cli import main
 from memforecast.errors import InputError, ResourceError
+from memforecast.runtime.resources import COMPILE_SECONDS
 
 from test_cli import one_line_error, shipped_grid
 
@@ -226,13 +227,13 @@ def test_a_read_only_install_runs_and_says_where_the_cache_went(tmp_path, tempor
     warnings = [line for line in run.stderr.splitlines() if "MemforecastWarning" in line]
     assert len(warnings) == 1, run.stderr
     if temporary:
-        assert f"are not writable; numba's compiled kernels are cached in {cache} instead (about 25 s" in warnings[0]
+        assert f"are not writable; numba's compiled kernels are cached in {cache} instead (about {COMPILE_SECONDS} s" in warnings[0]
         assert any(n.endswith(".nbi") for n in os.listdir(os.path.join(cache, os.listdir(cache)[0]))), "nothing cached"
         assert str(cache) in run.stdout.splitlines()[-1]
         again = run_kernel(env, tmp_path)  # the second run loads them: nothing compiled, nothing new saved
         assert again.returncode == 0 and again.stdout.splitlines()[0] == run.stdout.splitlines()[0], again.stderr
     else:
-        assert "numba's kernels are compiled in every run, not cached (about 25 s each time" in warnings[0]
+        assert f"numba's kernels are compiled in every run, not cached (about {COMPILE_SECONDS} s each time" in warnings[0]
         assert "not cached" in run.stdout.splitlines()[-1]
 
 

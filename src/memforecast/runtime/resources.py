@@ -117,8 +117,9 @@ def _writable(directory):
         return False
 
 
-#: About how long numba takes to compile the kernels of a forecast on first use (2 cores).
-COMPILE_SECONDS = 25
+#: About how long numba takes to compile the kernels of a forecast on first use (2 idle cores of an AMD EPYC:
+#: a plain `pip install` then `memforecast forecast`, 52.3 s against 12.3 s warm, 2026-12-25).
+COMPILE_SECONDS = 40
 #: The decision of :func:`configure_numba_cache`: ``(path, reason, notice)``, or ``None`` before it ran.
 _configured = []
 
