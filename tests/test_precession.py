@@ -111,12 +111,6 @@ def test_a_tilted_study_with_an_aligned_model_is_refused(model, grid):
         precession.direct_snrs(1e6, 2.0, (0.1, 0.0, 0.3), (0.0, 0.0, 0.0), 1e4, {}, "SEOBNRv5HM")
 
 
-@pytest.mark.skipif(PRECESSING in available_models(), reason="the precessing backend is here")
-def test_a_precessing_model_without_its_backend_is_refused_by_name(model, grid):
-    with pytest.raises(InputError, match="precessing backend is not in this memforecast"):
-        precession.precession_study([model], grid, PRECESSING, "isotropic", **SMALL)
-
-
 def test_the_cli_names_bad_tilts_and_models(tmp_path, capsys):
     from memforecast.cli import main
 

@@ -39,7 +39,7 @@ from . import stats
 from ..errors import InputError
 from ..runtime.executors import as_executor, make_executor
 from ..runtime.progress import as_progress
-from ..physics.waveforms import PRECESSING_MODELS
+from ..physics.waveforms import PRECESSING_MODELS, available_models
 from .tilts import chi_p, check_tilts, file_spin_vectors, tilt_angles
 from .forecast import ForecastResult
 from .universes import DEFAULT_UNIVERSES, draw_extrinsic, prepare_population, simulate
@@ -68,23 +68,17 @@ def check_waveform(model, tilts):
 
     An aligned model (:func:`memforecast.physics.waveforms.available_models`) takes z spins only, so
     only ``tilts="aligned"`` (or ``"catalogue"`` for files of z spins: :func:`check_in_plane` refuses the
-    others); a precessing model (:data:`PRECESSING_MODELS`) needs its backend.
+    others); a precessing model (``physics.waveforms.PRECESSING_MODELS``) takes any.
 
     Raises
     ------
     InputError
         Naming the model, what it takes and the fix (``parameter="model"``).
     """
-    from ..physics.waveforms import available_models
-
     check_tilts(tilts)
     known = available_models()
-    if not isinstance(model, str) or model not in known + PRECESSING_MODELS:
-        raise InputError(f"`model={model!r}` is not a waveform model; choose one of "
-                         f"{', '.join(dict.fromkeys(PRECESSING_MODELS + known))}", parameter="model")
-    if model not in known:
-        raise InputError(f"`model={model!r}`: its precessing backend is not in this memforecast (the waveform models "
-                         f"here are {', '.join(known)}); run with an aligned model and tilts='aligned', or update",
+    if not isinstance(model, str) or model not in known:
+        raise InputError(f"`model={model!r}` is not a waveform model; choose one of {', '.join(known)}",
                          parameter="model")
     if model not in PRECESSING_MODELS and tilts not in ("aligned", "catalogue"):
         raise InputError(f"`model={model!r}` is an aligned-spin model: it takes z spins only, so it cannot compute "
