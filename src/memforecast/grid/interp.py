@@ -273,6 +273,10 @@ class SNRGrid:
             self.rotation_times, self.rotations, self.period,
             _group_tables(self.layouts["AE"], sky_offset=0, rank=rank_ae, n_channels=2),
             _group_tables(self.layouts["T"], sky_offset=4 * rank_ae, rank=rank_t, n_channels=1))
+        # the memory's harmonics zeroed: its coefficients are exact zeros, SNR_tot is SNR_osc (docs/grid.md §7)
+        osc_p, osc_x = self.harm_p.copy(), self.harm_x.copy()
+        osc_p[self.mode_m == 0.0], osc_x[self.mode_m == 0.0] = 0.0, 0.0
+        self.oscillatory_tables = self.extrinsic_tables._replace(harm_p=osc_p, harm_x=osc_x)
 
     @property
     def galactic_convention(self) -> str | None:
@@ -418,6 +422,24 @@ class SNRGrid:
             For a distance <= 0, an inclination outside [0, pi], a latitude outside
             [-pi/2, pi/2], any non-finite value, or an event index outside ``prepared``.
         """
+        return self._evaluate(self.extrinsic_tables, prepared, event, distance_mpc, inclination, phase, psi,
+                              ecliptic_longitude, ecliptic_latitude, t_c)
+
+    def evaluate_osc(self, prepared: PreparedEvents, event: ArrayLike, distance_mpc: ArrayLike,
+                     inclination: ArrayLike, phase: ArrayLike, psi: ArrayLike, ecliptic_longitude: ArrayLike,
+                     ecliptic_latitude: ArrayLike, t_c: ArrayLike = 0.0) -> np.ndarray:
+        """SNR_osc, the oscillatory-only SNR, of draws of prepared events (arguments and errors as :meth:`evaluate`).
+
+        The form over the oscillatory slots alone (docs/grid.md §7): :meth:`evaluate`'s kernel with the memory's
+        coefficients exact zeros (``oscillatory_tables``), in a pass of its own over the draws asked for (a forecast:
+        those with SNR_mem > 3), so that :meth:`evaluate`'s numbers are untouched.
+        """
+        return self._evaluate(self.oscillatory_tables, prepared, event, distance_mpc, inclination, phase, psi,
+                              ecliptic_longitude, ecliptic_latitude, t_c)[0]
+
+    def _evaluate(self, tables, prepared, event, distance_mpc, inclination, phase, psi, ecliptic_longitude,
+                  ecliptic_latitude, t_c):
+        """:meth:`evaluate` with the extrinsic tables ``tables`` (:meth:`evaluate_osc`: the oscillatory ones)."""
         event = np.asarray(event, dtype=np.int64)
         values = [np.asarray(a, dtype=float) for a in
                   (distance_mpc, inclination, phase, psi, ecliptic_longitude, ecliptic_latitude, t_c)]
@@ -433,7 +455,7 @@ class SNRGrid:
         grouped = event.size < 2 or bool(np.all(event[1:] >= event[:-1]))
         order = None if grouped else kernels.draw_order(event, prepared.status.size)
         blocks = kernels.draw_blocks(event, kernels.DRAW_BLOCK, order)
-        invalid = sum(threads.run_split(kernels.evaluate_draws, blocks.size - 1, self.extrinsic_tables,
+        invalid = sum(threads.run_split(kernels.evaluate_draws, blocks.size - 1, tables,
                                         prepared.gram_ae, prepared.gram_t, blocks, order, event, d, iota, phi, psi_,
                                         lon, lat, tc, _DRAW_BOUNDS, out_tot, out_mem))
         if invalid:
@@ -460,6 +482,18 @@ class SNRGrid:
             q or spin that is not a finite number, or a draw's input out of its range (as
             :meth:`evaluate`).
         """
+        return self._snr(self.extrinsic_tables, mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi,
+                         ra, dec, t_c)
+
+    def snr_osc(self, mass_msun: ArrayLike, q: ArrayLike, chi1z: ArrayLike, chi2z: ArrayLike,
+                distance_mpc: ArrayLike, inclination: ArrayLike, phase: ArrayLike, psi: ArrayLike, ra: ArrayLike,
+                dec: ArrayLike, t_c: ArrayLike = 0.0) -> np.ndarray:
+        """SNR_osc of binaries (arguments, errors, NaN outside as :meth:`snr`; how: :meth:`evaluate_osc`)."""
+        return self._snr(self.oscillatory_tables, mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi,
+                         ra, dec, t_c)[0]
+
+    def _snr(self, tables, mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi, ra, dec, t_c):
+        """:meth:`snr` with the extrinsic tables ``tables`` (:meth:`snr_osc`: the oscillatory ones)."""
         arrays = [np.asarray(a, dtype=float) for a in
                   (mass_msun, q, chi1z, chi2z, distance_mpc, inclination, phase, psi, ra, dec, t_c)]
         shape = broadcast_shape("SNRGrid.snr", _SNR_INPUTS, arrays)
@@ -478,7 +512,7 @@ class SNRGrid:
         status = np.empty(n, dtype=np.int8)
         tot = np.empty(n)
         mem = np.empty(n)
-        invalid = sum(threads.run_split(kernels.snr_events, n, self.intrinsic_tables, self.extrinsic_tables, *ordered,
+        invalid = sum(threads.run_split(kernels.snr_events, n, self.intrinsic_tables, tables, *ordered,
                                         _DRAW_BOUNDS, status, tot, mem))
         status[order], tot[order], mem[order] = status.copy(), tot.copy(), mem.copy()
         if invalid:
