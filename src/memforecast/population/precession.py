@@ -271,7 +271,8 @@ def _forecast(population, grid, years, universes, seed, bf_noise, orderings, rat
             on_batch(batch)
         if ratios is not None:
             batch = dataclasses.replace(batch, snr_tot=batch.snr_tot * ratios[0][batch.event],
-                                        snr_mem=batch.snr_mem * ratios[1][batch.event])
+                                        snr_mem=batch.snr_mem * ratios[1][batch.event],
+                                        snr_osc=batch.snr_osc * ratios[0][batch.event])  # osc as tot
         summaries.append(stats.summarise_batch(batch, population.mass_msun, bf_noise, orderings))
     per_universe = stats.concatenate_batches(summaries)
     return ForecastResult(population=population, years=int(years), n_universes=int(universes), seed=int(seed),

@@ -2,7 +2,8 @@
 
 Per universe (:func:`summarise_batch`), the statistics of the table :data:`STATISTICS`:
 
-* counts of events with ``SNR_tot > 8`` (detected), ``SNR_mem > 3`` and ``SNR_mem > 5``;
+* counts of events with ``SNR_tot > 8`` (detected), ``SNR_mem > 3`` and ``SNR_mem > 5``, and of orphan
+  memories, ``SNR_mem > 3`` with the oscillatory-only ``SNR_osc < 8`` (an upper bound, docs/physics.md §11);
 * the largest SNR_mem;
 * counts of events whose SNR_mem reaches an amplitude precision ``delta_gamma`` of 25, 10
   and 5 %, with ``delta_gamma = 2.5 SNR_mem^-1.1`` (paper Sec. IV D; its rounded law);
@@ -50,6 +51,8 @@ PRECISION_AMPLITUDE = 2.5
 PRECISION_EXPONENT = 1.1
 #: Names of the dispersion models of log10 B (the ``--bf-noise`` choices).
 BF_NOISE_MODELS = tuple(DISPERSION_MODELS)
+#: An orphan memory: SNR_mem above the first with the oscillatory-only SNR_osc below the second (issue 32).
+ORPHAN_SNR = (3.0, 8.0)
 #: Quantiles reported over universes (median and the paper's "±2 sigma").
 QUANTILES = (0.5, 0.025, 0.975)
 
@@ -82,6 +85,9 @@ class Count:
     threshold : float
     inclusive : bool
         Count ``quantity >= threshold`` instead of ``quantity > threshold``.
+    below : tuple of (str, float)
+        And ``other < value`` for each pair (the orphan memories' ``("snr_osc", 8.0)``; ``snr_osc`` may be
+        NaN where ``quantity`` fails the cut: a forecast computes it only where it can matter).
     """
 
     key: str
@@ -90,11 +96,15 @@ class Count:
     quantity: str
     threshold: float
     inclusive: bool = False
+    below: tuple = ()
 
     def mask(self, draws):
-        """Which draws (a :class:`memforecast.population.universes.UniverseBatch` or anything with the quantity) pass."""
+        """Which draws (a :class:`memforecast.population.universes.UniverseBatch` or anything with them) pass."""
         values = getattr(draws, self.quantity)
-        return values >= self.threshold if self.inclusive else values > self.threshold
+        passed = values >= self.threshold if self.inclusive else values > self.threshold
+        for other, value in self.below:
+            passed = passed & (getattr(draws, other) < value)
+        return passed
 
 
 @dataclass(frozen=True)
@@ -130,6 +140,13 @@ def precision_counts(levels=PRECISION_LEVELS):
                  for level, snr in zip(levels, snr_for_precision(levels)))
 
 
+def orphan_count(memory=ORPHAN_SNR[0], osc=ORPHAN_SNR[1]):
+    """The count of orphan memories, ``SNR_mem > memory`` with ``SNR_osc < osc``."""
+    return Count("n_orphan", f"orphans (SNR_mem > {memory:g}, SNR_osc < {osc:g})",
+                 rf"orphans ($\rho_\mathrm{{mem}} > {memory:g}$, $\rho_\mathrm{{osc}} < {osc:g}$)", "snr_mem", memory,
+                 below=(("snr_osc", osc),))
+
+
 def bayes_factor_events(target=BAYES_FACTOR_TARGET):
     """The cumulative-Bayes-factor statistic for ``sum log10 B_i > target``."""
     return BayesFactorEvents("bf_events", f"N_det for log10 B > {target:g}",
@@ -151,6 +168,8 @@ class StatisticsTable:
     bayes_factor : BayesFactorEvents
     max_snr_levels : tuple of float
         Levels x of P(max SNR_mem > x).
+    orphan : Count
+        The orphan memories (:func:`orphan_count`; counted last).
     """
 
     detection: Count
@@ -158,11 +177,12 @@ class StatisticsTable:
     precision: tuple
     bayes_factor: BayesFactorEvents
     max_snr_levels: tuple = MAX_SNR_LEVELS
+    orphan: Count = orphan_count()
 
     @property
     def counts(self):
         """Every count, in column order."""
-        return (self.detection, *self.memory, *self.precision)
+        return (self.detection, *self.memory, *self.precision, self.orphan)
 
     @property
     def quantiled(self):
@@ -282,7 +302,7 @@ def add_draw_counts(into, universe, draws):
         Per-universe values, updated in place.
     universe : ndarray of int
         Universe of each draw (an index into ``into``'s arrays).
-    draws : object with ``snr_tot``, ``snr_mem``
+    draws : object with ``snr_tot``, ``snr_mem``, ``snr_osc``
     """
     n = into["n_events"].size
     into["n_events"] += np.bincount(universe, minlength=n)

@@ -37,6 +37,7 @@ from ..grid.interp import AXES
 from ..physics.params import check_seed, distance_from_redshift_table
 from ..runtime.moved import renamed
 from ..physics.gaps import apply_rule, duty_cycle
+from .stats import STATISTICS
 
 #: Universes simulated per batch (fixes how random streams are split; part of the result's definition).
 UNIVERSE_BATCH = 50
@@ -44,7 +45,7 @@ UNIVERSE_BATCH = 50
 DEFAULT_UNIVERSES = 1000
 #: Prepared Gram data [bytes] held for a whole model; a larger model is prepared file by file.
 PREPARED_BUDGET = 256 * 2 ** 20
-#: Draws held at once (32 bytes each: universe, event, two SNRs) when a model is prepared file by file;
+#: Draws held at once (40 bytes each: universe, event, three SNRs) when a model is prepared file by file;
 #: more universes run in groups of batches, each group preparing the files again.
 DRAW_BUDGET = 16_000_000
 #: Events of one file prepared at once (about 2.8 KB each) when a model is prepared file by file.
@@ -266,6 +267,9 @@ class UniverseBatch:
         With data gaps (:mod:`memforecast.physics.gaps`): ``snr_tot``, ``snr_mem`` per draw without them,
         ``lost`` (memory lost), ``touched`` (segment overlaps a gap) per draw, ``duty_cycle`` per
         universe. ``snr_tot``, ``snr_mem`` above are then after the gaps.
+    snr_osc : ndarray
+        The oscillatory-only SNR where it can make an orphan memory, NaN elsewhere (:func:`oscillatory_snr`);
+        with gaps, scaled as ``snr_tot``.
     """
 
     first: int
@@ -276,10 +280,22 @@ class UniverseBatch:
     snr_mem: np.ndarray
     stats_seed: np.random.SeedSequence
     gaps: dict = None
+    snr_osc: np.ndarray = None
 
     @property
     def n_universes(self):
         return self.files.shape[0]
+
+
+def oscillatory_snr(grid, prepared, event, distance_mpc, angles, snr_mem):
+    """SNR_osc (:meth:`memforecast.grid.SNRGrid.evaluate_osc`) of the draws that can be orphan memories, those
+    with SNR_mem above ``STATISTICS.orphan``'s cut, in a pass of their own; NaN for the others."""
+    snr_osc = np.full(snr_mem.shape, np.nan)
+    sel = np.flatnonzero(snr_mem > STATISTICS.orphan.threshold)
+    if sel.size:
+        snr_osc[sel] = grid.evaluate_osc(prepared, event[sel], distance_mpc[sel], **{k: v[sel] for k, v in
+                                                                                    angles.items()})
+    return snr_osc
 
 
 def grouped_draws(files, events_by_file):
@@ -321,8 +337,10 @@ def _apply_gaps(batch, gaps, population, segment, years, t_c, batch_seed):
                                                  population.mass_msun[ev], realised, batch.universe)
     info = dict(snr_tot=batch.snr_tot, snr_mem=batch.snr_mem, lost=lost, touched=touched,
                 duty_cycle=np.array([duty_cycle(g, years) for g in realised]))
+    kept = np.divide(snr_tot, batch.snr_tot, out=np.ones_like(snr_tot), where=batch.snr_tot > 0)
     return UniverseBatch(first=batch.first, files=batch.files, universe=batch.universe, event=batch.event,
-                         snr_tot=snr_tot, snr_mem=snr_mem, stats_seed=batch.stats_seed, gaps=info)
+                         snr_tot=snr_tot, snr_mem=snr_mem, stats_seed=batch.stats_seed, gaps=info,
+                         snr_osc=batch.snr_osc * kept)  # the gaps take SNR_osc^2 as SNR_tot^2 (docs/gaps.md §3)
 
 
 @renamed(n_universes="universes")
@@ -370,10 +388,12 @@ def simulate(population, grid, years, universes=DEFAULT_UNIVERSES, seed=0, timin
             angles = draw_extrinsic(np.random.default_rng(extrinsic_seed), event.size, years)
             middle = time.perf_counter()
             snr_tot, snr_mem = grid.evaluate(population.prepared, event, population.distance_mpc[event], **angles)
+            snr_osc = oscillatory_snr(grid, population.prepared, event, population.distance_mpc[event], angles,
+                                      snr_mem)
             _add_time(timings, "draws", middle - start)
             _add_time(timings, "evaluate", time.perf_counter() - middle)
             batch = UniverseBatch(first=first, files=files, universe=universe, event=event, snr_tot=snr_tot,
-                                  snr_mem=snr_mem, stats_seed=stats_seed)
+                                  snr_mem=snr_mem, stats_seed=stats_seed, snr_osc=snr_osc)
             if gaps is not None:
                 batch = _apply_gaps(batch, gaps, population, segment, years, angles["t_c"], children[b + 1])
             yield batch
@@ -414,7 +434,7 @@ def _group_layouts(population, file_sets, children, group, users, events_per_fil
                    n_draws=int(offsets[-1]))
         if whole:
             lay["universe"], lay["event"] = grouped_draws(files, population.events_by_file)
-            lay["snr_tot"], lay["snr_mem"] = np.empty(lay["n_draws"]), np.empty(lay["n_draws"])
+            lay["snr_tot"], lay["snr_mem"], lay["snr_osc"] = (np.empty(lay["n_draws"]) for _ in range(3))
         layouts.append(lay)
     return layouts
 
@@ -430,6 +450,8 @@ class DrawChunk:
     event : ndarray of int
         Event of each draw (index into the :class:`PopulationEvents` arrays).
     snr_tot, snr_mem, t_c : ndarray
+    snr_osc : ndarray
+        As :attr:`UniverseBatch.snr_osc` (NaN where SNR_mem cannot make an orphan memory).
     pieces : list of tuple
         ``(b, first, universes, stats_seed, start, stop)``: draws ``start .. stop - 1`` of the chunk are the
         next draws of batch ``b`` (its first universe, number of universes and statistics stream), in the
@@ -445,9 +467,10 @@ class DrawChunk:
     t_c: np.ndarray
     pieces: list
     cuts: list
+    snr_osc: np.ndarray = None
 
 
-#: Draws evaluated at once (one :class:`DrawChunk`: about 160 bytes each while it is evaluated and counted).
+#: Draws evaluated at once (one :class:`DrawChunk`: about 170 bytes each while it is evaluated and counted).
 CHUNK_DRAWS = 2 ** 20
 
 
@@ -490,12 +513,14 @@ def _file_chunks(population, grid, years, layouts, users, events_per_file, timin
             event = np.concatenate([np.repeat(ev, us.size) for us in who])
             universe = np.concatenate([np.tile(us + lay["first"], k1 - k0) for lay, us in zip(using, who)])
             middle = time.perf_counter()
-            snr_tot, snr_mem = grid.evaluate(prepared, event - first_event, population.distance_mpc[event], **angles)
+            distance = population.distance_mpc[event]
+            snr_tot, snr_mem = grid.evaluate(prepared, event - first_event, distance, **angles)
+            snr_osc = oscillatory_snr(grid, prepared, event - first_event, distance, angles, snr_mem)
             _add_time(timings, "draws", middle - start)
             _add_time(timings, "evaluate", time.perf_counter() - middle)
             del prepared
             yield DrawChunk(universe=universe, event=event, snr_tot=snr_tot, snr_mem=snr_mem, t_c=angles["t_c"],
-                            pieces=pieces, cuts=cuts)
+                            pieces=pieces, cuts=cuts, snr_osc=snr_osc)
 
 
 def _simulate_file_major(population, grid, years, file_sets, children, group, users, events_per_file, timings,
@@ -511,12 +536,14 @@ def _simulate_file_major(population, grid, years, file_sets, children, group, us
     _add_time(timings, "draws", time.perf_counter() - start)
     for chunk in _file_chunks(population, grid, years, layouts, users, events_per_file, timings):
         for (lay, a, c), (*_, i, j) in zip(chunk.cuts, chunk.pieces):
-            lay["snr_tot"][a:c], lay["snr_mem"][a:c] = chunk.snr_tot[i:j], chunk.snr_mem[i:j]
+            for key in ("snr_tot", "snr_mem", "snr_osc"):
+                lay[key][a:c] = getattr(chunk, key)[i:j]
             if keep_t_c:
                 lay["t_c"][a:c] = chunk.t_c[i:j]
     for lay in layouts:
         yield (UniverseBatch(first=lay["first"], files=lay["files"], universe=lay["universe"], event=lay["event"],
-                             snr_tot=lay["snr_tot"], snr_mem=lay["snr_mem"], stats_seed=lay["stats_seed"]),
+                             snr_tot=lay["snr_tot"], snr_mem=lay["snr_mem"], stats_seed=lay["stats_seed"],
+                             snr_osc=lay["snr_osc"]),
                lay["t_c"], lay["b"])
 
 
