@@ -138,5 +138,6 @@ def _snr_from_grid(args, values, sky):
         print(f"detector mass     {result.mass_msun:.6g} Msun   (z = {result.redshift:.4g})")
         print(f"SNR_tot           {result.snr_tot:.6g}")
         print(f"SNR_mem           {result.snr_mem:.6g}")
+        print(f"SNR_osc           {result.snr_osc:.6g}")
         print(f"log10 B (mean)    {result.log10_bayes_factor:.6g}")
     return 0

@@ -43,6 +43,8 @@ class GridSNR:
     Attributes
     ----------
     snr_tot, snr_mem : float or ndarray
+    snr_osc : float or ndarray
+        The oscillatory-only SNR (:meth:`memforecast.grid.SNRGrid.evaluate_osc`).
     log10_bayes_factor : float or ndarray
         Mean log10 Bayes factor of the memory (:func:`memforecast.physics.dispersion.log10_bayes_factor`).
     mass_msun : float or ndarray
@@ -55,6 +57,7 @@ class GridSNR:
 
     snr_tot: float | np.ndarray
     snr_mem: float | np.ndarray
+    snr_osc: float | np.ndarray
     log10_bayes_factor: float | np.ndarray
     mass_msun: float | np.ndarray
     redshift: float | np.ndarray
@@ -158,7 +161,7 @@ def snr_from_grid(grid: SNRGrid | str, mass_msun: ArrayLike | Binary | Sequence[
                   dec: ArrayLike | None = None, ecliptic_longitude: ArrayLike | None = None,
                   ecliptic_latitude: ArrayLike | None = None, t_c: ArrayLike | None = None,
                   mass_frame: str = "detector") -> GridSNR:
-    """SNR_tot, SNR_mem and the mean log10 Bayes factor of a binary, looked up in a grid.
+    """SNR_tot, SNR_mem, SNR_osc and the mean log10 Bayes factor of a binary, looked up in a grid.
 
     The same binary as :func:`memforecast.physics.snr.compute_snr` takes, with the grid's waveform and noise
     (:func:`grid_contradictions` says which options a grid fixes); several binaries as arrays that broadcast
@@ -244,11 +247,13 @@ def snr_from_grid(grid: SNRGrid | str, mass_msun: ArrayLike | Binary | Sequence[
             binary = f"{prepared.n_outside} of {prepared.status.size}; the first, {binary}"
         raise OutsideGridError(binary, axis, grid.describe())
     event = np.arange(prepared.status.size).reshape(shape)
-    tot, mem = grid.evaluate(prepared, event, distance_mpc, b["inclination"], b["phase"], b["psi"],
-                             np.asarray(lon, dtype=float), np.asarray(lat, dtype=float), b["t_c"])
+    draws = (prepared, event, distance_mpc, b["inclination"], b["phase"], b["psi"], np.asarray(lon, dtype=float),
+             np.asarray(lat, dtype=float), b["t_c"])
+    tot, mem = grid.evaluate(*draws)
+    osc = grid.evaluate_osc(*draws)
     if shape == ():
         snr_tot, snr_mem = float(tot), float(mem)
-        return GridSNR(snr_tot, snr_mem, float(log10_bayes_factor(snr_mem)), float(mass), redshift, grid.path,
-                       grid.checksum, grid.meta["waveform"]["model"])
-    return GridSNR(tot, mem, np.asarray(log10_bayes_factor(mem), dtype=float), np.broadcast_to(mass, shape).copy(),
+        return GridSNR(snr_tot, snr_mem, float(osc), float(log10_bayes_factor(snr_mem)), float(mass), redshift,
+                       grid.path, grid.checksum, grid.meta["waveform"]["model"])
+    return GridSNR(tot, mem, osc, np.asarray(log10_bayes_factor(mem), dtype=float), np.broadcast_to(mass, shape).copy(),
                    np.broadcast_to(redshift, shape).copy(), grid.path, grid.checksum, grid.meta["waveform"]["model"])
