@@ -63,7 +63,8 @@ n = 20000
 args = (10 ** rng.uniform(4.2, 7.9, n), rng.uniform(1, 8, n), rng.uniform(-0.9, 0.9, n), rng.uniform(-0.9, 0.9, n),
         10 ** rng.uniform(3, 5.5, n), np.arccos(rng.uniform(-1, 1, n)), rng.uniform(0, 6.28, n),
         rng.uniform(0, 3.14, n), rng.uniform(0, 6.28, n), np.arcsin(rng.uniform(-1, 1, n)), rng.uniform(0, 1.2e8, n))
-np.save(sys.argv[1], np.stack(load_grid().snr(*args)))
+grid = load_grid()
+np.save(sys.argv[1], np.stack(grid.snr(*args) + (grid.snr_osc(*args),)))
 """
 
 
@@ -86,5 +87,5 @@ def test_snr_lookups_on_a_generic_x86_64_v3_target_agree_within_the_contract(tmp
     assert np.array_equal(np.isnan(native), np.isnan(generic)) and np.isfinite(native).mean() > 0.5
     np.testing.assert_allclose(generic, native, rtol=SNR_RTOL)
     for count in STATISTICS.counts:
-        a, b = (count.mask(SimpleNamespace(snr_tot=r[0], snr_mem=r[1])) for r in results)
+        a, b = (count.mask(SimpleNamespace(snr_tot=r[0], snr_mem=r[1], snr_osc=r[2])) for r in results)
         assert np.array_equal(a, b), count.key

@@ -166,13 +166,18 @@ def test_cumulative_bayes_factor_with_negative_terms_matches_brute_force():
 
 
 def hand_batch():
-    """Three universes of hand-written draws (universe, snr_tot, snr_mem), and the events' masses."""
-    draws = [(0, 5.0, 0.5), (0, 9.0, 2.9), (0, 30.0, 5.5), (0, 100.0, 40.0),
-             (1, 7.9, 3.5), (1, 8.1, 3.0), (1, 12.0, 1.0),
-             (2, 2.0, 0.1)]
-    u, tot, mem = (np.array(c) for c in zip(*draws))
+    """Three universes of hand-written draws (universe, snr_tot, snr_mem, snr_osc), and the events' masses.
+
+    SNR_osc is NaN where a forecast does not compute it (SNR_mem <= 3), except one draw with SNR_mem 2.9 and
+    SNR_osc 5 (not an orphan: its memory is not loud)."""
+    nan = math.nan
+    draws = [(0, 5.0, 0.5, nan), (0, 9.0, 2.9, 5.0), (0, 30.0, 5.5, 29.6), (0, 100.0, 40.0, 92.0),
+             (1, 7.9, 3.5, 7.1), (1, 8.1, 3.0, 7.5), (1, 12.0, 1.0, nan),
+             (2, 2.0, 0.1, nan)]
+    u, tot, mem, osc = (np.array(c) for c in zip(*draws))
     batch = UniverseBatch(first=10, files=np.zeros((3, 1), dtype=int), universe=u.astype(np.int64),
-                          event=np.arange(u.size), snr_tot=tot, snr_mem=mem, stats_seed=np.random.SeedSequence(0))
+                          event=np.arange(u.size), snr_tot=tot, snr_mem=mem, stats_seed=np.random.SeedSequence(0),
+                          snr_osc=osc)
     return batch, np.full(u.size, 1e6)
 
 
@@ -187,6 +192,7 @@ def test_per_universe_counts_match_brute_force():
     assert out["n_snr_mem_gt_5"].tolist() == [2, 0, 0]
     assert out["n_precision_25"].tolist() == [1, 0, 0]     # SNR_mem >= 8.11
     assert out["n_precision_5"].tolist() == [1, 0, 0]      # SNR_mem >= 35.0
+    assert out["n_orphan"].tolist() == [0, 1, 0]           # SNR_mem > 3 (strict) with SNR_osc < 8
     np.testing.assert_allclose(out["max_snr_mem"], [40.0, 3.5, 0.1])
     # universe 0: SNR_mem 40 alone has log10 B = 347, 5.5 alone 6.6, 2.9 alone 1.83:
     # the count is 1 unless the 2.9 event comes first, then 2: mean 1 + 1/3

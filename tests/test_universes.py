@@ -164,7 +164,7 @@ def test_file_by_file_preparation_gives_the_same_batches(grid, monkeypatch, draw
     for other in (b, c):
         assert [x.first for x in a] == [x.first for x in other]
         for x, y in zip(a, other):
-            for key in ("files", "universe", "event", "snr_tot", "snr_mem"):
+            for key in ("files", "universe", "event", "snr_tot", "snr_mem", "snr_osc"):
                 np.testing.assert_array_equal(getattr(x, key), getattr(y, key))
             assert x.stats_seed.spawn_key == y.stats_seed.spawn_key
 

@@ -6,7 +6,9 @@ inclination, uniform phase, polarisation and merger time, log-uniform distance),
 SNR_mem of each with :func:`memforecast.physics.snr.compute_snr` under exactly the grid's settings
 (:func:`direct_options`: waveform model, modes, memory terms, sampling, segment, noise, TDI, band) and
 looks them up in the grid.  The relative error ``|grid / direct - 1|`` is summarised over the points
-loud enough to matter (:data:`THRESHOLDS`) against the targets (:data:`TARGETS`).
+loud enough to matter (:data:`THRESHOLDS`) against the targets (:data:`TARGETS`); the oscillatory-only
+SNR_osc (:meth:`memforecast.grid.SNRGrid.evaluate_osc`, what the orphan-memory count cuts on) is
+summarised the same way and reported, outside the verdict (the targets are SNR_tot's and SNR_mem's).
 
 :func:`store_accuracy` writes the summary into the grid file's metadata under ``accuracy``
 (:func:`memforecast.grid.schema.rewrite_metadata`: the data, and so the data checksum, unchanged);
@@ -36,7 +38,9 @@ from ..runtime.threads import limited_blas_threads
 #: Distances of the sample [Mpc]: log-uniform between these.
 DISTANCE_RANGE_MPC = (3e3, 3e4)
 #: Points counted in each summary: direct SNR above these.
-THRESHOLDS = {"snr_tot": 8.0, "snr_mem": 1.0}
+THRESHOLDS = {"snr_tot": 8.0, "snr_mem": 1.0, "snr_osc": 1.0}
+#: The SNRs measured, in the order of the columns of ``GridAccuracy.direct`` and ``looked_up``.
+QUANTITIES = tuple(THRESHOLDS)
 #: Targets for ``|grid / direct - 1|`` over those points (issue 22): 95th percentile and maximum.
 TARGETS = {"p95": 0.01, "max": 0.03}
 #: The sample's law, as stored with the result (``{axis}`` is filled in from the grid's axes).
@@ -154,17 +158,17 @@ def sample_points(grid, n_points, seed):
 
 
 def direct_snrs(options, points, first, last):
-    """``(last - first, 2)`` array of direct SNR_tot, SNR_mem of points ``first..last - 1``.
+    """``(last - first, 3)`` array of direct SNR_tot, SNR_mem, SNR_osc (:data:`QUANTITIES`) of points ``first..last - 1``.
 
     One BLAS thread, so that the numbers do not depend on the process (or worker count) that computes them.
     """
     from ..physics.snr import compute_snr, prepare_signal
 
-    out = np.empty((last - first, 2))
+    out = np.empty((last - first, len(QUANTITIES)))
     with limited_blas_threads(1):
         for row, i in enumerate(range(first, last)):
             result = compute_snr(**{name: float(points[name][i]) for name in PARAMETERS}, **options)
-            out[row] = result.snr_tot, result.snr_mem
+            out[row] = [getattr(result, name) for name in QUANTITIES]
             prepare_signal.cache_clear()  # every point is another waveform: keep no cache of them
     return out
 
@@ -177,8 +181,9 @@ class GridAccuracy:
     ----------
     points : dict of ndarray
         The sampled binaries (:data:`PARAMETERS`).
-    direct, looked_up : ndarray, shape (n, 2)
-        SNR_tot and SNR_mem from :func:`memforecast.physics.snr.compute_snr` and from the grid.
+    direct, looked_up : ndarray, shape (n, 3)
+        SNR_tot, SNR_mem and SNR_osc (:data:`QUANTITIES`) from :func:`memforecast.physics.snr.compute_snr` and
+        from the grid.
     record : dict
         The summary, as stored in the grid's metadata (:func:`store_accuracy`): sample law, points,
         seed, thresholds, targets, per quantity ``count, median, p95, max, passed, worst``, ``passed``,
@@ -195,7 +200,7 @@ class GridAccuracy:
 
     @property
     def relative_error(self):
-        """``(n, 2)`` array of ``|grid / direct - 1|`` (SNR_tot, SNR_mem), at every point."""
+        """``(n, 3)`` array of ``|grid / direct - 1|`` (:data:`QUANTITIES`), at every point."""
         with np.errstate(divide="ignore", invalid="ignore"):
             return np.abs(self.looked_up / self.direct - 1.0)
 
@@ -205,7 +210,7 @@ class GridAccuracy:
 
         error = self.relative_error
         columns = {COLUMNS[name]: self.points[name] for name in PARAMETERS}
-        for j, name in enumerate(("snr_tot", "snr_mem")):
+        for j, name in enumerate(QUANTITIES):
             columns[f"{name}_direct"] = self.direct[:, j]
             columns[f"{name}_grid"] = self.looked_up[:, j]
             columns[f"{name}_rel_error"] = error[:, j]
@@ -230,9 +235,9 @@ def _summary(points, direct, looked_up, j, name):
 
 
 def _direct_and_looked_up(grid, options, points, n, progress, executor):
-    """Direct SNRs of the points in workers while the grid looks them up here (docs/grid.md §10), each (n, 2);
+    """Direct SNRs of the points in workers while the grid looks them up here (docs/grid.md §10), each (n, 3);
     ``progress`` is a :class:`memforecast.runtime.progress.Progress`."""
-    direct = np.empty((n, 2))
+    direct = np.empty((n, len(QUANTITIES)))
     # the first point here: the waveform package, orbits and compiled functions are loaded once and
     # inherited by the forked workers (pyseobnr's first import alone takes ~40 s)
     direct[:1] = direct_snrs(options, points, 0, 1)
@@ -244,10 +249,9 @@ def _direct_and_looked_up(grid, options, points, n, progress, executor):
     def look_up():  # in this process while the workers compute (or after, without them)
         if not looked_up:
             prepared = grid.prepare(points["mass_msun"], points["q"], points["chi1z"], points["chi2z"])
-            tot, mem = grid.evaluate(prepared, np.arange(n), points["distance_mpc"], points["inclination"],
-                                     points["phase"], points["psi"], points["ecliptic_longitude"],
-                                     points["ecliptic_latitude"], points["t_c"])
-            looked_up.append(np.stack([tot, mem], axis=1))
+            draws = (prepared, np.arange(n), *(points[name] for name in PARAMETERS[4:]))
+            tot, mem = grid.evaluate(*draws)
+            looked_up.append(np.stack([tot, mem, grid.evaluate_osc(*draws)], axis=1))
 
     def arrived(number, rows):
         a = bounds[number]
@@ -303,6 +307,7 @@ def measure_accuracy(grid, n_points=500, seed=0, *, progress=None, executor=None
         "thresholds": dict(THRESHOLDS), "targets": dict(TARGETS),
         "snr_tot": _summary(points, direct, looked_up, 0, "snr_tot"),
         "snr_mem": _summary(points, direct, looked_up, 1, "snr_mem"),
+        "snr_osc": _summary(points, direct, looked_up, 2, "snr_osc"),
         "direct_options": options, "data_checksum": grid.checksum,
         "package_version": __version__, "platform": platform_fingerprint(),
     }
@@ -338,7 +343,9 @@ def summary_line(record):
     if record is None:
         return "accuracy not measured"
     parts = []
-    for name, label in (("snr_tot", "SNR_tot"), ("snr_mem", "SNR_mem")):
+    for name, label in (("snr_tot", "SNR_tot"), ("snr_mem", "SNR_mem"), ("snr_osc", "SNR_osc")):
+        if name not in record:  # measured before SNR_osc was
+            continue
         s = record[name]
         if not s["count"]:
             parts.append(f"{label}: no point > {s['threshold']:g}")

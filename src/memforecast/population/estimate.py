@@ -50,7 +50,7 @@ COSTS = {"start_seconds": 5.0, "read_seconds_per_event": 1.5e-6, "draws_seconds_
          "stats_seconds_per_draw": 3.0e-7, "write_seconds_per_universe": 1.0e-5,
          "write_seconds_per_forecast": 0.25,
          "base_bytes": 264e6, "read_bytes_per_event": 120.0, "population_bytes_per_event": 120.0,
-         "chunk_bytes_per_draw": 160.0, "bytes_per_universe": 300.0, "detected_share": 1.0,
+         "chunk_bytes_per_draw": 170.0, "bytes_per_universe": 300.0, "detected_share": 1.0,
          "detected_transient": 1.2}
 
 

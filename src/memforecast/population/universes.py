@@ -287,14 +287,18 @@ class UniverseBatch:
         return self.files.shape[0]
 
 
-def oscillatory_snr(grid, prepared, event, distance_mpc, angles, snr_mem):
+def oscillatory_snr(grid, population, prepared, first_event, event, angles, snr_mem):
     """SNR_osc (:meth:`memforecast.grid.SNRGrid.evaluate_osc`) of the draws that can be orphan memories, those
-    with SNR_mem above ``STATISTICS.orphan``'s cut, in a pass of their own; NaN for the others."""
+    with SNR_mem above ``STATISTICS.orphan``'s cut, in a pass of their own; NaN for the others.
+
+    ``event`` indexes the population's events, row ``event - first_event`` of ``prepared``.
+    """
     snr_osc = np.full(snr_mem.shape, np.nan)
     sel = np.flatnonzero(snr_mem > STATISTICS.orphan.threshold)
     if sel.size:
-        snr_osc[sel] = grid.evaluate_osc(prepared, event[sel], distance_mpc[sel], **{k: v[sel] for k, v in
-                                                                                    angles.items()})
+        ev = event[sel]
+        snr_osc[sel] = grid.evaluate_osc(prepared, ev - first_event, population.distance_mpc[ev],
+                                         **{k: v[sel] for k, v in angles.items()})
     return snr_osc
 
 
@@ -388,8 +392,7 @@ def simulate(population, grid, years, universes=DEFAULT_UNIVERSES, seed=0, timin
             angles = draw_extrinsic(np.random.default_rng(extrinsic_seed), event.size, years)
             middle = time.perf_counter()
             snr_tot, snr_mem = grid.evaluate(population.prepared, event, population.distance_mpc[event], **angles)
-            snr_osc = oscillatory_snr(grid, population.prepared, event, population.distance_mpc[event], angles,
-                                      snr_mem)
+            snr_osc = oscillatory_snr(grid, population, population.prepared, 0, event, angles, snr_mem)
             _add_time(timings, "draws", middle - start)
             _add_time(timings, "evaluate", time.perf_counter() - middle)
             batch = UniverseBatch(first=first, files=files, universe=universe, event=event, snr_tot=snr_tot,
@@ -470,7 +473,7 @@ class DrawChunk:
     snr_osc: np.ndarray = None
 
 
-#: Draws evaluated at once (one :class:`DrawChunk`: about 170 bytes each while it is evaluated and counted).
+#: Draws evaluated at once (one :class:`DrawChunk`: about 170 bytes each, SNR_osc included, while it is counted).
 CHUNK_DRAWS = 2 ** 20
 
 
@@ -513,9 +516,8 @@ def _file_chunks(population, grid, years, layouts, users, events_per_file, timin
             event = np.concatenate([np.repeat(ev, us.size) for us in who])
             universe = np.concatenate([np.tile(us + lay["first"], k1 - k0) for lay, us in zip(using, who)])
             middle = time.perf_counter()
-            distance = population.distance_mpc[event]
-            snr_tot, snr_mem = grid.evaluate(prepared, event - first_event, distance, **angles)
-            snr_osc = oscillatory_snr(grid, prepared, event - first_event, distance, angles, snr_mem)
+            snr_tot, snr_mem = grid.evaluate(prepared, event - first_event, population.distance_mpc[event], **angles)
+            snr_osc = oscillatory_snr(grid, population, prepared, first_event, event, angles, snr_mem)
             _add_time(timings, "draws", middle - start)
             _add_time(timings, "evaluate", time.perf_counter() - middle)
             del prepared
