@@ -142,6 +142,14 @@ def test_physics_quotes_the_forecast_defaults():
           math.log10(constants.F_MIN_HZ), math.log10(constants.F_MAX_HZ))
 
 
+def test_physics_quotes_the_orphan_memory_cuts():
+    from memforecast.population.stats import ORPHAN_SNR, STATISTICS
+
+    check("docs/physics.md", r"`stats.ORPHAN_SNR = \((\d+\.\d+), (\d+\.\d+)\)`", *ORPHAN_SNR)
+    check("docs/physics.md", r"N\(\\mathrm\{SNR\}_\\mathrm\{mem\} > (\d+),\\ \\mathrm\{SNR\}_\\mathrm\{osc\} < (\d+)\)",
+          STATISTICS.orphan.threshold, STATISTICS.orphan.below[0][1])
+
+
 def test_physics_quotes_the_dispersion_models_and_the_paper_s_tables():
     from memforecast.population.stats import detection_thresholds, snr_for_precision
     from memforecast.report.tables import PAPER_TABLE_III, PAPER_TABLE_IV

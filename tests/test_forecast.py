@@ -164,7 +164,7 @@ def test_changing_a_threshold_in_the_statistics_table_changes_every_output(tmp_p
     assert run_cli(tmp_path, small_catalog, "--model", "heavy-delays-sn", out="default") == 0
     changed = dataclasses.replace(stats.STATISTICS, detection=stats.detection_count(100.0),
                                   memory=(stats.memory_count(3.0), stats.memory_count(4.0)),
-                                  bayes_factor=stats.bayes_factor_events(3.0))
+                                  bayes_factor=stats.bayes_factor_events(3.0), orphan=stats.orphan_count(4.0, 6.0))
     monkeypatch.setattr(stats, "STATISTICS", changed)
     capsys.readouterr()
     assert run_cli(tmp_path, small_catalog, "--model", "heavy-delays-sn", out="changed") == 0
@@ -197,16 +197,18 @@ def test_the_systematics_table_reads_its_columns_and_caption_from_the_statistics
     from memforecast.population import stats, systematics
 
     default_stems = [q.stem for q in systematics.quantities()]
-    assert default_stems == ["detected", "mem_gt_3", "mem_gt_5", "n_det", f"p_max_gt_{systematics.P_MAX_LEVEL}"]
+    assert default_stems == ["detected", "mem_gt_3", "mem_gt_5", "n_det", f"p_max_gt_{systematics.P_MAX_LEVEL}",
+                             "orphan"]
     changed = dataclasses.replace(stats.STATISTICS, detection=stats.detection_count(100.0),
                                   memory=(stats.memory_count(3.0), stats.memory_count(4.0)),
-                                  bayes_factor=stats.bayes_factor_events(3.0))
+                                  bayes_factor=stats.bayes_factor_events(3.0), orphan=stats.orphan_count(4.0, 6.0))
     monkeypatch.setattr(stats, "STATISTICS", changed)
     keys = [q.summary_key for q in systematics.quantities()]
     assert keys == ["n_detected_median", "n_snr_mem_gt_3_median", "n_snr_mem_gt_4_median", "bf_events_median",
-                    f"p_max_snr_mem_gt_{systematics.P_MAX_LEVEL}"]
+                    f"p_max_snr_mem_gt_{systematics.P_MAX_LEVEL}", "n_orphan_median"]
     caption = systematics.caption_template()
     assert "SNR_tot > 100" in caption and "SNR_mem > 3 and > 4" in caption and "log10 B > 3" in caption
+    assert "orphan memories (SNR_mem > 4 with SNR_osc < 6)" in caption
     assert "> 5" not in caption
 
 

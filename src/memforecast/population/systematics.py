@@ -42,7 +42,7 @@ def quantities(table=None):
     """The quantities of the systematics table, read from the forecast's statistics table.
 
     The detected events, each loud-memory count, the events needed for the cumulative Bayes
-    factor, and P(max SNR_mem > :data:`P_MAX_LEVEL`); changing a threshold in
+    factor, P(max SNR_mem > :data:`P_MAX_LEVEL`) and the orphan memories; changing a threshold in
     :data:`memforecast.population.stats.STATISTICS` changes this table with it.
     """
     table = table or stats.STATISTICS
@@ -51,7 +51,8 @@ def quantities(table=None):
             *(Quantity(f"mem_gt_{c.threshold:g}", f"{c.key}_median", f"SNR_mem>{c.threshold:g}") for c in table.memory),
             Quantity("n_det", f"{bf.key}_median", "N_det"),
             Quantity(f"p_max_gt_{P_MAX_LEVEL}", table.p_max_keys(P_MAX_LEVEL)[0], f"P(max SNR_mem>{P_MAX_LEVEL})",
-                     is_probability=True))
+                     is_probability=True),
+            Quantity("orphan", f"{table.orphan.key}_median", "orphans"))
 
 
 def caption_template(table=None):
@@ -61,7 +62,8 @@ def caption_template(table=None):
     return ("Systematics of the forecast: median over {n} universes of {years} years, per model and grid ({grids}), "
             f"of the detected events ({SNR_NAMES[table.detection.quantity]} > {table.detection.threshold:g}), "
             f"the events with SNR_mem {memory}, the detected events needed for "
-            f"log10 B > {table.bayes_factor.target:g} (N_det), and P(max SNR_mem > {P_MAX_LEVEL}); in parentheses the "
+            f"log10 B > {table.bayes_factor.target:g} (N_det), P(max SNR_mem > {P_MAX_LEVEL}) and the orphan memories "
+            f"(SNR_mem > {table.orphan.threshold:g} with SNR_osc < {table.orphan.below[0][1]:g}); in parentheses the "
             "ratio to the first grid ({first}). Every grid sees the same universes (seed "
             "{seed}: the same 1-year files and the same extrinsic draws per event), so the differences come from "
             "the assumptions behind the grids, not from Monte Carlo noise.")
