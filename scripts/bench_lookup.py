@@ -11,6 +11,9 @@ After JIT warm-up:
     in --rounds alternating rounds (best of each, and the median for one thread);
     targets: >= 5e6 draws/s on one thread and >= 4x the previous kernel;
   * the same draws in random event order (grouped by the production path), on all threads;
+  * the oscillatory-only pass (SNRGrid.evaluate_osc: the same kernel, the memory's harmonics zeroed) on
+    the same draws beside SNRGrid.evaluate, alternating, on one thread; a forecast runs it on the draws
+    with SNR_mem > 3 only (their share is printed for these draws);
   * stage 1 alone (SNRGrid.prepare, events in cell order) on one thread and on all, beside the previous
     stage 1 (memforecast.grid.reference.prepare: one event and one table row at a time, the caller's
     order, one thread), alternating; targets: >= 3e5 events/s on one thread (out of reach here, see
@@ -98,6 +101,15 @@ def main():
     shuffled = {k: v[order] for k, v in extrinsic.items()}
     wall_random, _ = best_of(lambda: grid.evaluate(prepared, event[order], **shuffled))
 
+    osc_runs = {"evaluate": [], "evaluate_osc": []}
+    set_threads(1)
+    for _ in range(args.rounds):
+        osc_runs["evaluate"].append(best_of(lambda: grid.evaluate(prepared, event, **extrinsic), repeats=1))
+        osc_runs["evaluate_osc"].append(best_of(lambda: grid.evaluate_osc(prepared, event, **extrinsic), repeats=1))
+    set_threads(None)
+    osc_median = {k: sorted(v)[len(v) // 2] for k, v in osc_runs.items()}
+    loud_share = float(np.mean(mem > 3))
+
     intrinsic = random_intrinsic(rng, grid, args.events)
     ext = random_extrinsic(rng, args.events)
     ra, dec = rng.uniform(0, 2 * math.pi, args.events), np.arcsin(rng.uniform(-1, 1, args.events))
@@ -163,6 +175,10 @@ def main():
           f"where both SNRs > 1; {diff:.2g} over all draws (at SNRs far below any threshold)")
     print(f"  same draws in random event order (grouped by a counting sort), {all_threads} threads: "
           f"{args.draws / wall_random:.3g} draws/s")
+    print(f"  oscillatory pass (evaluate_osc), 1 thread, median of {args.rounds} alternating rounds: "
+          f"{args.draws / osc_median['evaluate_osc'][0]:.3g} draws/s wall ({args.draws / osc_median['evaluate_osc'][1]:.3g}"
+          f" per CPU-second) beside evaluate's {args.draws / osc_median['evaluate'][0]:.3g} "
+          f"({args.draws / osc_median['evaluate'][1]:.3g}); {100 * loud_share:.2f} % of these draws have SNR_mem > 3")
     print(f"per draw: {form_flops} flops in the Hermitian forms (the previous Q x: {previous_flops}) + ~{pre_flops} "
           f"scalar-ish flops of geometry, sky lookup and coefficients; the forms alone at the float32 peak of one "
           f"core ({CORE_PEAK_FLOPS / 1e9:.0f} GFlop/s) allow {CORE_PEAK_FLOPS / form_flops:.3g} draws/s; achieved "

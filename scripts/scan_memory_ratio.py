@@ -46,10 +46,10 @@ def line(label, ratio):
             f"{np.mean(ratio > ORPHAN_RATIO):8.3f}")
 
 
-def direct_ratio(job):
+def direct_snrs(job):
     options, mass, angles = job
     r = mf.compute_snr(mass, 2.0, 0.5, 0.5, 1e4, **angles, **options)
-    return r.snr_mem / r.snr_osc
+    return r.snr_tot, r.snr_mem, r.snr_osc
 
 
 def main():
@@ -77,18 +77,23 @@ def main():
             print(line(f"M 10^{log_m:.2f}, {label}", mem / osc))
     options = direct_options(grid.meta)
     masses = 10 ** np.array([3.0, 3.25, 3.5, 3.75, 4.0, 4.25, 4.5])
-    jobs = []
+    jobs, drawn = [], []
     for mass in masses:
         angles = orientations(rng, args.direct_draws)
+        drawn.append(angles)
         jobs += [(options, float(mass), {k: float(v[i]) for k, v in angles.items()}) for i in range(args.direct_draws)]
     start = time.perf_counter()
     with ProcessPoolExecutor(args.workers) as pool:
-        ratios = np.array(list(pool.map(direct_ratio, jobs, chunksize=4))).reshape(masses.size, args.direct_draws)
+        snrs = np.array(list(pool.map(direct_snrs, jobs, chunksize=4))).reshape(masses.size, args.direct_draws, 3)
     print(f"\nSNR_mem / SNR_osc computed directly (compute_snr, the grid's settings; q 2, chi 0.5/0.5; "
           f"{time.perf_counter() - start:.0f} s on {args.workers} processes)")
-    print(header)
-    for mass, ratio in zip(masses, ratios):
-        print(line(f"M 10^{math.log10(mass):.2f}, direct", ratio))
+    print(header + "   grid SNR_osc / direct - 1, inside the grid: median, max")
+    for mass, direct, angles in zip(masses, snrs, drawn):
+        text = line(f"M 10^{math.log10(mass):.2f}, direct", direct[:, 1] / direct[:, 2])
+        if grid.mass_range_msun[0] <= mass <= grid.mass_range_msun[1]:
+            error = np.abs(grid.snr_osc(mass, 2.0, 0.5, 0.5, 1e4, **angles) / direct[:, 2] - 1.0)
+            text += f"   {np.median(error):.2e}  {error.max():.2e}"
+        print(text)
 
 
 if __name__ == "__main__":

@@ -2,8 +2,7 @@
 
 Per universe (:func:`summarise_batch`), the statistics of the table :data:`STATISTICS`:
 
-* counts of events with ``SNR_tot > 8`` (detected), ``SNR_mem > 3`` and ``SNR_mem > 5``, and of orphan
-  memories, ``SNR_mem > 3`` with the oscillatory-only ``SNR_osc < 8`` (an upper bound, docs/physics.md §11);
+* counts of events with ``SNR_tot > 8`` (detected), ``SNR_mem > 3``, ``SNR_mem > 5`` and orphan memories;
 * the largest SNR_mem;
 * counts of events whose SNR_mem reaches an amplitude precision ``delta_gamma`` of 25, 10
   and 5 %, with ``delta_gamma = 2.5 SNR_mem^-1.1`` (paper Sec. IV D; its rounded law);
@@ -34,7 +33,9 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from ..errors import InputError
 from ..physics.dispersion import BAYES_FACTOR_TARGET, DISPERSION_MODELS, dispersion_model
+from .universes import OSC_MEMORY_SNR
 
 #: Detection threshold on SNR_tot (paper Sec. V).
 DETECTION_SNR = 8.0
@@ -52,7 +53,7 @@ PRECISION_EXPONENT = 1.1
 #: Names of the dispersion models of log10 B (the ``--bf-noise`` choices).
 BF_NOISE_MODELS = tuple(DISPERSION_MODELS)
 #: An orphan memory: SNR_mem above the first with the oscillatory-only SNR_osc below the second (issue 32).
-ORPHAN_SNR = (3.0, 8.0)
+ORPHAN_SNR = (OSC_MEMORY_SNR, 8.0)
 #: Quantiles reported over universes (median and the paper's "±2 sigma").
 QUANTILES = (0.5, 0.025, 0.975)
 
@@ -86,8 +87,7 @@ class Count:
     inclusive : bool
         Count ``quantity >= threshold`` instead of ``quantity > threshold``.
     below : tuple of (str, float)
-        And ``other < value`` for each pair (the orphan memories' ``("snr_osc", 8.0)``; ``snr_osc`` may be
-        NaN where ``quantity`` fails the cut: a forecast computes it only where it can matter).
+        And ``other < value`` for each pair (orphans: ``("snr_osc", 8.0)``, NaN where a forecast skips it).
     """
 
     key: str
@@ -141,10 +141,11 @@ def precision_counts(levels=PRECISION_LEVELS):
 
 
 def orphan_count(memory=ORPHAN_SNR[0], osc=ORPHAN_SNR[1]):
-    """The count of orphan memories, ``SNR_mem > memory`` with ``SNR_osc < osc``."""
-    return Count("n_orphan", f"orphans (SNR_mem > {memory:g}, SNR_osc < {osc:g})",
-                 rf"orphans ($\rho_\mathrm{{mem}} > {memory:g}$, $\rho_\mathrm{{osc}} < {osc:g}$)", "snr_mem", memory,
-                 below=(("snr_osc", osc),))
+    """The count of orphan memories, ``SNR_mem > memory`` with ``SNR_osc < osc`` (docs/physics.md §11: an upper bound)."""
+    if not memory >= OSC_MEMORY_SNR:  # a forecast computes SNR_osc only above it
+        raise InputError(f"orphan_count(memory={memory!r}): give memory >= {OSC_MEMORY_SNR:g}, where SNR_osc is computed")
+    return Count("n_orphan", f"orphans (SNR_mem > {memory:g}, SNR_osc < {osc:g})", rf"orphans ($\rho_\mathrm{{mem}} > "
+                 rf"{memory:g}$, $\rho_\mathrm{{osc}} < {osc:g}$)", "snr_mem", memory, below=(("snr_osc", osc),))
 
 
 def bayes_factor_events(target=BAYES_FACTOR_TARGET):

@@ -37,7 +37,6 @@ from ..grid.interp import AXES
 from ..physics.params import check_seed, distance_from_redshift_table
 from ..runtime.moved import renamed
 from ..physics.gaps import apply_rule, duty_cycle
-from .stats import STATISTICS
 
 #: Universes simulated per batch (fixes how random streams are split; part of the result's definition).
 UNIVERSE_BATCH = 50
@@ -50,6 +49,9 @@ PREPARED_BUDGET = 256 * 2 ** 20
 DRAW_BUDGET = 16_000_000
 #: Events of one file prepared at once (about 2.8 KB each) when a model is prepared file by file.
 PREPARE_CHUNK = 50_000
+#: Draws with SNR_mem above this get their SNR_osc (:func:`oscillatory_snr`): the orphan memories' cut
+#: (``memforecast.population.stats.ORPHAN_SNR``); no other draw can be an orphan.
+OSC_MEMORY_SNR = 3.0
 
 
 @dataclass
@@ -289,12 +291,12 @@ class UniverseBatch:
 
 def oscillatory_snr(grid, population, prepared, first_event, event, angles, snr_mem):
     """SNR_osc (:meth:`memforecast.grid.SNRGrid.evaluate_osc`) of the draws that can be orphan memories, those
-    with SNR_mem above ``STATISTICS.orphan``'s cut, in a pass of their own; NaN for the others.
+    with SNR_mem > :data:`OSC_MEMORY_SNR`, in a pass of their own; NaN for the others.
 
     ``event`` indexes the population's events, row ``event - first_event`` of ``prepared``.
     """
     snr_osc = np.full(snr_mem.shape, np.nan)
-    sel = np.flatnonzero(snr_mem > STATISTICS.orphan.threshold)
+    sel = np.flatnonzero(snr_mem > OSC_MEMORY_SNR)
     if sel.size:
         ev = event[sel]
         snr_osc[sel] = grid.evaluate_osc(prepared, ev - first_event, population.distance_mpc[ev],
