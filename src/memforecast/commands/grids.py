@@ -330,16 +330,18 @@ class Accuracy:
                      f"{self.measurement.seconds:.0f} s")
         lines.append(f"{'':<14}{'points':>7}{'median':>10}{'p95':>10}{'max':>10}  "
                      f"targets p95 <= {100 * r['targets']['p95']:g} %, max <= {100 * r['targets']['max']:g} %")
-        for name, label in (("snr_tot", "SNR_tot"), ("snr_mem", "SNR_mem")):
+        measured = [(n, label) for n, label in (("snr_tot", "SNR_tot"), ("snr_mem", "SNR_mem"), ("snr_osc", "SNR_osc"))
+                    if n in r]  # SNR_osc: reported, outside the verdict (records before it have none)
+        for name, label in measured:
             s = r[name]
             row = f"{label + ' > ' + format(s['threshold'], 'g'):<14}{s['count']:>7}"
             if s["count"]:
                 row += "".join(f"{100 * s[k]:>8.2f} %" for k in ("median", "p95", "max"))
-                row += "  " + ("pass" if s["passed"] else "FAIL")
+                row += "  " + ("reported" if name == "snr_osc" else "pass" if s["passed"] else "FAIL")
             else:
                 row += f"{'-':>10}{'-':>10}{'-':>10}  no point above the threshold"
             lines.append(row)
-        for name, label in (("snr_tot", "SNR_tot"), ("snr_mem", "SNR_mem")):
+        for name, label in measured:
             for w in r[name]["worst"]:
                 lines.append(f"  worst {label}: M={w['mass_msun']:.4g} Msun q={w['q']:.3f} chi=({w['chi1z']:+.3f}, "
                              f"{w['chi2z']:+.3f}) d_L={w['distance_mpc']:.4g} Mpc iota={w['inclination_rad']:.2f} "
