@@ -456,7 +456,7 @@ class DrawChunk:
         Event of each draw (index into the :class:`PopulationEvents` arrays).
     snr_tot, snr_mem, t_c : ndarray
     snr_osc : ndarray
-        As :attr:`UniverseBatch.snr_osc` (NaN where SNR_mem cannot make an orphan memory).
+        As ``UniverseBatch.snr_osc`` (NaN where SNR_mem cannot make an orphan memory).
     pieces : list of tuple
         ``(b, first, universes, stats_seed, start, stop)``: draws ``start .. stop - 1`` of the chunk are the
         next draws of batch ``b`` (its first universe, number of universes and statistics stream), in the
