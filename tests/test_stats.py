@@ -1,6 +1,7 @@
 """Forecast statistics against brute force and closed forms."""
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -200,6 +201,18 @@ def test_per_universe_counts_match_brute_force():
     # universe 1: detected SNR_mem 3.0 (log10 B 1.954) and 1.0 (0.217): together 2.17 > 2 -> 2
     assert out["bf_events"][1] == 2.0
     assert out["bf_events"][2] == math.inf
+
+
+def test_an_orphan_cut_below_the_one_a_forecast_computes_snr_osc_above_is_refused():
+    """A forecast computes SNR_osc only where SNR_mem > universes.OSC_MEMORY_SNR: a lower memory cut would miss orphans."""
+    from memforecast.population.universes import OSC_MEMORY_SNR
+
+    assert stats.STATISTICS.orphan.threshold == OSC_MEMORY_SNR == stats.ORPHAN_SNR[0]
+    with pytest.raises(InputError, match="memory >= 3"):
+        stats.orphan_count(2.5)
+    assert stats.orphan_count(4.0, 6.0).mask(SimpleNamespace(snr_mem=np.array([4.5, 4.5, 3.5]),
+                                                             snr_osc=np.array([5.0, 7.0, 1.0]))).tolist() == [
+        True, False, False]
 
 
 def test_summary_over_universes_matches_numpy():
