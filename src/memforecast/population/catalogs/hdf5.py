@@ -24,6 +24,34 @@ def _text(value):
     return value.decode("utf-8", "replace") if isinstance(value, bytes) else str(value)
 
 
+#: Rows of an HDF5 column read at once: the reader holds the columns it returns and one slice of a column.
+HDF5_BLOCK_ROWS = 1 << 18
+
+
+class _Column:
+    """One column of an HDF5 table, not read yet: its ``dtype`` and ``shape`` (as the whole column read at once
+    would have them) and :meth:`read` of rows ``start .. stop - 1``, which reads only those rows from the file."""
+
+    def __init__(self, dtype, shape, read=None):
+        self.dtype, self.shape, self._read = np.dtype(dtype), tuple(shape), read
+
+    @property
+    def ndim(self):
+        return len(self.shape)
+
+    def read(self, start, stop):
+        return self._read(start, stop)
+
+
+def _dataset_column(dataset, field=None):
+    """A 1-D dataset, or one field of a compound dataset, as a :class:`_Column` (a field of a sub-array type has
+    the sub-array's dimensions too, as h5py reads it)."""
+    if field is None:
+        return _Column(dataset.dtype, dataset.shape, lambda a, b: dataset[a:b])
+    kind = dataset.dtype[field]
+    return _Column(kind.base, dataset.shape + kind.shape, lambda a, b: dataset.fields(field)[a:b])
+
+
 def _pandas_fixed_frame(group, h5py):
     """The columns of a DataFrame that pandas' ``to_hdf`` wrote in its default 'fixed' format (PyTables).
 
@@ -39,13 +67,15 @@ def _pandas_fixed_frame(group, h5py):
             continue
         names = [_text(v) for v in items[()]]
         if values.ndim == 2 and values.dtype.kind in "iufb":
-            data = values[()]
-            data = data if int(values.attrs.get("transposed", 1)) else data.T  # -> rows x columns
-            if data.shape[1] != len(names):
+            by_row = bool(int(values.attrs.get("transposed", 1)))  # rows x columns as stored
+            rows, width = values.shape if by_row else values.shape[::-1]
+            if width != len(names):
                 continue
-            columns.update({name: data[:, j] for j, name in enumerate(names)})
+            for j, name in enumerate(names):
+                read = ((lambda a, b, j=j, v=values: v[a:b, j]) if by_row else (lambda a, b, j=j, v=values: v[j, a:b]))
+                columns[name] = _Column(values.dtype, (rows,), read)
         else:
-            columns.update({name: np.empty(0, dtype=object) for name in names})
+            columns.update({name: _Column(object, (0,)) for name in names})
     return columns
 
 
@@ -67,7 +97,7 @@ def _hdf5_tables(handle, h5py):
         inside = next((g for g in pandas_groups if name.startswith(g + "/")), None)
         if inside is not None:  # a pandas group's own datasets: only its 'table' is a table
             if name == inside + "/table" and isinstance(obj, h5py.Dataset) and obj.dtype.names:
-                found["/" + name] = {field: obj.fields(field)[()] for field in obj.dtype.names}
+                found["/" + name] = {field: _dataset_column(obj, field) for field in obj.dtype.names}
             return
         kind = _text(obj.attrs.get("pandas_type", "")) if isinstance(obj, h5py.Group) else ""
         if kind:
@@ -76,12 +106,12 @@ def _hdf5_tables(handle, h5py):
                 found["/" + name if name else "/"] = _pandas_fixed_frame(obj, h5py)
             return
         if isinstance(obj, h5py.Dataset) and obj.dtype.names:
-            found["/" + name] = {field: obj.fields(field)[()] for field in obj.dtype.names}
+            found["/" + name] = {field: _dataset_column(obj, field) for field in obj.dtype.names}
         elif isinstance(obj, h5py.Group):
             children = {key: item for key, item in obj.items() if isinstance(item, h5py.Dataset) and item.ndim == 1
                         and not item.dtype.names}
             if len(children) >= 3 and len({item.shape[0] for item in children.values()}) == 1:
-                found["/" + name if name else "/"] = {key: item[()] for key, item in children.items()}
+                found["/" + name if name else "/"] = {key: _dataset_column(item) for key, item in children.items()}
 
     visit("", handle)
     handle.visititems(visit)
@@ -101,10 +131,20 @@ def read_hdf5_columns(path, columns=None):
         raise MissingDependencyError(f"{path}: reading HDF5 catalogues needs h5py (pip install h5py, or "
                                      "memforecast[build]); or convert the file to Parquet or text") from None
     try:
-        with h5py.File(path, "r") as handle:
-            tables = _hdf5_tables(handle, h5py)
+        handle = h5py.File(path, "r")
     except OSError as error:
         raise CatalogueError(f"{path}: not a readable HDF5 file ({error})") from None
+    with handle:
+        try:
+            tables = _hdf5_tables(handle, h5py)
+        except OSError as error:
+            raise CatalogueError(f"{path}: not a readable HDF5 file ({error})") from None
+        return _read_table(path, tables, columns)
+
+
+def _read_table(path, tables, columns):
+    """The used columns of the file's table (:func:`read_hdf5_columns`), each read :data:`HDF5_BLOCK_ROWS` rows at
+    a time into its float array."""
     wanted = (columns or {}).get("table")
     if wanted is not None:
         wanted = "/" + wanted.strip("/") if wanted.strip("/") else "/"
@@ -129,11 +169,18 @@ def read_hdf5_columns(path, columns=None):
     raw = RawColumns(labels={name: sources[name][1] for name in used})
     for name in used:
         label = sources[name][1]
-        values = np.asarray(table[label])
-        if values.ndim != 1 or values.dtype.kind not in "iuf":
-            raise CatalogueError(f"{path}: column {label!r} (used as {name}) has type {values.dtype} and shape "
-                                 f"{values.shape}, not one number per event")
-        raw[name] = values.astype(float)
+        column = table[label]
+        if column.ndim != 1 or column.dtype.kind not in "iuf":
+            raise CatalogueError(f"{path}: column {label!r} (used as {name}) has type {column.dtype} and shape "
+                                 f"{column.shape}, not one number per event")
+        values = np.empty(column.shape[0])
+        try:
+            for start in range(0, values.size, HDF5_BLOCK_ROWS):
+                stop = min(start + HDF5_BLOCK_ROWS, values.size)
+                values[start:stop] = column.read(start, stop)
+        except OSError as error:
+            raise CatalogueError(f"{path}: not a readable HDF5 file ({error})") from None
+        raw[name] = values
     return raw
 
 

@@ -20,6 +20,8 @@ from .columns import RawColumns, column_sources, used_columns
 PARQUET_COLUMNS = ("z", "m1", "m2", "chi1z", "chi2z")
 #: Parquet schema-metadata key holding the generator's JSON record.
 CATALOGUE_META_KEY = b"memforecast.catalogue"
+#: Rows of a Parquet catalogue converted at once (one row batch of the used columns is held besides their arrays).
+PARQUET_BATCH_ROWS = 1 << 18
 #: File-name endings of Parquet catalogues.
 PARQUET_SUFFIXES = (".parquet", ".pq")
 
@@ -74,19 +76,35 @@ def read_parquet_columns(path, columns=None):
             raise CatalogueError(f"{path}: column {label!r} (used as {name}) has type {kind}, not numbers; "
                                  "store one integer or floating-point value per event (vector spins as "
                                  "chi1x chi1y chi1z)")
+    n_rows = parquet_file.metadata.num_rows
+    labels = sorted({sources[name][1] for name in used})
+    values = {label: np.empty(n_rows) for label in labels}
+    start = 0
     try:
-        table = parquet_file.read(columns=sorted({sources[name][1] for name in used}))
+        # a row batch at a time, each column's values converted into its float array (the file's columns are
+        # never all in memory twice)
+        for batch in parquet_file.iter_batches(batch_size=PARQUET_BATCH_ROWS, columns=labels, use_threads=True):
+            stop = start + batch.num_rows
+            for label in labels:
+                column = batch.column(label)
+                values[label][start:stop] = (np.nan if pa.types.is_null(column.type)
+                                             else column.to_numpy(zero_copy_only=False))
+            start = stop
     except Exception as error:
         raise CatalogueError(f"{path}: not a readable Parquet file ({error})") from None
+    if start != n_rows:
+        raise CatalogueError(f"{path}: not a readable Parquet file (its footer says {n_rows} rows, its row groups "
+                             f"hold {start})")
     meta = {}
     schema_meta = schema.metadata or {}
     if CATALOGUE_META_KEY in schema_meta:
         meta = _generator_metadata(path, schema_meta[CATALOGUE_META_KEY])
     raw = RawColumns(labels={name: sources[name][1] for name in used})
+    taken = set()
     for name in used:
-        column = table.column(sources[name][1])
-        raw[name] = (np.full(len(column), np.nan) if pa.types.is_null(column.type)
-                     else column.to_numpy(zero_copy_only=False).astype(float))
+        label = sources[name][1]
+        raw[name] = values[label] if label not in taken else values[label].copy()  # one array per column used
+        taken.add(label)
     return raw, meta
 
 
