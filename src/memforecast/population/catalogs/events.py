@@ -115,6 +115,7 @@ def validate_events(raw, path="", strict=False, lines=None, frame="source", unit
             "non_positive_redshift": ~in_range("redshift", z),
             "spin_above_1": ~(in_range("spin_magnitude", mag1) & in_range("spin_magnitude", mag2)),
         }
+    del mag1, mag2  # only the tests read the magnitudes: a file's columns are not held twice over
     keep = np.ones(z.size, dtype=bool)
     dropped = {}
     for reason in DROP_REASONS:
@@ -139,8 +140,9 @@ def validate_events(raw, path="", strict=False, lines=None, frame="source", unit
         m1, m2 = m1 / (1.0 + z), m2 / (1.0 + z)
     swap = m1 < m2
     swapped = int(np.count_nonzero(swap))
-    m1, m2 = np.where(swap, m2, m1), np.where(swap, m1, m2)
-    chi1, chi2 = np.where(swap, chi2, chi1), np.where(swap, chi1, chi2)
+    if swapped:  # (the arrays are the kept events' own copies: nothing swapped, nothing to copy again)
+        m1, m2 = np.where(swap, m2, m1), np.where(swap, m1, m2)
+        chi1, chi2 = np.where(swap, chi2, chi1), np.where(swap, chi1, chi2)
     kept = dict(z=z, m1=m1, m2=m2, chi1z=chi1, chi2z=chi2)
     if plane is not None:  # directions for the precession study (catalogs/spins.py), swapped with their holes
         plane = {key: value[keep] for key, value in plane.items()}

@@ -92,6 +92,8 @@ def read_parquet_columns(path, columns=None):
             start = stop
     except Exception as error:
         raise CatalogueError(f"{path}: not a readable Parquet file ({error})") from None
+    finally:
+        pa.default_memory_pool().release_unused()  # Arrow's allocator keeps the batches' pages otherwise
     if start != n_rows:
         raise CatalogueError(f"{path}: not a readable Parquet file (its footer says {n_rows} rows, its row groups "
                              f"hold {start})")

@@ -126,11 +126,12 @@ def _check_masses(out, path, unit, lines):
         return
     if unit == "msun" or not names:
         return
-    positive = np.concatenate([out[n][np.isfinite(out[n]) & (out[n] > 0)] for n in names])
-    if positive.size and positive.max() < LOG10_MASS_LIMIT:
+    # the largest finite positive mass, column by column (no copy of the columns)
+    largest = max((float(np.max(out[n], where=np.isfinite(out[n]) & (out[n] > 0), initial=-np.inf)) for n in names))
+    if largest > 0 and largest < LOG10_MASS_LIMIT:
         columns = " and ".join(out.describe(n) for n in names)
         raise CatalogueError(f"{path}: every mass in {columns} is below {LOG10_MASS_LIMIT:g} Msun (the largest "
-                             f"{positive.max():g}): they look like log10(m / Msun), as no MBH binary is that light; "
+                             f"{largest:g}): they look like log10(m / Msun), as no MBH binary is that light; "
                              "add masses=log10 to `columns` to convert them, or masses=msun if they are solar masses",
                              parameter="columns")
 
