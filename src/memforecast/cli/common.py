@@ -41,7 +41,7 @@ PARAMETER_FLAGS = {"threads": "--threads", "out": "--out", "catalog": "--catalog
                    "chi_points": "--chi-points", "points": "--points", "workers": "--workers",
                    "store=False": "--no-store",
                    # the runs of universes (memforecast.commands.forecast.check_run_bounds, check_run_size)
-                   "universes": "--universes", "years": "--years",
+                   "universes": "--universes", "years": "--years", "chunk": "--chunk",
                    # the grid a lookup or a run uses, and building it on load
                    "grid": "--grid", "build_missing=True": "--build-missing"}
 #: Keyword (of :func:`memforecast.physics.snr.compute_snr` and :mod:`memforecast.physics.params`) of each binary flag.

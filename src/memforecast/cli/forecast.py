@@ -10,6 +10,7 @@ from .common import CliError, _add_progress_argument, _progress, _staged
 from .population import (_add_population_arguments, _check_population_values, _check_run_size, _gap_setting,
                          _population_inputs)
 from ..commands import run_forecasts, run_systematics
+from ..population.universes import check_chunk
 from ..report.outputs import prepare_writing
 
 
@@ -35,6 +36,9 @@ def _add_forecast_parser(subparsers):
                         "(e.g. 0.75); docs/gaps.md")
     p.add_argument("--orderings", type=int, default=500,
                    help="random orderings of the detected events per universe (default 500)")
+    p.add_argument("--chunk", type=int, default=None, metavar="N",
+                   help="catalogue events prepared and evaluated at once (default 50000); fewer hold less memory, "
+                        "the numbers do not depend on it")
     p.add_argument("--out", metavar="DIR", default="forecast",
                    help="output directory for tables, figures and the JSON record (default ./forecast)")
     _add_progress_argument(p)
@@ -68,6 +72,7 @@ def _run_forecast(args):
     if args.orderings < 1:
         raise CliError(f"--orderings must be >= 1, got {args.orderings}")
     _check_population_values(args)
+    check_chunk(args.chunk)
     _gap_setting(args)  # a bad --gaps or --duty-cycle stops here, before any reading
     with _staged(args) as stage:
         return _forecast_into(args, stage)
@@ -87,7 +92,8 @@ def _forecast_into(args, stage):
     # while the models' processes work, this one sets up the figure drawing that follows
     forecast = run_forecasts(models, args.grids[0], years, args.universes, args.seed, args.bf_noise,
                              args.orderings, gaps=_gap_setting(args), catalog=root, columns=columns,
-                             strict=args.strict, progress=_progress(args), while_waiting=prepare_writing)
+                             strict=args.strict, progress=_progress(args), while_waiting=prepare_writing,
+                             chunk=args.chunk)
     run = forecast.run
     start = time.perf_counter()
     paths = forecast.write(stage.path)

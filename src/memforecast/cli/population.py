@@ -4,8 +4,9 @@ inputs, their checks before any work and what they read."""
 from __future__ import annotations
 
 from .common import _check_seed, _print_warning, _progress, _resolve_grid
-from ..commands.forecast import check_run_bounds, check_run_size
+from ..commands.forecast import SIZE_CHECK_BYTES, check_catalogue_size, check_run_bounds, check_run_size
 from ..physics.gaps import gap_setting
+from ..population.catalogs.sizes import catalogue_bytes
 from ..population.forecast import check_durations, shared_file_warnings
 from ..runtime.threads import set_threads
 
@@ -73,18 +74,31 @@ def _population_inputs(args):
         from ..runtime.executors import ThreadExecutor
 
         grids = ThreadExecutor(1, name="memforecast-grid-load").start([(_resolve_grids, specs)])
+    loaded = None
     try:
-        models = load_models(root, names=getattr(args, "model", None), columns=columns, strict=args.strict)
+        names = getattr(args, "model", None)
+        if hasattr(args, "chunk") and catalogue_bytes(root, names) > SIZE_CHECK_BYTES:
+            # a large catalogue (forecast): the grid first, then its size against the memory, before any read
+            loaded = grids.results()[0] if grids is not None else _load_grids(args, specs)
+            grids = None
+            check_catalogue_size(root, names, columns, loaded[0][1], sorted(set(args.years)), args.universes,
+                                 len(specs), args.chunk)
+        models = load_models(root, names=names, columns=columns, strict=args.strict)
         years = sorted(set(args.years))
         check_durations(models, years)
     except BaseException:
         if grids is not None:
             grids.cancel()  # a loader that has started finishes before the error propagates
         raise
-    args.grids = grids.results()[0] if grids is not None else [_resolve_grid(spec, True, _progress(args)) for spec in specs]
+    args.grids = grids.results()[0] if grids is not None else loaded or _load_grids(args, specs)
     for message in shared_file_warnings(models, years):
         _print_warning(args.command, message)
     return root, columns, models, args.grids[0][1]
+
+
+def _load_grids(args, specs):
+    """Each ``--grid``, loaded here (building a missing named grid with ``--build-missing``)."""
+    return [_resolve_grid(spec, True, _progress(args)) for spec in specs]
 
 
 def _resolve_grids(specs):
@@ -101,7 +115,7 @@ def _check_population_values(args):
 def _check_run_size(args, models, years, n_grids=1):
     """Say up front what a run will cost (:func:`memforecast.commands.forecast.check_run_size`): refuse it when
     its memory estimate passes the available memory, warn when its time estimate passes a minute."""
-    cost, size = check_run_size(models, args.grids[0][1], years, args.universes, n_grids)
+    cost, size = check_run_size(models, args.grids[0][1], years, args.universes, n_grids, getattr(args, "chunk", None))
     if cost["seconds"] > LONG_RUN_SECONDS:
         _print_warning(args.command, f"{size}: expect about {cost['seconds']:.0f} s and "
                        f"{cost['memory_bytes'] / 1e9:.1f} GB of memory on this machine")

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, TypeAlias
 
 from ..population.stats import N_ORDERINGS
-from ..population.universes import DEFAULT_UNIVERSES
+from ..population.universes import DEFAULT_UNIVERSES, check_chunk
 from .grids import check_grid_spec, resolve_grid
 from ..errors import InputError
 from ..physics.gaps import GapSetting, gap_setting
@@ -78,7 +78,7 @@ def check_run_bounds(universes, years):
                          parameter="years")
 
 
-def check_run_size(models, grid, years, universes, n_grids=1):
+def check_run_size(models, grid, years, universes, n_grids=1, chunk=None):
     """What a run will cost (:func:`memforecast.population.estimate.forecast_cost`), refused when its memory
     estimate passes the available memory.
 
@@ -94,6 +94,8 @@ def check_run_size(models, grid, years, universes, n_grids=1):
         Universes per model and duration.
     n_grids : int
         Grids the same universes run on (a systematics table).
+    chunk : int, optional
+        Events prepared and evaluated at once (:func:`run_forecasts`).
 
     Returns
     -------
@@ -109,13 +111,13 @@ def check_run_size(models, grid, years, universes, n_grids=1):
         The memory estimate passes the available memory; the message says how many ``universes`` fit.
     """
     in_grid = [model_events(m, grid) for m in models]
-    cost = forecast_cost(models, grid, years, universes, n_grids, in_grid=in_grid)
+    cost = forecast_cost(models, grid, years, universes, n_grids, in_grid=in_grid, chunk=chunk)
     available = available_memory_bytes()
     size = (f"{cost['draws']:.3g} event draws over {len(models)} model(s) x {len(years)} duration(s) x "
             f"{universes} universes" + (f" x {n_grids} grids" if n_grids > 1 else "")
             + f" ({cost['events']:,} catalogue events)")
     if available is not None and cost["memory_bytes"] > available:
-        fit = _universes_within(models, grid, years, n_grids, in_grid, 0.8 * available)
+        fit = _universes_within(models, grid, years, n_grids, in_grid, 0.8 * available, chunk)
         way_out = (f"give fewer `universes` (about {fit}), fewer models or fewer `years`" if fit else
                    "even 1 universe does not fit: split the catalogue's files into smaller ones or fewer models")
         raise InputError(f"`universes={universes}`: {size} need about {cost['memory_bytes'] / 1e9:.1f} GB of memory "
@@ -124,10 +126,10 @@ def check_run_size(models, grid, years, universes, n_grids=1):
     return cost, size
 
 
-def _universes_within(models, grid, years, n_grids, in_grid, budget_bytes):
+def _universes_within(models, grid, years, n_grids, in_grid, budget_bytes, chunk=None):
     """The most universes whose memory estimate fits ``budget_bytes`` (0: not even one)."""
     def fits(n):
-        return forecast_cost(models, grid, years, n, n_grids, in_grid=in_grid)["memory_bytes"] <= budget_bytes
+        return forecast_cost(models, grid, years, n, n_grids, in_grid=in_grid, chunk=chunk)["memory_bytes"] <= budget_bytes
 
     if not fits(1):
         return 0
@@ -140,10 +142,61 @@ def _universes_within(models, grid, years, n_grids, in_grid, budget_bytes):
     return low
 
 
+#: A catalogue of more bytes than this is sized from its files' metadata before it is read
+#: (:func:`check_catalogue_size`); below it, its events are read first (a second or so) and counted exactly.
+SIZE_CHECK_BYTES = 16 * 2 ** 20
+#: The chunk a refusal suggests (``--chunk``) when the run fits with it and not with its own.
+SMALL_CHUNK = 5_000
+
+
+def check_catalogue_size(root, names, columns, grid, years, universes, n_grids=1, chunk=None):
+    """Refuse, before any event is read, a run whose catalogue will not fit this machine's memory.
+
+    The estimate is :func:`memforecast.population.estimate.catalogue_cost` of the files' sizes
+    (:func:`memforecast.population.catalogs.sizes.catalogue_sizes`: Parquet footers, HDF5 shapes, text sizes),
+    every event counted as on the grid; a catalogue of at most :data:`SIZE_CHECK_BYTES` bytes is left to
+    :func:`check_run_size` after its read.
+
+    Returns
+    -------
+    dict or None
+        The estimate (None: the catalogue is small enough to be read first).
+
+    Raises
+    ------
+    memforecast.errors.InputError
+        In one line: the estimate, the memory available and the ways out (fewer ``universes``, a smaller
+        ``chunk``, a machine with more memory).
+    """
+    from ..population.catalogs.sizes import catalogue_bytes, catalogue_sizes
+    from ..population.estimate import catalogue_cost
+
+    if catalogue_bytes(root, names) <= SIZE_CHECK_BYTES:
+        return None
+    sizes = catalogue_sizes(root, names, columns)
+    cost = catalogue_cost(sizes, grid, years, universes, n_grids, chunk)
+    available = available_memory_bytes()
+    if available is None or cost["memory_bytes"] <= available:
+        return cost
+    in_grid = [size.rows for size in sizes]
+    fit = _universes_within(sizes, grid, years, n_grids, in_grid, 0.8 * available, chunk)
+    ways = [f"fewer `universes` (about {fit})" if fit else "fewer models or smaller catalogue files"]
+    if (chunk is None or chunk > SMALL_CHUNK) and catalogue_cost(sizes, grid, years, universes, n_grids,
+                                                                 SMALL_CHUNK)["memory_bytes"] <= 0.8 * available:
+        ways.append(f"`chunk={SMALL_CHUNK}` (events prepared at once)")
+    events = sum(size.n_read for size in sizes)
+    raise InputError(f"`universes={universes}`: {len(sizes)} model(s) of {events:,} catalogue events (counted from "
+                     f"the files, not read) x {len(years)} duration(s) need about {cost['memory_bytes'] / 1e9:.1f} GB "
+                     f"of memory and {available / 1e9:.1f} GB are available; nothing was read: give "
+                     f"{' or '.join(ways)}, or run on a machine with more memory",
+                     parameter=("universes", "chunk"))
+
+
 def estimate_forecast(years: Sequence[float] = (4,), universes: int = DEFAULT_UNIVERSES,
                       catalog: str | os.PathLike[str] | None = None, grid: GridSpec = "default",
                       models: ModelsSpec = None, names: Sequence[str] | None = None,
-                      columns: str | Mapping[str, Any] | None = None, strict: bool = False) -> dict[str, Any]:
+                      columns: str | Mapping[str, Any] | None = None, strict: bool = False,
+                      chunk: int | None = None) -> dict[str, Any]:
     """What a forecast with these arguments will cost, before any of its work.
 
     What :func:`run_forecasts` with the same arguments will need. The estimate the command line prints and refuses too-large runs with
@@ -159,11 +212,14 @@ def estimate_forecast(years: Sequence[float] = (4,), universes: int = DEFAULT_UN
     universes : int
         Universes per model and duration.
     catalog : str or os.PathLike, optional
-        A model directory or a directory of model directories (default: the shipped presets); read,
-        as a forecast reads it, to count its events on the grid.
+        A model directory or a directory of model directories (default: the shipped presets).  One of at
+        most :data:`SIZE_CHECK_BYTES` bytes is read, as a forecast reads it, to count its events on the grid;
+        a larger one is not read: its events are counted from its files (Parquet footers, HDF5 shapes, text
+        sizes; :func:`memforecast.population.catalogs.sizes.catalogue_sizes`), every one as on the grid (an
+        upper bound), the estimate ``memforecast forecast`` refuses a run with before reading it.
     grid : str, os.PathLike or SNRGrid
         The grid (:func:`memforecast.commands.load_grid`).
-    models, names, columns, strict
+    models, names, columns, strict, chunk
         As :func:`run_forecasts`.
 
     Returns
@@ -171,14 +227,26 @@ def estimate_forecast(years: Sequence[float] = (4,), universes: int = DEFAULT_UN
     dict
         ``draws`` (event draws), ``memory_bytes`` (peak resident memory [bytes]), ``seconds`` (wall
         time [s]), ``events`` (events read), ``events_in_grid``, ``stage_seconds`` (per stage, the
-        names of ``memforecast forecast``'s "time per stage"), ``memory_parts``, ``processes``, ``threads``.
+        names of ``memforecast forecast``'s "time per stage"), ``memory_parts``, ``processes``, ``threads``,
+        ``source`` (``"events"``: the events read; ``"sizes"``: counted from the files).
     """
     years_list = check_run_values(years, universes, 0, "mean", N_ORDERINGS)
     check_run_bounds(universes, list(years_list))
+    chunk = check_chunk(chunk)
     check_grid_spec(grid, "grid")
     check_name(catalog, "catalog", path=True, optional=True)
+    if models is None:
+        from ..population.catalogs import default_catalog_root, parse_column_map
+        from ..population.catalogs.sizes import catalogue_bytes, catalogue_sizes
+        from ..population.estimate import catalogue_cost
+
+        root = catalog or default_catalog_root()
+        if catalogue_bytes(root, names) > SIZE_CHECK_BYTES:
+            mapping = parse_column_map(columns) if isinstance(columns, str) else columns
+            return catalogue_cost(catalogue_sizes(root, names, mapping), resolve_grid(grid).grid,
+                                  sorted(set(years_list)), universes, chunk=chunk)
     models, _, years_list, _ = _population(models, catalog, names, columns, strict, list(years_list), None, None)
-    return forecast_cost(models, resolve_grid(grid).grid, years_list, universes)
+    return {**forecast_cost(models, resolve_grid(grid).grid, years_list, universes, chunk=chunk), "source": "events"}
 
 
 def forecast_options(models, root, columns, strict, years, universes, seed, bf_noise, orderings, grid_provenance,
@@ -293,7 +361,7 @@ def run_forecasts(models: ModelsSpec = None, grid: GridSpec = "default", years: 
                   gaps: Any = None, duty_cycle: float | None = None, catalog: str | os.PathLike[str] | None = None,
                   names: Sequence[str] | None = None, columns: str | Mapping[str, Any] | None = None,
                   strict: bool = False, progress: Any = None, while_waiting: Callable[[], Any] | None = None,
-                  executor: Any = None) -> Forecast:
+                  executor: Any = None, chunk: int | None = None) -> Forecast:
     """Forecast how many mergers LISA observes with a detectable memory, for population models on a grid.
 
     For each model and duration, ``universes`` mission realisations are drawn from the model's
@@ -345,19 +413,23 @@ def run_forecasts(models: ModelsSpec = None, grid: GridSpec = "default", years: 
         Where the models are forecast (:func:`memforecast.runtime.executors.as_executor`: a
         ``concurrent.futures`` executor, a ``dask.distributed.Client``, a ``multiprocessing.Pool``;
         default: forked processes); the numbers do not depend on it.
+    chunk : int, optional
+        Events prepared and evaluated at once (``--chunk``; default 50,000): a smaller chunk holds less
+        memory (docs/usage.md, "Large catalogues"); the numbers do not depend on it, bit for bit.
 
     Returns
     -------
     Forecast
     """
     check_run_values(years, universes, seed, bf_noise, orderings)  # before any reading
+    chunk = check_chunk(chunk)
     check_grid_spec(grid, "grid")
     models, root, years, setting = _population(models, catalog, names, columns, strict, years, gaps, duty_cycle)
     choice = resolve_grid(grid)
     with as_progress(progress, desc="forecast", unit="universe", legacy="n, label",
                      where="memforecast.run_forecasts") as bar:
         run = forecast_models(models, choice.grid, years, universes, seed, bf_noise, orderings, progress=bar,
-                              while_waiting=while_waiting, gaps=setting, executor=executor)
+                              while_waiting=while_waiting, gaps=setting, executor=executor, chunk=chunk)
     options = forecast_options(models, root, columns, strict, years, universes, seed, bf_noise, orderings,
                                choice.provenance, setting)
     return Forecast(run, choice, models, options)

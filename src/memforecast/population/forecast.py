@@ -12,7 +12,7 @@ import warnings
 from dataclasses import dataclass, field, replace
 
 from . import stats
-from .universes import DEFAULT_UNIVERSES, DrawChunk, prepare_population, simulate, simulate_streamed
+from .universes import DEFAULT_UNIVERSES, DrawChunk, check_chunk, prepare_population, simulate, simulate_streamed
 from ..errors import InputError, MemforecastWarning, whole_number
 from ..runtime.moved import renamed
 from ..physics.params import check_seed, distance_from_redshift_table
@@ -105,7 +105,7 @@ def check_run_values(years, universes, seed, bf_noise, orderings):
 
 @renamed(n_universes="universes", n_orderings="orderings")
 def forecast_model(population, grid, years, universes=DEFAULT_UNIVERSES, seed=0, bf_noise="mean",
-                   orderings=stats.N_ORDERINGS, progress=None, timings=None, gaps=None):
+                   orderings=stats.N_ORDERINGS, progress=None, timings=None, gaps=None, chunk=None):
     """Simulate and summarise the universes of one prepared model for one duration.
 
     Parameters
@@ -123,19 +123,23 @@ def forecast_model(population, grid, years, universes=DEFAULT_UNIVERSES, seed=0,
         Accumulates seconds per stage (``draws``, ``evaluate``, ``stats``).
     gaps : memforecast.physics.gaps.GapSetting, optional
         Data gaps (:func:`memforecast.physics.gaps.gap_setting`); default none (the paper's convention).
+    chunk : int, optional
+        Events prepared and evaluated at once (:func:`memforecast.population.universes.check_chunk`; default
+        :data:`memforecast.population.universes.PREPARE_CHUNK`); no number depends on it.
 
     Returns
     -------
     ForecastResult
     """
     (years,) = check_run_values([years], universes, seed, bf_noise, orderings)
+    chunk = check_chunk(chunk)
     timings = {} if timings is None else timings
     summaries = []
     with as_progress(progress, total=universes, desc=f"{population.model.name} {years} yr", unit="universe",
                      legacy="n", where="memforecast.population.forecast.forecast_model") as bar:
         if gaps is None:  # streamed: no batch's draws are held beyond the chunk they are evaluated in
             counter = stats.StreamedStatistics(universes, population.mass_msun, bf_noise, orderings)
-            for item in simulate_streamed(population, grid, years, universes, seed, timings=timings):
+            for item in simulate_streamed(population, grid, years, universes, seed, timings=timings, chunk=chunk):
                 start = time.perf_counter()
                 if isinstance(item, DrawChunk):
                     counter.add(item)
@@ -145,7 +149,7 @@ def forecast_model(population, grid, years, universes=DEFAULT_UNIVERSES, seed=0,
                         bar.update(n)
                 timings["stats"] = timings.get("stats", 0.0) + time.perf_counter() - start
         else:
-            for batch in simulate(population, grid, years, universes, seed, timings=timings, gaps=gaps):
+            for batch in simulate(population, grid, years, universes, seed, timings=timings, gaps=gaps, chunk=chunk):
                 start = time.perf_counter()
                 summaries.append(stats.summarise_batch(batch, population.mass_msun, bf_noise, orderings))
                 timings["stats"] = timings.get("stats", 0.0) + time.perf_counter() - start
@@ -165,7 +169,8 @@ def _process_executor(processes):
 @renamed(years_list="years", n_universes="universes", n_orderings="orderings",
          processes=("executor", _process_executor, "executor=memforecast.runtime.executors.ProcessExecutor(n)"))
 def run_forecasts(models, grid, years=DEFAULT_YEARS, universes=DEFAULT_UNIVERSES, seed=0, bf_noise="mean",
-                  orderings=stats.N_ORDERINGS, progress=None, executor=None, while_waiting=None, gaps=None):
+                  orderings=stats.N_ORDERINGS, progress=None, executor=None, while_waiting=None, gaps=None,
+                  chunk=None):
     """Forecasts of several models and durations on one grid.
 
     Parameters
@@ -192,6 +197,8 @@ def run_forecasts(models, grid, years=DEFAULT_YEARS, universes=DEFAULT_UNIVERSES
         Run here once while the models' processes work (e.g. setting up the figure drawing).
     gaps : memforecast.physics.gaps.GapSetting, optional
         Data gaps (:func:`forecast_model`); the grid must store its segments' bounds.
+    chunk : int, optional
+        Events prepared and evaluated at once (:func:`forecast_model`); no number depends on it.
 
     Returns
     -------
@@ -199,6 +206,7 @@ def run_forecasts(models, grid, years=DEFAULT_YEARS, universes=DEFAULT_UNIVERSES
         Results ordered model by model, duration by duration.
     """
     years = check_run_values(years, universes, seed, bf_noise, orderings)
+    chunk = check_chunk(chunk)
     if not models:
         raise InputError("no models to forecast; give a list of models, e.g. memforecast.population.catalogs.load_models()")
     check_durations(models, years)
@@ -213,7 +221,7 @@ def run_forecasts(models, grid, years=DEFAULT_YEARS, universes=DEFAULT_UNIVERSES
     with as_progress(progress, total=len(models) * len(years) * universes, desc="forecast", unit="universe",
                      legacy="n, label", where="memforecast.population.forecast.run_forecasts") as bar:
         outcomes = _run_models(models, grid, years, universes, seed, bf_noise, orderings, bar, executor,
-                               while_waiting, gaps)
+                               while_waiting, gaps, chunk)
     results, timings = [], {}
     for model_results, model_timings in outcomes:
         results.extend(model_results)
@@ -222,13 +230,14 @@ def run_forecasts(models, grid, years=DEFAULT_YEARS, universes=DEFAULT_UNIVERSES
     return ForecastRun(results=results, grid=grid, timings=timings)
 
 
-def _run_models(models, grid, years, universes, seed, bf_noise, orderings, progress, executor, while_waiting, gaps):
+def _run_models(models, grid, years, universes, seed, bf_noise, orderings, progress, executor, while_waiting, gaps,
+               chunk=None):
     """Each model's ``(results, timings)`` (:func:`_model_forecasts`), in the models' order, on ``executor``."""
     forked = isinstance(executor, executors.ProcessExecutor)
     processes = min(executor.workers, len(models)) if forked else None
     if isinstance(executor, executors.SerialExecutor) or forked and not executor.forks(len(models)):
         outcomes = [_model_forecasts(model, grid, years, universes, seed, bf_noise, orderings, progress,
-                                     gaps=gaps) for model in models]
+                                     gaps=gaps, chunk=chunk) for model in models]
     else:
         if forked:
             _load_compiled_code(grid)
@@ -236,7 +245,7 @@ def _run_models(models, grid, years, universes, seed, bf_noise, orderings, progr
         order = sorted(range(len(models)), key=lambda i: -models[i].n_read)
         share = max(1, threads.get_threads() // processes) if forked else None  # a forked process's lookup threads
         jobs = [(_model_forecasts, models[i], grid, years, universes, seed, bf_noise, orderings, None, share,
-                 gaps) for i in order]
+                 gaps, chunk) for i in order]
 
         def done(number, outcome):
             for result in outcome[0]:
@@ -295,7 +304,7 @@ def compile_kernels(grid):
 
 
 def _model_forecasts(model, grid, years, universes, seed, bf_noise, orderings, progress=None, threads=None,
-                     gaps=None):
+                     gaps=None, chunk=None):
     """One model's forecasts for every duration and their stage timings: one job of :func:`run_forecasts`.
 
     ``threads`` (in a forked process) sets that process's lookup threads. The prepared Gram
@@ -307,14 +316,14 @@ def _model_forecasts(model, grid, years, universes, seed, bf_noise, orderings, p
         set_threads(threads)
     timings = {}
     start = time.perf_counter()
-    population = prepare_population(model, grid)
+    population = prepare_population(model, grid, chunk=chunk)
     timings["prepare"] = time.perf_counter() - start
     results = []
     for duration in years:
         if progress is not None:
             progress.set_description(f"{model.name} {duration} yr")
         results.append(forecast_model(population, grid, duration, universes, seed, bf_noise, orderings,
-                                      progress=progress, timings=timings, gaps=gaps))
+                                      progress=progress, timings=timings, gaps=gaps, chunk=chunk))
     light = replace(population, prepared=None)
     return [replace(r, population=light) for r in results], timings
 

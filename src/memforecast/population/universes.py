@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..constants import YEAR_S
-from ..errors import InputError
+from ..errors import InputError, whole_number
 from ..grid.interp import AXES
 from ..physics.params import check_seed, distance_from_redshift_table
 from ..runtime.moved import renamed
@@ -135,7 +135,13 @@ def prepared_bytes_per_event(grid):
     return 4 * (grid.gram_ae.shape[-1] + grid.gram_t.shape[-1]) + 1
 
 
-def prepare_population(model, grid, prepared_budget=PREPARED_BUDGET):
+def check_chunk(chunk):
+    """``chunk`` (events prepared and evaluated at once) as an int >= 1, or None for :data:`PREPARE_CHUNK`;
+    :class:`~memforecast.errors.InputError` naming ``chunk`` otherwise.  No number depends on it."""
+    return None if chunk is None else whole_number(chunk, "chunk", parameter=True)
+
+
+def prepare_population(model, grid, prepared_budget=PREPARED_BUDGET, chunk=None):
     """Detector-frame parameters of a model's events, the grid-range cut, and the grid's stage 1.
 
     Parameters
@@ -145,6 +151,10 @@ def prepare_population(model, grid, prepared_budget=PREPARED_BUDGET):
     prepared_budget : int
         Bytes of prepared Gram data to hold for the whole model; above it, the events are
         prepared file by file during :func:`simulate` instead.
+    chunk : int, optional
+        Events prepared and evaluated at once (:func:`check_chunk`); a model with more in-grid events is
+        prepared a chunk at a time too.  None (default): :data:`PREPARE_CHUNK`, and the model prepared whole
+        whenever its data fit ``prepared_budget``.
 
     Returns
     -------
@@ -158,7 +168,7 @@ def prepare_population(model, grid, prepared_budget=PREPARED_BUDGET):
     outside = {AXES[i]: int(np.count_nonzero(status == i + 1)) for i in range(len(AXES))
                if np.any(status == i + 1)}
     mass, q, chi1, chi2, z, file_in = (a[keep] for a in (mass, q, chi1, chi2, z, file_index))
-    whole = keep.size * prepared_bytes_per_event(grid) <= prepared_budget
+    whole = keep.size * prepared_bytes_per_event(grid) <= prepared_budget and (chunk is None or keep.size <= chunk)
     prepared = grid.prepare(mass, q, chi1, chi2, warn=False) if whole else None
     bounds = np.searchsorted(file_in, np.arange(len(cats) + 1))
     events_by_file = [np.arange(bounds[f], bounds[f + 1]) for f in range(len(cats))]
@@ -327,7 +337,7 @@ def _apply_gaps(batch, gaps, population, segment, years, t_c, batch_seed):
 
 @renamed(n_universes="universes")
 def simulate(population, grid, years, universes=DEFAULT_UNIVERSES, seed=0, timings=None, file_major=True,
-             gaps=None):
+             gaps=None, chunk=None):
     """Simulate universes batch by batch.
 
     Parameters
@@ -349,6 +359,8 @@ def simulate(population, grid, years, universes=DEFAULT_UNIVERSES, seed=0, timin
         Evaluate file by file, every draw of a file's events in a group of batches at once
         (fuller kernel blocks); False evaluates batch by batch (only for a population prepared
         whole).  Both give the same SNRs, bit for bit.
+    chunk : int, optional
+        Events prepared and evaluated at once (default :data:`PREPARE_CHUNK`); the SNRs do not depend on it.
 
     Yields
     ------
@@ -380,7 +392,7 @@ def simulate(population, grid, years, universes=DEFAULT_UNIVERSES, seed=0, timin
         return
     for group in _batch_groups(users @ events_per_file, DRAW_BUDGET):
         for batch, t_c, b in _simulate_file_major(population, grid, years, file_sets, children, group, users,
-                                                  events_per_file, timings, keep_t_c=gaps is not None):
+                                                  events_per_file, timings, keep_t_c=gaps is not None, chunk=chunk):
             yield batch if gaps is None else _apply_gaps(batch, gaps, population, segment, years, t_c, children[b + 1])
 
 
@@ -451,9 +463,9 @@ class DrawChunk:
 CHUNK_DRAWS = 2 ** 20
 
 
-def _file_chunks(population, grid, years, layouts, users, events_per_file, timings):
+def _file_chunks(population, grid, years, layouts, users, events_per_file, timings, chunk=None):
     """The draws of a group of batches (:func:`_group_layouts`), file by file, a file's events in chunks of
-    at most :data:`PREPARE_CHUNK` events and :data:`CHUNK_DRAWS` draws: yields :class:`DrawChunk`.
+    at most ``chunk`` (default :data:`PREPARE_CHUNK`) events and :data:`CHUNK_DRAWS` draws: yields :class:`DrawChunk`.
 
     Event ``k`` of file ``f`` holds draws ``offsets[f] + k u .. offsets[f] + (k + 1) u`` of a batch with ``u``
     universes using ``f``; each chunk's extrinsic draws are cut out of the batches' streams
@@ -464,7 +476,7 @@ def _file_chunks(population, grid, years, layouts, users, events_per_file, timin
         using = [lay for lay in layouts if users[lay["b"], f] and n_f]
         if not using:
             continue
-        step = max(1, min(PREPARE_CHUNK, CHUNK_DRAWS // int(sum(users[lay["b"], f] for lay in using))))
+        step = max(1, min(chunk or PREPARE_CHUNK, CHUNK_DRAWS // int(sum(users[lay["b"], f] for lay in using))))
         file_events = population.events_by_file[f]
         who = [np.flatnonzero((lay["files"] == f).any(axis=1)) for lay in using]  # as grouped_draws
         for k0 in range(0, n_f, step):
@@ -499,7 +511,7 @@ def _file_chunks(population, grid, years, layouts, users, events_per_file, timin
 
 
 def _simulate_file_major(population, grid, years, file_sets, children, group, users, events_per_file, timings,
-                         keep_t_c=False):
+                         keep_t_c=False, chunk=None):
     """The batches of one group, evaluated file by file (each file prepared once for the group).
 
     Yields ``(batch, t_c, b)``: ``t_c`` of every draw when ``keep_t_c`` (else None), ``b`` the batch's index.
@@ -509,11 +521,11 @@ def _simulate_file_major(population, grid, years, file_sets, children, group, us
     for lay in layouts:
         lay["t_c"] = np.empty(lay["n_draws"]) if keep_t_c else None
     _add_time(timings, "draws", time.perf_counter() - start)
-    for chunk in _file_chunks(population, grid, years, layouts, users, events_per_file, timings):
-        for (lay, a, c), (*_, i, j) in zip(chunk.cuts, chunk.pieces):
-            lay["snr_tot"][a:c], lay["snr_mem"][a:c] = chunk.snr_tot[i:j], chunk.snr_mem[i:j]
+    for part in _file_chunks(population, grid, years, layouts, users, events_per_file, timings, chunk):
+        for (lay, a, c), (*_, i, j) in zip(part.cuts, part.pieces):
+            lay["snr_tot"][a:c], lay["snr_mem"][a:c] = part.snr_tot[i:j], part.snr_mem[i:j]
             if keep_t_c:
-                lay["t_c"][a:c] = chunk.t_c[i:j]
+                lay["t_c"][a:c] = part.t_c[i:j]
     for lay in layouts:
         yield (UniverseBatch(first=lay["first"], files=lay["files"], universe=lay["universe"], event=lay["event"],
                              snr_tot=lay["snr_tot"], snr_mem=lay["snr_mem"], stats_seed=lay["stats_seed"]),
@@ -538,13 +550,13 @@ def _file_major_setup(population, years, universes, seed):
     return children, file_sets, users, events_per_file
 
 
-def simulate_streamed(population, grid, years, universes=DEFAULT_UNIVERSES, seed=0, timings=None):
+def simulate_streamed(population, grid, years, universes=DEFAULT_UNIVERSES, seed=0, timings=None, chunk=None):
     """The draws of :func:`simulate` (without gaps) in chunks, none of a batch's draws held beyond its chunk.
 
     What a forecast runs (:func:`memforecast.population.forecast.forecast_model`): memory then holds
-    one chunk's draws (:data:`CHUNK_DRAWS`) and one chunk's prepared events (:data:`PREPARE_CHUNK`),
-    whatever the catalogue's size; the statistics add each chunk up
-    (:class:`memforecast.population.stats.StreamedStatistics`).
+    one chunk's draws (:data:`CHUNK_DRAWS`) and one chunk's prepared events (``chunk``, default
+    :data:`PREPARE_CHUNK`), whatever the catalogue's size; the statistics add each chunk up
+    (:class:`memforecast.population.stats.StreamedStatistics`).  No number depends on ``chunk``.
 
     Yields
     ------
@@ -556,5 +568,5 @@ def simulate_streamed(population, grid, years, universes=DEFAULT_UNIVERSES, seed
     children, file_sets, users, events_per_file = _file_major_setup(population, years, universes, seed)
     for group in _batch_groups(users @ events_per_file, DRAW_BUDGET):
         layouts = _group_layouts(population, file_sets, children, group, users, events_per_file, whole=False)
-        yield from _file_chunks(population, grid, years, layouts, users, events_per_file, timings)
+        yield from _file_chunks(population, grid, years, layouts, users, events_per_file, timings, chunk)
         yield [(lay["b"], lay["first"], lay["files"].shape[0], lay["stats_seed"]) for lay in layouts]
