@@ -4,7 +4,8 @@ inputs, their checks before any work and what they read."""
 from __future__ import annotations
 
 from .common import _check_seed, _print_warning, _progress, _resolve_grid
-from ..commands.forecast import SIZE_CHECK_BYTES, check_catalogue_size, check_run_bounds, check_run_size
+from ..commands import forecast as forecast_commands
+from ..commands.forecast import check_catalogue_size, check_run_bounds, check_run_size
 from ..physics.gaps import gap_setting
 from ..population.catalogs.sizes import catalogue_bytes
 from ..population.forecast import check_durations, shared_file_warnings
@@ -77,7 +78,7 @@ def _population_inputs(args):
     loaded = None
     try:
         names = getattr(args, "model", None)
-        if hasattr(args, "chunk") and catalogue_bytes(root, names) > SIZE_CHECK_BYTES:
+        if hasattr(args, "chunk") and catalogue_bytes(root, names) > forecast_commands.SIZE_CHECK_BYTES:
             # a large catalogue (forecast): the grid first, then its size against the memory, before any read
             loaded = grids.results()[0] if grids is not None else _load_grids(args, specs)
             grids = None
