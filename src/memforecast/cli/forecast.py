@@ -10,7 +10,7 @@ from .common import CliError, _add_progress_argument, _progress, _staged
 from .population import (_add_population_arguments, _check_population_values, _check_run_size, _gap_setting,
                          _population_inputs)
 from ..commands import run_forecasts, run_systematics
-from ..population.universes import check_chunk
+from ..commands.forecast import check_chunk
 from ..report.outputs import prepare_writing
 
 

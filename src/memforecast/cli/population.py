@@ -7,7 +7,6 @@ from .common import _check_seed, _print_warning, _progress, _resolve_grid
 from ..commands import forecast as forecast_commands
 from ..commands.forecast import check_catalogue_size, check_run_bounds, check_run_size
 from ..physics.gaps import gap_setting
-from ..population.catalogs.sizes import catalogue_bytes
 from ..population.forecast import check_durations, shared_file_warnings
 from ..runtime.threads import set_threads
 
@@ -60,6 +59,7 @@ def _population_inputs(args):
     root, columns, models, grid
     """
     from ..population.catalogs import default_catalog_root, load_models, parse_column_map
+    from ..population.catalogs.sizes import catalogue_bytes
 
     _check_population_values(args)
     if args.threads is not None:
