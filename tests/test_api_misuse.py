@@ -157,6 +157,7 @@ CASES = [
     ("run_systematics", "grids", dict(grids={"name": "default"})),
     ("run_systematics", "years", dict(grids=["default"], years=[INF])),
     ("run_systematics", "universes", dict(grids=["default"], universes="1000")),
+    ("run_systematics", "chunk", dict(grids=["default"], chunk=NAN)),
     ("run_precision", "events", dict(model=None, events=NAN)),
     ("run_precision", "years", dict(model=None, years="4")),
     ("run_precision", "universes", dict(model=None, universes=[[10]])),

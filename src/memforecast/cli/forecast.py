@@ -141,7 +141,7 @@ def _run_systematics(args, root, columns, models, years, stage):
     """``forecast --grid A --grid B ...``: the same universes on each grid, side by side."""
     systematics = run_systematics(args.grids, models, years, args.universes, args.seed, args.bf_noise,
                                   args.orderings, gaps=_gap_setting(args), catalog=root, columns=columns,
-                                  strict=args.strict, progress=_progress(args))
+                                  strict=args.strict, progress=_progress(args), chunk=args.chunk)
     paths, text = systematics.write(stage.path)
     stage.commit()
     for label, grid, _ in args.grids:

@@ -484,7 +484,7 @@ def run_systematics(grids: Sequence[GridSpec], models: ModelsSpec = None, years:
                     orderings: int = N_ORDERINGS, gaps: Any = None, duty_cycle: float | None = None,
                     catalog: str | os.PathLike[str] | None = None, names: Sequence[str] | None = None,
                     columns: str | Mapping[str, Any] | None = None, strict: bool = False,
-                    progress: Any = None, executor: Any = None) -> Systematics:
+                    progress: Any = None, executor: Any = None, chunk: int | None = None) -> Systematics:
     """Run the same forecasts on several grids: the systematics table of waveform, noise and grid choices.
 
     >>> sys_ = mf.run_systematics(["default", "modes-22"])
@@ -496,7 +496,7 @@ def run_systematics(grids: Sequence[GridSpec], models: ModelsSpec = None, years:
         Two or more grids (names, paths or loaded grids); the first is the reference. With ``gaps``
         (or ``duty_cycle``) the first grid runs once more with them, as one more column.
     models, years, universes, seed, bf_noise, orderings, gaps, duty_cycle, catalog, names, columns, strict, progress,
-    executor
+    executor, chunk
         As :func:`run_forecasts` (``progress``: one count over every grid's universes).
 
     Returns
@@ -504,6 +504,7 @@ def run_systematics(grids: Sequence[GridSpec], models: ModelsSpec = None, years:
     Systematics
     """
     check_run_values(years, universes, seed, bf_noise, orderings)  # before any reading
+    chunk = check_chunk(chunk)
     if not isinstance(grids, (list, tuple)):
         raise InputError(f"`grids` must be a list of grids (names, paths or loaded grids), got "
                          f"{type(grids).__name__} {grids!r}", parameter="grids")
@@ -515,7 +516,7 @@ def run_systematics(grids: Sequence[GridSpec], models: ModelsSpec = None, years:
                      where="memforecast.run_systematics") as bar:
         srun = systematics_run(models, [c.grid for c in choices], [c.label for c in choices],
                                [c.provenance for c in choices], years, universes, seed, bf_noise, orderings,
-                               progress=bar, gaps=setting, executor=executor)
+                               progress=bar, gaps=setting, executor=executor, chunk=chunk)
     options = {**forecast_options(models, root, columns, strict, years, universes, seed, bf_noise, orderings,
                                   None, setting), "grids": list(srun.labels)}
     del options["grid"]  # one per grid, in "grids" and systematics.json's own grid records

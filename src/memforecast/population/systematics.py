@@ -97,7 +97,7 @@ def gaps_label(first, gaps):
 
 @renamed(years_list="years", n_universes="universes", n_orderings="orderings")
 def run_systematics(models, grids, labels, provenance, years, universes, seed=0, bf_noise="mean",
-                    orderings=stats.N_ORDERINGS, progress=None, gaps=None, executor=None):
+                    orderings=stats.N_ORDERINGS, progress=None, gaps=None, executor=None, chunk=None):
     """Run the same forecasts on each grid.
 
     Parameters
@@ -106,7 +106,7 @@ def run_systematics(models, grids, labels, provenance, years, universes, seed=0,
     grids : list of memforecast.grid.SNRGrid
     labels, provenance : list
         See :class:`SystematicsRun`.
-    years, universes, seed, bf_noise, orderings, executor
+    years, universes, seed, bf_noise, orderings, executor, chunk
         See :func:`memforecast.population.forecast.run_forecasts`.
     progress : bool or tqdm-like, optional
         (docs/usage.md, "Progress") one count over every grid's universes; descriptions ``"<grid>: <model>
@@ -137,11 +137,13 @@ def run_systematics(models, grids, labels, provenance, years, universes, seed=0,
                      where="memforecast.population.systematics.run_systematics") as bar:
         for grid, label in zip(grids, labels):
             runs.append(run_forecasts(models, grid, years, universes, seed, bf_noise, orderings,
-                                      progress=as_progress(bar, prefix=f"{label}: "), executor=executor))
+                                      progress=as_progress(bar, prefix=f"{label}: "), executor=executor,
+                                      chunk=chunk))
         if gaps is not None:
             label = gaps_label(labels[0], gaps)
             runs.append(run_forecasts(models, grids[0], years, universes, seed, bf_noise, orderings,
-                                      progress=as_progress(bar, prefix=f"{label}: "), gaps=gaps, executor=executor))
+                                      progress=as_progress(bar, prefix=f"{label}: "), gaps=gaps, executor=executor,
+                                      chunk=chunk))
             labels.append(label)
             provenance.append({**provenance[0], "gaps": gaps.to_dict()})
     return SystematicsRun(labels=labels, provenance=provenance, runs=runs)

@@ -84,8 +84,9 @@ class PopulationEvents:
     n_events: int
     outside: dict = field(default_factory=dict)
 
-    def prepared_events(self, grid, f, start, stop):
-        """Prepared data of events ``start .. stop - 1`` of file ``f``, and the index of the first.
+    def prepared_events(self, grid, f, start, stop, last=None):
+        """Prepared data of events ``start .. stop - 1`` of file ``f`` (through events ``last = (f2, start2,
+        stop2)`` of a later file, and every event between), and the index of the first.
 
         Returns
         -------
@@ -97,7 +98,8 @@ class PopulationEvents:
         if self.prepared is not None:
             return self.prepared, 0
         events = self.events_by_file[f][start:stop]
-        first, end = (int(events[0]), int(events[-1]) + 1) if events.size else (0, 0)
+        tail = self.events_by_file[last[0]][last[1]:last[2]] if last is not None else events
+        first, end = (int(events[0]), int(tail[-1]) + 1) if events.size and tail.size else (0, 0)
         rows = slice(first, end)
         return grid.prepare(self.mass_msun[rows], self.q[rows], self.chi1z[rows], self.chi2z[rows], warn=False), first
 
@@ -469,45 +471,70 @@ def _file_chunks(population, grid, years, layouts, users, events_per_file, timin
 
     Event ``k`` of file ``f`` holds draws ``offsets[f] + k u .. offsets[f] + (k + 1) u`` of a batch with ``u``
     universes using ``f``; each chunk's extrinsic draws are cut out of the batches' streams
-    (:func:`draw_extrinsic_slice`), so the chunk sizes change no number.
+    (:func:`draw_extrinsic_slice`), so the chunk sizes change no number.  Small files go to the kernels
+    several at a time (:func:`_unit_groups`): whole files, in file order, up to the same bounds.
     """
-    for f in range(len(events_per_file)):
-        n_f = int(events_per_file[f])
-        using = [lay for lay in layouts if users[lay["b"], f] and n_f]
-        if not using:
-            continue
-        step = max(1, min(chunk or PREPARE_CHUNK, CHUNK_DRAWS // int(sum(users[lay["b"], f] for lay in using))))
-        file_events = population.events_by_file[f]
-        who = [np.flatnonzero((lay["files"] == f).any(axis=1)) for lay in using]  # as grouped_draws
-        for k0 in range(0, n_f, step):
-            k1 = min(k0 + step, n_f)
-            start = time.perf_counter()
-            prepared, first_event = population.prepared_events(grid, f, k0, k1)
-            _add_time(timings, "prepare", time.perf_counter() - start)
-            # all the group's draws of these events in one call: the kernel regroups them by event, so
-            # an event's draws from every batch fill its 16-draw blocks (per-draw results do not depend
-            # on how draws are blocked or ordered)
-            start = time.perf_counter()
-            cuts, pieces, done = [], [], 0
+    for group in _unit_groups(population, layouts, users, events_per_file, chunk):
+        start = time.perf_counter()
+        prepared, first_event = population.prepared_events(grid, group[0][0], group[0][1], group[0][2],
+                                                           last=group[-1][:3])
+        _add_time(timings, "prepare", time.perf_counter() - start)
+        # all the group's draws of these events in one call: the kernel regroups them by event, so
+        # an event's draws from every batch fill its 16-draw blocks (per-draw results do not depend
+        # on how draws are blocked or ordered)
+        start = time.perf_counter()
+        cuts, pieces, done = [], [], 0
+        for f, k0, k1, using, who in group:
             for lay in using:
                 base, u = int(lay["offsets"][f]), int(users[lay["b"], f])
                 cuts.append((lay, base + k0 * u, base + k1 * u))
                 pieces.append((lay["b"], lay["first"], lay["files"].shape[0], lay["stats_seed"], done,
                                done + (k1 - k0) * u))
                 done += (k1 - k0) * u
-            parts = [draw_extrinsic_slice(lay["seed"], lay["n_draws"], a, c, years) for lay, a, c in cuts]
-            angles = {key: np.concatenate([part[key] for part in parts]) for key in parts[0]}
-            del parts
-            ev = file_events[k0:k1]
-            event = np.concatenate([np.repeat(ev, us.size) for us in who])
-            universe = np.concatenate([np.tile(us + lay["first"], k1 - k0) for lay, us in zip(using, who)])
-            middle = time.perf_counter()
-            snr_tot, snr_mem = grid.evaluate(prepared, event - first_event, population.distance_mpc[event], **angles)
-            _add_time(timings, "draws", middle - start)
-            _add_time(timings, "evaluate", time.perf_counter() - middle)
-            del prepared
-            yield DrawChunk(universe=universe, event=event, snr_tot=snr_tot, snr_mem=snr_mem, t_c=angles["t_c"],
-                            pieces=pieces, cuts=cuts)
+        parts = [draw_extrinsic_slice(lay["seed"], lay["n_draws"], a, c, years) for lay, a, c in cuts]
+        angles = {key: np.concatenate([part[key] for part in parts]) for key in parts[0]}
+        del parts
+        event = np.concatenate([np.repeat(population.events_by_file[f][k0:k1], us.size)
+                                for f, k0, k1, _, who in group for us in who])
+        universe = np.concatenate([np.tile(us + lay["first"], k1 - k0)
+                                   for f, k0, k1, using, who in group for lay, us in zip(using, who)])
+        middle = time.perf_counter()
+        snr_tot, snr_mem = grid.evaluate(prepared, event - first_event, population.distance_mpc[event], **angles)
+        _add_time(timings, "draws", middle - start)
+        _add_time(timings, "evaluate", time.perf_counter() - middle)
+        del prepared
+        yield DrawChunk(universe=universe, event=event, snr_tot=snr_tot, snr_mem=snr_mem, t_c=angles["t_c"],
+                        pieces=pieces, cuts=cuts)
+
+
+def _unit_groups(population, layouts, users, events_per_file, chunk):
+    """The kernel calls of :func:`_file_chunks`: lists of ``(f, k0, k1, using, who)`` (events ``k0 .. k1 - 1``
+    of file ``f``, the layouts using it and their universes using it), a file's chunks one call each, whole
+    small files several to a call while the call holds at most ``chunk`` events and :data:`CHUNK_DRAWS`
+    draws (with a model prepared a chunk at a time, only files next to each other, whose events are)."""
+    limit = chunk or PREPARE_CHUNK
+    group, held_events, held_draws, last_file = [], 0, 0, None
+    for f in range(len(events_per_file)):
+        n_f = int(events_per_file[f])
+        using = [lay for lay in layouts if users[lay["b"], f] and n_f]
+        if not using:
+            continue
+        per_event = int(sum(users[lay["b"], f] for lay in using))
+        step = max(1, min(limit, CHUNK_DRAWS // per_event))
+        who = [np.flatnonzero((lay["files"] == f).any(axis=1)) for lay in using]  # as grouped_draws
+        adjacent = population.prepared is not None or last_file == f - 1
+        if group and (n_f > step or not adjacent or held_events + n_f > limit
+                      or held_draws + n_f * per_event > CHUNK_DRAWS):
+            yield group
+            group, held_events, held_draws = [], 0, 0
+        last_file = f
+        if n_f > step:  # a file of several chunks: each its own call
+            yield from ([(f, k0, min(k0 + step, n_f), using, who)] for k0 in range(0, n_f, step))
+            continue
+        group.append((f, 0, n_f, using, who))
+        held_events, held_draws = held_events + n_f, held_draws + n_f * per_event
+    if group:
+        yield group
 
 
 def _simulate_file_major(population, grid, years, file_sets, children, group, users, events_per_file, timings,

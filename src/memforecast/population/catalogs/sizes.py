@@ -64,7 +64,7 @@ class CatalogueSize:
 
     @property
     def n_read(self):
-        """Rows of every file (as :attr:`memforecast.population.catalogs.PopulationModel.n_read` after the read)."""
+        """Rows of every file (as ``PopulationModel.n_read`` after the read)."""
         return int(self.rows.sum())
 
 

@@ -47,9 +47,9 @@ def _open_text(path):
     return opener(path, "rt", encoding="utf-8-sig", newline="")  # -sig: a leading byte-order mark is no name
 
 
-#: Characters read from a text catalogue at once, and data lines parsed into numbers at once: the reader holds
-#: one block of text and the fields of one block of lines, whatever the file's size, besides the columns it returns.
+#: Characters read from a text catalogue at once: the reader holds one block of text, whatever the file's size.
 TEXT_READ_CHARS = 1 << 22
+#: Data lines of a text catalogue parsed into numbers at once (their fields are held besides the columns returned).
 TEXT_BLOCK_LINES = 1 << 16
 #: The characters that end a line for :meth:`str.splitlines` (every one of them is whitespace to :meth:`str.strip`).
 _LINE_BREAKS = "\n\r\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029"
