@@ -24,19 +24,18 @@ models run beside it: the model's name is an input, and a renamed directory give
 
 from __future__ import annotations
 
-import math
 import time
-import zlib
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..constants import YEAR_S
-from ..errors import InputError
+from ..errors import InputError, whole_number
 from ..grid.interp import AXES
-from ..physics.params import check_seed, distance_from_redshift_table
+from ..physics.params import distance_from_redshift_table
 from ..runtime.moved import renamed
 from ..physics.gaps import apply_rule, duty_cycle
+from .draws import (STREAM_RULE, draw_extrinsic, draw_extrinsic_slice,  # noqa: F401
+                    draw_file_sets, model_seed_sequence, stream_key)  # (re-exported)
 
 #: Universes simulated per batch (fixes how random streams are split; part of the result's definition).
 UNIVERSE_BATCH = 50
@@ -87,8 +86,9 @@ class PopulationEvents:
     n_events: int
     outside: dict = field(default_factory=dict)
 
-    def prepared_events(self, grid, f, start, stop):
-        """Prepared data of events ``start .. stop - 1`` of file ``f``, and the index of the first.
+    def prepared_events(self, grid, f, start, stop, last=None):
+        """Prepared data of events ``start .. stop - 1`` of file ``f`` (through events ``last = (f2, start2,
+        stop2)`` of a later file, and every event between), and the index of the first.
 
         Returns
         -------
@@ -100,7 +100,8 @@ class PopulationEvents:
         if self.prepared is not None:
             return self.prepared, 0
         events = self.events_by_file[f][start:stop]
-        first, end = (int(events[0]), int(events[-1]) + 1) if events.size else (0, 0)
+        tail = self.events_by_file[last[0]][last[1]:last[2]] if last is not None else events
+        first, end = (int(events[0]), int(tail[-1]) + 1) if events.size and tail.size else (0, 0)
         rows = slice(first, end)
         return grid.prepare(self.mass_msun[rows], self.q[rows], self.chi1z[rows], self.chi2z[rows], warn=False), first
 
@@ -138,7 +139,13 @@ def prepared_bytes_per_event(grid):
     return 4 * (grid.gram_ae.shape[-1] + grid.gram_t.shape[-1]) + 1
 
 
-def prepare_population(model, grid, prepared_budget=PREPARED_BUDGET):
+def check_chunk(chunk):
+    """``chunk`` (events prepared and evaluated at once) as an int >= 1, or None for :data:`PREPARE_CHUNK`;
+    :class:`~memforecast.errors.InputError` naming ``chunk`` otherwise.  No number depends on it."""
+    return None if chunk is None else whole_number(chunk, "chunk", parameter=True)
+
+
+def prepare_population(model, grid, prepared_budget=PREPARED_BUDGET, chunk=None):
     """Detector-frame parameters of a model's events, the grid-range cut, and the grid's stage 1.
 
     Parameters
@@ -148,6 +155,10 @@ def prepare_population(model, grid, prepared_budget=PREPARED_BUDGET):
     prepared_budget : int
         Bytes of prepared Gram data to hold for the whole model; above it, the events are
         prepared file by file during :func:`simulate` instead.
+    chunk : int, optional
+        Events prepared and evaluated at once (:func:`check_chunk`); a model with more in-grid events is
+        prepared a chunk at a time too.  None (default): :data:`PREPARE_CHUNK`, and the model prepared whole
+        whenever its data fit ``prepared_budget``.
 
     Returns
     -------
@@ -161,91 +172,13 @@ def prepare_population(model, grid, prepared_budget=PREPARED_BUDGET):
     outside = {AXES[i]: int(np.count_nonzero(status == i + 1)) for i in range(len(AXES))
                if np.any(status == i + 1)}
     mass, q, chi1, chi2, z, file_in = (a[keep] for a in (mass, q, chi1, chi2, z, file_index))
-    whole = keep.size * prepared_bytes_per_event(grid) <= prepared_budget
+    whole = keep.size * prepared_bytes_per_event(grid) <= prepared_budget and (chunk is None or keep.size <= chunk)
     prepared = grid.prepare(mass, q, chi1, chi2, warn=False) if whole else None
     bounds = np.searchsorted(file_in, np.arange(len(cats) + 1))
     events_by_file = [np.arange(bounds[f], bounds[f + 1]) for f in range(len(cats))]
     return PopulationEvents(model=model, events_by_file=events_by_file, mass_msun=mass, q=q, chi1z=chi1, chi2z=chi2,
                             redshift=z, distance_mpc=distance_from_redshift_table(z), prepared=prepared,
                             n_events=int(status.size), outside=outside)
-
-
-def model_seed_sequence(seed, name, years):
-    """Root random stream of one (model, duration) forecast: the model's name is an input (module docstring)."""
-    return np.random.SeedSequence(check_seed(seed), spawn_key=stream_key(name, years))
-
-
-#: How a forecast's random streams are keyed, in words (forecast.json ``random_streams``, README).
-STREAM_RULE = ("numpy.random.SeedSequence(seed, spawn_key=(crc32(model name), T)): each model's draws depend on "
-               "its name (the directory name), T and the seed only; renaming a model changes its draws, adding or "
-               "removing another model does not")
-
-
-def stream_key(name, years):
-    """The ``spawn_key`` of a (model, duration) stream: ``(crc32(name), T)``; the name is an input."""
-    return (zlib.crc32(name.encode()), int(years))
-
-
-def draw_file_sets(rng, n_files, years, universes):
-    """For each universe, ``years`` distinct file indices out of ``n_files``.
-
-    Returns
-    -------
-    ndarray of int, shape (universes, years)
-        Each row a uniformly random ordered choice without replacement.
-    """
-    if years > n_files:
-        raise InputError(f"a {years}-year universe needs {years} distinct 1-year files; the model has only "
-                         f"{n_files}: add files or forecast fewer years")
-    if years < 1:
-        raise InputError(f"years must be >= 1, got {years}")
-    keys = rng.random((universes, n_files))
-    return np.argsort(keys, axis=1, kind="stable")[:, :years]
-
-
-def draw_extrinsic(rng, n, years):
-    """Extrinsic parameters of ``n`` draws (module docstring).
-
-    Returns
-    -------
-    dict of ndarray
-        ``ecliptic_longitude, ecliptic_latitude, inclination, psi, phase`` [rad], ``t_c`` [s].
-    """
-    return _extrinsic_from_uniforms(rng.random((6, n)), years)
-
-
-def draw_extrinsic_slice(seed, n, start, stop, years):
-    """Draws ``start .. stop - 1`` of ``draw_extrinsic(default_rng(seed), n, years)``, bit for bit.
-
-    The other draws are skipped, not made: ``PCG64.advance`` jumps over them (each uniform
-    double takes one 64-bit output).
-
-    Parameters
-    ----------
-    seed : numpy.random.SeedSequence
-    n, start, stop, years : int
-
-    Returns
-    -------
-    dict of ndarray
-        As :func:`draw_extrinsic`, of length ``stop - start``.
-    """
-    bits = np.random.PCG64(seed)
-    rng = np.random.Generator(bits)
-    m = stop - start
-    u = np.empty((6, m))
-    bits.advance(start)
-    for k in range(6):
-        u[k] = rng.random(m)
-        bits.advance(n - m)
-    return _extrinsic_from_uniforms(u, years)
-
-
-def _extrinsic_from_uniforms(u, years):
-    """The extrinsic parameters of :func:`draw_extrinsic` from six rows of uniforms in [0, 1)."""
-    return dict(ecliptic_longitude=2.0 * math.pi * u[0], ecliptic_latitude=np.arcsin(2.0 * u[1] - 1.0),
-                inclination=np.arccos(2.0 * u[2] - 1.0), psi=math.pi * u[3], phase=2.0 * math.pi * u[4],
-                t_c=years * YEAR_S * u[5])
 
 
 @dataclass
@@ -351,7 +284,7 @@ def _apply_gaps(batch, gaps, population, segment, years, t_c, batch_seed):
 
 @renamed(n_universes="universes")
 def simulate(population, grid, years, universes=DEFAULT_UNIVERSES, seed=0, timings=None, file_major=True,
-             gaps=None):
+             gaps=None, chunk=None):
     """Simulate universes batch by batch.
 
     Parameters
@@ -373,6 +306,8 @@ def simulate(population, grid, years, universes=DEFAULT_UNIVERSES, seed=0, timin
         Evaluate file by file, every draw of a file's events in a group of batches at once
         (fuller kernel blocks); False evaluates batch by batch (only for a population prepared
         whole).  Both give the same SNRs, bit for bit.
+    chunk : int, optional
+        Events prepared and evaluated at once (default :data:`PREPARE_CHUNK`); the SNRs do not depend on it.
 
     Yields
     ------
@@ -405,7 +340,7 @@ def simulate(population, grid, years, universes=DEFAULT_UNIVERSES, seed=0, timin
         return
     for group in _batch_groups(users @ events_per_file, DRAW_BUDGET):
         for batch, t_c, b in _simulate_file_major(population, grid, years, file_sets, children, group, users,
-                                                  events_per_file, timings, keep_t_c=gaps is not None):
+                                                  events_per_file, timings, keep_t_c=gaps is not None, chunk=chunk):
             yield batch if gaps is None else _apply_gaps(batch, gaps, population, segment, years, t_c, children[b + 1])
 
 
@@ -479,56 +414,81 @@ class DrawChunk:
 CHUNK_DRAWS = 2 ** 20
 
 
-def _file_chunks(population, grid, years, layouts, users, events_per_file, timings):
+def _file_chunks(population, grid, years, layouts, users, events_per_file, timings, chunk=None):
     """The draws of a group of batches (:func:`_group_layouts`), file by file, a file's events in chunks of
-    at most :data:`PREPARE_CHUNK` events and :data:`CHUNK_DRAWS` draws: yields :class:`DrawChunk`.
+    at most ``chunk`` (default :data:`PREPARE_CHUNK`) events and :data:`CHUNK_DRAWS` draws: yields :class:`DrawChunk`.
 
     Event ``k`` of file ``f`` holds draws ``offsets[f] + k u .. offsets[f] + (k + 1) u`` of a batch with ``u``
     universes using ``f``; each chunk's extrinsic draws are cut out of the batches' streams
-    (:func:`draw_extrinsic_slice`), so the chunk sizes change no number.
+    (:func:`draw_extrinsic_slice`), so the chunk sizes change no number.  Small files go to the kernels
+    several at a time (:func:`_unit_groups`): whole files, in file order, up to the same bounds.
     """
-    for f in range(len(events_per_file)):
-        n_f = int(events_per_file[f])
-        using = [lay for lay in layouts if users[lay["b"], f] and n_f]
-        if not using:
-            continue
-        step = max(1, min(PREPARE_CHUNK, CHUNK_DRAWS // int(sum(users[lay["b"], f] for lay in using))))
-        file_events = population.events_by_file[f]
-        who = [np.flatnonzero((lay["files"] == f).any(axis=1)) for lay in using]  # as grouped_draws
-        for k0 in range(0, n_f, step):
-            k1 = min(k0 + step, n_f)
-            start = time.perf_counter()
-            prepared, first_event = population.prepared_events(grid, f, k0, k1)
-            _add_time(timings, "prepare", time.perf_counter() - start)
-            # all the group's draws of these events in one call: the kernel regroups them by event, so
-            # an event's draws from every batch fill its 16-draw blocks (per-draw results do not depend
-            # on how draws are blocked or ordered)
-            start = time.perf_counter()
-            cuts, pieces, done = [], [], 0
+    for group in _unit_groups(population, layouts, users, events_per_file, chunk):
+        start = time.perf_counter()
+        prepared, first_event = population.prepared_events(grid, group[0][0], group[0][1], group[0][2],
+                                                           last=group[-1][:3])
+        _add_time(timings, "prepare", time.perf_counter() - start)
+        # all the group's draws of these events in one call: the kernel regroups them by event, so
+        # an event's draws from every batch fill its 16-draw blocks (per-draw results do not depend
+        # on how draws are blocked or ordered)
+        start = time.perf_counter()
+        cuts, pieces, done = [], [], 0
+        for f, k0, k1, using, who in group:
             for lay in using:
                 base, u = int(lay["offsets"][f]), int(users[lay["b"], f])
                 cuts.append((lay, base + k0 * u, base + k1 * u))
                 pieces.append((lay["b"], lay["first"], lay["files"].shape[0], lay["stats_seed"], done,
                                done + (k1 - k0) * u))
                 done += (k1 - k0) * u
-            parts = [draw_extrinsic_slice(lay["seed"], lay["n_draws"], a, c, years) for lay, a, c in cuts]
-            angles = {key: np.concatenate([part[key] for part in parts]) for key in parts[0]}
-            del parts
-            ev = file_events[k0:k1]
-            event = np.concatenate([np.repeat(ev, us.size) for us in who])
-            universe = np.concatenate([np.tile(us + lay["first"], k1 - k0) for lay, us in zip(using, who)])
-            middle = time.perf_counter()
-            snr_tot, snr_mem = grid.evaluate(prepared, event - first_event, population.distance_mpc[event], **angles)
-            snr_osc = oscillatory_snr(grid, population, prepared, first_event, event, angles, snr_mem)
-            _add_time(timings, "draws", middle - start)
-            _add_time(timings, "evaluate", time.perf_counter() - middle)
-            del prepared
-            yield DrawChunk(universe=universe, event=event, snr_tot=snr_tot, snr_mem=snr_mem, t_c=angles["t_c"],
-                            pieces=pieces, cuts=cuts, snr_osc=snr_osc)
+        parts = [draw_extrinsic_slice(lay["seed"], lay["n_draws"], a, c, years) for lay, a, c in cuts]
+        angles = {key: np.concatenate([part[key] for part in parts]) for key in parts[0]}
+        del parts
+        event = np.concatenate([np.repeat(population.events_by_file[f][k0:k1], us.size)
+                                for f, k0, k1, _, who in group for us in who])
+        universe = np.concatenate([np.tile(us + lay["first"], k1 - k0)
+                                   for f, k0, k1, using, who in group for lay, us in zip(using, who)])
+        middle = time.perf_counter()
+        snr_tot, snr_mem = grid.evaluate(prepared, event - first_event, population.distance_mpc[event], **angles)
+        snr_osc = oscillatory_snr(grid, population, prepared, first_event, event, angles, snr_mem)
+        _add_time(timings, "draws", middle - start)
+        _add_time(timings, "evaluate", time.perf_counter() - middle)
+        del prepared
+        yield DrawChunk(universe=universe, event=event, snr_tot=snr_tot, snr_mem=snr_mem, t_c=angles["t_c"],
+                        pieces=pieces, cuts=cuts, snr_osc=snr_osc)
+
+
+def _unit_groups(population, layouts, users, events_per_file, chunk):
+    """The kernel calls of :func:`_file_chunks`: lists of ``(f, k0, k1, using, who)`` (events ``k0 .. k1 - 1``
+    of file ``f``, the layouts using it and their universes using it), a file's chunks one call each, whole
+    small files several to a call while the call holds at most ``chunk`` events and :data:`CHUNK_DRAWS`
+    draws (with a model prepared a chunk at a time, only files next to each other, whose events are)."""
+    limit = chunk or PREPARE_CHUNK
+    group, held_events, held_draws, last_file = [], 0, 0, None
+    for f in range(len(events_per_file)):
+        n_f = int(events_per_file[f])
+        using = [lay for lay in layouts if users[lay["b"], f] and n_f]
+        if not using:
+            continue
+        per_event = int(sum(users[lay["b"], f] for lay in using))
+        step = max(1, min(limit, CHUNK_DRAWS // per_event))
+        who = [np.flatnonzero((lay["files"] == f).any(axis=1)) for lay in using]  # as grouped_draws
+        adjacent = population.prepared is not None or last_file == f - 1
+        if group and (n_f > step or not adjacent or held_events + n_f > limit
+                      or held_draws + n_f * per_event > CHUNK_DRAWS):
+            yield group
+            group, held_events, held_draws = [], 0, 0
+        last_file = f
+        if n_f > step:  # a file of several chunks: each its own call
+            yield from ([(f, k0, min(k0 + step, n_f), using, who)] for k0 in range(0, n_f, step))
+            continue
+        group.append((f, 0, n_f, using, who))
+        held_events, held_draws = held_events + n_f, held_draws + n_f * per_event
+    if group:
+        yield group
 
 
 def _simulate_file_major(population, grid, years, file_sets, children, group, users, events_per_file, timings,
-                         keep_t_c=False):
+                         keep_t_c=False, chunk=None):
     """The batches of one group, evaluated file by file (each file prepared once for the group).
 
     Yields ``(batch, t_c, b)``: ``t_c`` of every draw when ``keep_t_c`` (else None), ``b`` the batch's index.
@@ -538,12 +498,12 @@ def _simulate_file_major(population, grid, years, file_sets, children, group, us
     for lay in layouts:
         lay["t_c"] = np.empty(lay["n_draws"]) if keep_t_c else None
     _add_time(timings, "draws", time.perf_counter() - start)
-    for chunk in _file_chunks(population, grid, years, layouts, users, events_per_file, timings):
-        for (lay, a, c), (*_, i, j) in zip(chunk.cuts, chunk.pieces):
+    for part in _file_chunks(population, grid, years, layouts, users, events_per_file, timings, chunk):
+        for (lay, a, c), (*_, i, j) in zip(part.cuts, part.pieces):
             for key in ("snr_tot", "snr_mem", "snr_osc"):
-                lay[key][a:c] = getattr(chunk, key)[i:j]
+                lay[key][a:c] = getattr(part, key)[i:j]
             if keep_t_c:
-                lay["t_c"][a:c] = chunk.t_c[i:j]
+                lay["t_c"][a:c] = part.t_c[i:j]
     for lay in layouts:
         yield (UniverseBatch(first=lay["first"], files=lay["files"], universe=lay["universe"], event=lay["event"],
                              snr_tot=lay["snr_tot"], snr_mem=lay["snr_mem"], stats_seed=lay["stats_seed"],
@@ -569,13 +529,13 @@ def _file_major_setup(population, years, universes, seed):
     return children, file_sets, users, events_per_file
 
 
-def simulate_streamed(population, grid, years, universes=DEFAULT_UNIVERSES, seed=0, timings=None):
+def simulate_streamed(population, grid, years, universes=DEFAULT_UNIVERSES, seed=0, timings=None, chunk=None):
     """The draws of :func:`simulate` (without gaps) in chunks, none of a batch's draws held beyond its chunk.
 
     What a forecast runs (:func:`memforecast.population.forecast.forecast_model`): memory then holds
-    one chunk's draws (:data:`CHUNK_DRAWS`) and one chunk's prepared events (:data:`PREPARE_CHUNK`),
-    whatever the catalogue's size; the statistics add each chunk up
-    (:class:`memforecast.population.stats.StreamedStatistics`).
+    one chunk's draws (:data:`CHUNK_DRAWS`) and one chunk's prepared events (``chunk``, default
+    :data:`PREPARE_CHUNK`), whatever the catalogue's size; the statistics add each chunk up
+    (:class:`memforecast.population.stats.StreamedStatistics`).  No number depends on ``chunk``.
 
     Yields
     ------
@@ -587,5 +547,5 @@ def simulate_streamed(population, grid, years, universes=DEFAULT_UNIVERSES, seed
     children, file_sets, users, events_per_file = _file_major_setup(population, years, universes, seed)
     for group in _batch_groups(users @ events_per_file, DRAW_BUDGET):
         layouts = _group_layouts(population, file_sets, children, group, users, events_per_file, whole=False)
-        yield from _file_chunks(population, grid, years, layouts, users, events_per_file, timings)
+        yield from _file_chunks(population, grid, years, layouts, users, events_per_file, timings, chunk)
         yield [(lay["b"], lay["first"], lay["files"].shape[0], lay["stats_seed"]) for lay in layouts]
