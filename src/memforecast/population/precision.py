@@ -44,7 +44,7 @@ def batch_angles(seed, model_name, years, universes, batch_index, n_draws):
     """The extrinsic parameters :func:`memforecast.population.universes.simulate` drew for one batch.
 
     ``simulate`` does not return its angles; they are drawn again from the same streams
-    (``children[b + 1].spawn(2)[0]`` of :func:`memforecast.population.universes.model_seed_sequence`).
+    (``children[b + 1].spawn(2)[0]`` of :func:`memforecast.population.draws.model_seed_sequence`).
     """
     n_batches = -(-universes // UNIVERSE_BATCH)
     children = model_seed_sequence(seed, model_name, years).spawn(n_batches + 1)

@@ -2,7 +2,7 @@
 
 :func:`run_systematics` runs :func:`memforecast.population.forecast.run_forecasts` once per grid with the
 same models, durations, number of universes and seed.  The universes' random streams depend
-only on the model's name, the duration and the seed (:func:`memforecast.population.universes.model_seed_sequence`),
+only on the model's name, the duration and the seed (:func:`memforecast.population.draws.model_seed_sequence`),
 so every grid sees the same 1-year files and the same extrinsic draws per event, provided the
 grids keep the same events (the same axes).  A grid with other axes (``wide-q``: q up to 30)
 keeps other events: its universes have the same 1-year files but other extrinsic draws (their

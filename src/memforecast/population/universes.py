@@ -11,7 +11,7 @@ Memory stays bounded whatever the catalogue size.  A model whose prepared Gram d
 :data:`PREPARED_BUDGET` bytes is prepared once, whole.  A larger one is evaluated file by
 file: each file's in-grid events (:data:`PREPARE_CHUNK` at a time) are prepared, every draw
 of them in a group of batches is evaluated, and the prepared data are dropped (:func:`simulate`).  The extrinsic draws of a
-file are cut out of the batch's stream (:func:`draw_extrinsic_slice`), so both ways give
+file are cut out of the batch's stream (:func:`~memforecast.population.draws.draw_extrinsic_slice`), so both ways give
 the same numbers, bit for bit.  Groups of batches hold at most :data:`DRAW_BUDGET` draws.
 
 Random streams: ``SeedSequence(seed, spawn_key=(crc32(model name), T))`` gives the file
@@ -19,7 +19,7 @@ draws (child 0) and one stream per batch of :data:`UNIVERSE_BATCH` universes (ch
 ``b + 1``), itself split into the extrinsic draws and the statistics' draws.  A model's
 result therefore depends only on its own name, T, N and the seed, not on which other
 models run beside it: the model's name is an input, and a renamed directory gives other draws
-(:data:`STREAM_RULE`, recorded in every forecast.json).
+(:data:`~memforecast.population.draws.STREAM_RULE`, recorded in every forecast.json).
 """
 
 from __future__ import annotations
@@ -420,7 +420,7 @@ def _file_chunks(population, grid, years, layouts, users, events_per_file, timin
 
     Event ``k`` of file ``f`` holds draws ``offsets[f] + k u .. offsets[f] + (k + 1) u`` of a batch with ``u``
     universes using ``f``; each chunk's extrinsic draws are cut out of the batches' streams
-    (:func:`draw_extrinsic_slice`), so the chunk sizes change no number.  Small files go to the kernels
+    (:func:`~memforecast.population.draws.draw_extrinsic_slice`), so the chunk sizes change no number.  Small files go to the kernels
     several at a time (:func:`_unit_groups`): whole files, in file order, up to the same bounds.
     """
     for group in _unit_groups(population, layouts, users, events_per_file, chunk):
