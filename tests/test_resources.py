@@ -228,7 +228,9 @@ def test_a_read_only_install_runs_and_says_where_the_cache_went(tmp_path, tempor
     assert len(warnings) == 1, run.stderr
     if temporary:
         assert f"are not writable; numba's compiled kernels are cached in {cache} instead (about {COMPILE_SECONDS} s" in warnings[0]
-        assert any(n.endswith(".nbi") for n in os.listdir(os.path.join(cache, os.listdir(cache)[0]))), "nothing cached"
+        # numba makes a directory per module it loads (importing stats loads the grid's kernels' modules too,
+        # which compile nothing here): the index of the function compiled is in one of them
+        assert any(n.endswith(".nbi") for _, _, files in os.walk(cache) for n in files), "nothing cached"
         assert str(cache) in run.stdout.splitlines()[-1]
         again = run_kernel(env, tmp_path)  # the second run loads them: nothing compiled, nothing new saved
         assert again.returncode == 0 and again.stdout.splitlines()[0] == run.stdout.splitlines()[0], again.stderr
