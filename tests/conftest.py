@@ -7,6 +7,7 @@ import os
 import re
 import subprocess
 import sys
+import tracemalloc
 
 import numpy as np
 import pytest
@@ -52,6 +53,19 @@ def reference():
 @pytest.fixture
 def rng():
     return np.random.default_rng(20261212)
+
+
+def peak_bytes(function):
+    """Peak bytes allocated while ``function`` runs, above what was held before (tracemalloc: numpy's buffers
+    and Python's objects)."""
+    tracemalloc.start()
+    try:
+        tracemalloc.reset_peak()
+        base = tracemalloc.get_traced_memory()[0]
+        function()
+        return tracemalloc.get_traced_memory()[1] - base
+    finally:
+        tracemalloc.stop()
 
 
 def time_shift_overlap(a, b, max_lag):

@@ -15,6 +15,7 @@ from memforecast.grid import load_grid
 from memforecast.population import estimate, stats, universes
 from memforecast.population.forecast import forecast_model
 from memforecast.population.universes import UNIVERSE_BATCH, prepare_population, simulate
+from conftest import peak_bytes
 from test_universes import hand_model
 
 
@@ -60,18 +61,6 @@ def test_chunked_forecast_equals_the_unchunked_one_bit_for_bit(grid, monkeypatch
     assert reference["n_detected"].sum() > 0.5 * reference["n_events"].sum()  # the Bayes factors had work
 
 
-def _peak_bytes(function):
-    """Peak bytes numpy allocates while ``function`` runs (tracemalloc sees numpy's buffers)."""
-    tracemalloc.start()
-    try:
-        tracemalloc.reset_peak()
-        base = tracemalloc.get_traced_memory()[0]
-        function()
-        return tracemalloc.get_traced_memory()[1] - base
-    finally:
-        tracemalloc.stop()
-
-
 def test_prepared_bytes_per_event_are_what_prepare_allocates(grid):
     """The estimate's prepared Gram bytes per event (universes.prepared_bytes_per_event) against grid.prepare's
     arrays: a grid layout with more (or fewer) bytes per event breaks this."""
@@ -80,7 +69,7 @@ def test_prepared_bytes_per_event_are_what_prepare_allocates(grid):
     args = (10 ** rng.uniform(5, 6.5, n), rng.uniform(1, 4, n), rng.uniform(-0.5, 0.5, n), rng.uniform(-0.5, 0.5, n))
     grid.prepare(*(a[:10] for a in args), warn=False)  # compiled and loaded before the count
     kept = {}
-    peak = _peak_bytes(lambda: kept.update(p=grid.prepare(*args, warn=False)))
+    peak = peak_bytes(lambda: kept.update(p=grid.prepare(*args, warn=False)))
     per_event = universes.prepared_bytes_per_event(grid)
     held = sum(a.nbytes for a in vars(kept["p"]).values() if isinstance(a, np.ndarray))
     assert held == pytest.approx(n * per_event, rel=0.01)
@@ -96,7 +85,7 @@ def test_chunk_bytes_per_draw_bound_what_a_chunk_allocates(grid, monkeypatch):
     for chunk in (2 ** 14, 2 ** 17):
         monkeypatch.setattr(universes, "CHUNK_DRAWS", chunk)
         forecast_model(population, grid, 1, 60, seed=1, orderings=5)  # warm
-        peaks[chunk] = _peak_bytes(lambda: forecast_model(population, grid, 1, 60, seed=1, orderings=5))
+        peaks[chunk] = peak_bytes(lambda: forecast_model(population, grid, 1, 60, seed=1, orderings=5))
     # 60 universes x 1 yr of 2 files: 30 users per file, 4000 events: 120k draws per file, chunks of 16k or 120k
     draws_small, draws_large = 2 ** 14 // 30 * 30, 4000 * 30
     per_draw = (peaks[2 ** 17] - peaks[2 ** 14]) / (draws_large - draws_small)

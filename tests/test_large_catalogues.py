@@ -4,7 +4,6 @@ read bytes checked against what the readers allocate."""
 
 import gzip
 import os
-import tracemalloc
 
 import numpy as np
 import pytest
@@ -18,6 +17,7 @@ from memforecast.population.catalogs import hdf5, model as catalog_model, parque
 from memforecast.population.catalogs.sizes import catalogue_sizes, file_rows
 from memforecast.population.forecast import forecast_model, run_forecasts
 from memforecast.population.universes import prepare_population
+from conftest import peak_bytes
 from test_universes import hand_model
 
 NAMES = ("z", "m1", "m2", "chi1z", "chi2z")
@@ -167,18 +167,6 @@ def test_hdf5_and_parquet_read_in_blocks_are_the_whole_file(tmp_path, monkeypatc
             np.testing.assert_array_equal(raw["m1"], np.arange(10 ** 5, 10 ** 5 + 101, dtype=float))
 
 
-def _peak_bytes(function):
-    """Peak bytes allocated while ``function`` runs (numpy's buffers and Python's objects)."""
-    tracemalloc.start()
-    try:
-        tracemalloc.reset_peak()
-        base = tracemalloc.get_traced_memory()[0]
-        function()
-        return tracemalloc.get_traced_memory()[1] - base
-    finally:
-        tracemalloc.stop()
-
-
 @pytest.mark.parametrize("ending", [".txt", ".csv.gz", ".h5", ".parquet"])
 def test_reading_holds_the_columns_not_the_file(tmp_path, monkeypatch, ending):
     """Reading and validating a file allocates at most the estimate's bytes per row (COSTS read_bytes_per_event
@@ -206,7 +194,7 @@ def test_reading_holds_the_columns_not_the_file(tmp_path, monkeypatch, ending):
     monkeypatch.setattr(parquet, "PARQUET_BATCH_ROWS", 8192)
     read_catalogue(str(path))  # imports and caches before the count
     kept = {}
-    peak = _peak_bytes(lambda: kept.update(cat=read_catalogue(str(path))))
+    peak = peak_bytes(lambda: kept.update(cat=read_catalogue(str(path))))
     assert kept["cat"].n_read == n and len(kept["cat"]) == n - 2
     c = estimate.COSTS
     block = 3e6  # one block of text and its fields, or one row batch
