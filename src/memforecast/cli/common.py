@@ -133,6 +133,12 @@ def _executor_from_args(args, scheduler=True):
                          scheduler=getattr(args, "scheduler", None) if scheduler else None)
 
 
+def _add_executor_arguments(p):
+    """``--workers`` and ``--scheduler``, of every command that runs on an executor (read by :func:`_executor_from_args`)."""
+    p.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="dask.distributed scheduler address")
+
+
 def _add_progress_argument(p):
     """``--no-progress``, of every long command."""
     p.add_argument("--no-progress", action="store_true", help="no progress bar (bars go to stderr)")

@@ -8,7 +8,7 @@ import sys
 from ..commands.snr import NOISE_OPTIONS
 from ..errors import InputError
 from ..physics.waveforms import DEFAULT_MODEL
-from .common import (CliError, _add_galactic_convention_argument, _add_noise_budget_arguments,
+from .common import (CliError, _add_executor_arguments, _add_galactic_convention_argument, _add_noise_budget_arguments,
                      _add_progress_argument, _executor_from_args, _progress, _resolve_grid)
 from .. import commands
 from ..commands import build_grid_file, check_validation, grid_config, run_compile
@@ -25,8 +25,7 @@ def _add_build_grid_parser(subparsers):
     )
     p.add_argument("--config", help="TOML file with GridConfig keys (see grids/default.toml)")
     p.add_argument("--out", default="grid.parquet", help="output Parquet file (default grid.parquet)")
-    p.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="dask.distributed scheduler address")
+    _add_executor_arguments(p)
     p.add_argument("--resume", action="store_true", help="continue an interrupted build, keeping finished chunks")
     p.add_argument("--waveform", help=f"waveform model (default {DEFAULT_MODEL})")
     p.add_argument("--modes", help="'all' or '22'")
@@ -115,8 +114,7 @@ def _add_grids_parser(subparsers):
     actions.add_parser("list", help="each name: built?, where, checksum, size, description, measured accuracy")
     b = actions.add_parser("build", help="build a named grid into the cache (resumes an interrupted build)")
     b.add_argument("name")
-    b.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
-    b.add_argument("--scheduler", default=None, metavar="ADDRESS", help="dask.distributed scheduler address")
+    _add_executor_arguments(b)
     b.add_argument("--force", action="store_true", help="rebuild even if a valid grid is cached (or it is damaged)")
     _add_validate_option(b)
     _add_progress_argument(b)

@@ -7,7 +7,8 @@ import argparse
 import os
 import sys
 
-from .common import CliError, _add_progress_argument, _executor_from_args, _progress, _staged
+from .common import (CliError, _add_executor_arguments, _add_progress_argument, _executor_from_args, _progress,
+                     _staged)
 from .population import _add_input_arguments, _check_population_values, _population_inputs
 from ..commands.precession import run_precession
 from ..population.precession import DEFAULT_MODEL, DEFAULT_ORIENTATIONS, DEFAULT_THRESHOLD, check_waveform
@@ -42,8 +43,7 @@ def _add_precession_parser(subparsers):
     p.add_argument("--orientations", type=int, default=DEFAULT_ORIENTATIONS,
                    help=f"orientations per event of its ratio (default {DEFAULT_ORIENTATIONS})")
     _add_input_arguments(p)
-    p.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="dask.distributed scheduler address")
+    _add_executor_arguments(p)
     p.add_argument("--out", metavar="DIR", default="precession", help="output directory (default ./precession)")
     _add_progress_argument(p)
     p.set_defaults(func=_run_precession)

@@ -10,7 +10,8 @@ import math
 
 import numpy as np
 
-from .common import (CliError, _add_binary_arguments, _add_progress_argument, _binary_from_args, _check_seed,
+from .common import (CliError, _add_binary_arguments, _add_executor_arguments, _add_progress_argument, _binary_from_args,
+                     _check_seed,
                      _executor_from_args, _instrument_from_options, _physics_options, _progress, _staged)
 from .population import _add_input_arguments, _check_population_values, _population_inputs
 from ..commands import run_fisher, run_noise_study, run_precision, run_thresholds
@@ -146,8 +147,7 @@ def _add_precision_parser(subparsers):
     p.add_argument("--years", type=int, default=4, help="mission duration of the universes [yr] (default 4)")
     p.add_argument("--universes", type=int, default=1000, help="universes drawn from (default 1000)")
     _add_input_arguments(p)
-    p.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="dask.distributed scheduler address")
+    _add_executor_arguments(p)
     p.add_argument("--out", metavar="DIR", default="precision", help="output directory (default ./precision)")
     _add_progress_argument(p)
     p.set_defaults(func=_run_precision)
